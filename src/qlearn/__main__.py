@@ -1,0 +1,5 @@
+"""`python -m qlearn` is the `qlearn` command."""
+
+from qlearn.cli import main
+
+main()

@@ -1,0 +1,104 @@
+"""Save and load without pickle: a .npz of arrays plus JSON metadata, written atomically."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+FORMAT = "qlearn"
+FORMAT_VERSION = 1
+_META_KEY = "__metadata__"
+
+
+class ModelFileError(ValueError):
+    """A file that is missing, corrupt, foreign or from a newer format."""
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write to a temporary file in the same folder, then rename over ``path``.
+
+    A crash leaves either the old file or the new one, never half of one.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_npz(
+    path: str | os.PathLike[str], arrays: dict[str, NDArray[Any]], metadata: dict[str, Any]
+) -> None:
+    """Save arrays and JSON metadata as one .npz, atomically.
+
+    Example:
+        >>> import numpy as np, tempfile, os
+        >>> p = os.path.join(tempfile.mkdtemp(), "m.npz")
+        >>> save_npz(p, {"q": np.zeros((2, 2))}, {"kind": "demo"})
+        >>> arrays, meta = load_npz(p, kind="demo")
+        >>> arrays["q"].shape, meta["format_version"]
+        ((2, 2), 1)
+    """
+    import io
+
+    from qlearn import __version__
+
+    meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "qlearn_version": __version__}
+    meta.update(metadata)
+    payload = {k: np.asarray(v) for k, v in arrays.items()}
+    for k, v in payload.items():
+        if v.dtype == object:
+            raise TypeError(f"array {k!r} has dtype object, which cannot be saved without pickle")
+    payload[_META_KEY] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **payload)  # type: ignore[arg-type]
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def load_npz(
+    path: str | os.PathLike[str], *, kind: str | None = None
+) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
+    """Load what ``save_npz`` wrote; never unpickles. Refuses other files with a reason."""
+    p = Path(path)
+    if not p.is_file():
+        raise ModelFileError(f"{p}: no such file")
+    try:
+        with np.load(p, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except (zipfile.BadZipFile, OSError, EOFError, KeyError) as e:
+        raise ModelFileError(f"{p}: not a qlearn model file (corrupt or not .npz: {e})") from None
+    except ValueError as e:
+        raise ModelFileError(f"{p}: not a qlearn model file ({e})") from None
+    raw = arrays.pop(_META_KEY, None)
+    if raw is None or raw.dtype != np.uint8:
+        raise ModelFileError(f"{p}: not a qlearn model file (no qlearn metadata)")
+    try:
+        meta = json.loads(raw.tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise ModelFileError(f"{p}: corrupt qlearn model file (metadata is not JSON)") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise ModelFileError(f"{p}: not a qlearn model file (foreign metadata)")
+    version = meta.get("format_version")
+    if not isinstance(version, int) or version < 1:
+        raise ModelFileError(f"{p}: corrupt qlearn model file (format version {version!r})")
+    if version > FORMAT_VERSION:
+        raise ModelFileError(
+            f"{p}: written by a newer qlearn (format {version}, this one reads up to "
+            f"{FORMAT_VERSION}); upgrade qlearn to load it"
+        )
+    if kind is not None and meta.get("kind") != kind:
+        raise ModelFileError(f"{p}: holds a {meta.get('kind')!r} model, not a {kind!r} one")
+    return arrays, meta

@@ -1,0 +1,1 @@
+"""Private numba kernels: arrays and scalars in, arrays out. Nothing here is public API."""

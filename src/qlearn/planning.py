@@ -1,0 +1,283 @@
+"""Planning with a model: value iteration, policy iteration, exact policy evaluation.
+
+The Bellman optimality backup, on the FiniteMDP's outcomes:
+
+    Q(s, a) = sum_k p_k [ r_k + gamma (1 - terminated_k) V(s'_k) ]
+    V(s)    = max_{a allowed} Q(s, a)
+
+Disallowed actions get Q = -inf.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from qlearn.mdp import FiniteMDP
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """What planning found: optimal values, action values and a greedy policy."""
+
+    V: NDArray[np.float64]
+    Q: NDArray[np.float64]
+    policy: NDArray[np.int64]
+    iterations: int
+    gamma: float
+
+    def optimal_actions(self, tol: float = 1e-9) -> NDArray[np.bool_]:
+        """(S, A) mask of the actions within ``tol`` (relative) of the best: ties count."""
+        best = self.V[:, None]
+        return self.Q >= best - tol * np.maximum(1.0, np.abs(best))
+
+
+@dataclass(frozen=True)
+class PolicyValue:
+    """Exact value of a deterministic policy, solved, not sampled."""
+
+    expected_return: float
+    expected_length: float
+    V: NDArray[np.float64]
+    lengths: NDArray[np.float64]
+
+
+def _check_gamma(gamma: float) -> float:
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+    return float(gamma)
+
+
+def _continuation(mdp: FiniteMDP, gamma: float) -> NDArray[np.float64]:
+    """gamma * p * (1 - terminated): the weight of V(s') in each outcome."""
+    return gamma * mdp.prob * ~mdp.terminated
+
+
+def q_from_v(mdp: FiniteMDP, V: NDArray[np.float64], gamma: float) -> NDArray[np.float64]:
+    """One Bellman backup: Q(s, a) from V (disallowed actions: -inf).
+
+    Example:
+        >>> from qlearn.envs.factory import factory_mdp
+        >>> import numpy as np
+        >>> mdp = factory_mdp("L9")
+        >>> Q = q_from_v(mdp, np.zeros(9), 0.75)
+        >>> float(Q[8, 8]), float(Q[0, 2])
+        (999.0, -inf)
+    """
+    expected_r = (mdp.prob * mdp.reward).sum(axis=2)
+    Q = expected_r + (_continuation(mdp, gamma) * V[mdp.next_state]).sum(axis=2)
+    return np.where(mdp.allowed, Q, -np.inf)
+
+
+def _max_allowed(Q: NDArray[np.float64]) -> NDArray[np.float64]:
+    V = Q.max(axis=1)
+    return np.where(np.isfinite(V), V, 0.0)  # states with no action are never entered
+
+
+def value_iteration(
+    mdp: FiniteMDP, gamma: float, *, tol: float = 1e-10, max_iterations: int = 1_000_000
+) -> PlanResult:
+    """Iterate V <- max_a [R + gamma P V] until the largest change is below ``tol``.
+
+    gamma = 1 is allowed on episodic problems where the optimal policy terminates;
+    if values do not settle within ``max_iterations`` a ValueError says so.
+
+    Example:
+        >>> from qlearn.envs.factory import factory_mdp
+        >>> plan = value_iteration(factory_mdp("L9"), 0.75)
+        >>> round(float(plan.V[8]), 6), round(float(plan.Q[7, 8]), 6)
+        (3996.0, 2998.0)
+    """
+    gamma = _check_gamma(gamma)
+    # A sweep that changes V by delta leaves it within delta * gamma / (1 - gamma) of V*:
+    # stop when that bound (relative to |V|) is below tol.
+    scale = (1.0 - gamma) / gamma if 0.0 < gamma < 1.0 else 1.0
+    V = np.zeros(mdp.n_states)
+    for it in range(1, max_iterations + 1):
+        Q = q_from_v(mdp, V, gamma)
+        V_new = _max_allowed(Q)
+        delta = float(np.max(np.abs(V_new - V)))
+        V = V_new
+        if delta <= tol * scale * max(1.0, float(np.max(np.abs(V)))):
+            Q = q_from_v(mdp, V, gamma)
+            return PlanResult(V, Q, greedy_policy(Q), it, gamma)
+    raise ValueError(
+        f"value iteration did not converge in {max_iterations} iterations with gamma={gamma}; "
+        "with gamma = 1 every optimal policy must end the episode"
+    )
+
+
+def greedy_policy(Q: NDArray[np.float64]) -> NDArray[np.int64]:
+    """The first best action in each state (disallowed ones hold -inf)."""
+    return np.argmax(Q, axis=1).astype(np.int64)
+
+
+def _proper_policy(mdp: FiniteMDP) -> NDArray[np.int64]:
+    """A policy that ends every episode it can: from each state, an allowed action that
+    moves closer (with positive probability) to a terminating outcome."""
+    S = mdp.n_states
+    dist = np.full(S, np.inf)
+    policy = np.argmax(mdp.allowed, axis=1).astype(np.int64)
+    live = mdp.allowed[:, :, None] & (mdp.prob > 0)
+    ends = (live & mdp.terminated).any(axis=2)
+    for s, a in zip(*np.nonzero(ends), strict=True):
+        if dist[s] > 0:
+            dist[s], policy[s] = 0, a
+    changed = True
+    while changed:
+        changed = False
+        reach = np.where(live, dist[mdp.next_state] + 1, np.inf).min(axis=2)
+        for s in range(S):
+            a = int(np.argmin(reach[s]))
+            if reach[s, a] < dist[s]:
+                dist[s], policy[s] = reach[s, a], a
+                changed = True
+    return policy
+
+
+def policy_iteration(
+    mdp: FiniteMDP,
+    gamma: float,
+    *,
+    policy: ArrayLike | None = None,
+    max_iterations: int = 10_000,
+) -> PlanResult:
+    """Evaluate the policy exactly, improve it greedily, until it no longer changes.
+
+    Starts from ``policy`` or, by default, from a policy that ends every episode
+    it can (so that gamma = 1 is well posed on episodic problems).
+
+    Example:
+        >>> from qlearn.envs.factory import factory_mdp
+        >>> mdp = factory_mdp("L9")
+        >>> bool((policy_iteration(mdp, 0.75).policy == value_iteration(mdp, 0.75).policy).all())
+        True
+    """
+    gamma = _check_gamma(gamma)
+    pi = _proper_policy(mdp) if policy is None else _check_policy(mdp, policy)
+    for it in range(1, max_iterations + 1):
+        V = _solve_values(mdp, pi, gamma)
+        Q = q_from_v(mdp, V, gamma)
+        best = Q.max(axis=1, keepdims=True)
+        # Keep the current action when it is still among the best: no cycling on ties.
+        keep = Q[np.arange(mdp.n_states), pi] >= best[:, 0] - 1e-12 * np.maximum(1, abs(best[:, 0]))
+        new = np.where(keep, pi, greedy_policy(Q))
+        if (new == pi).all():
+            return PlanResult(_max_allowed(Q), Q, pi, it, gamma)
+        pi = new
+    raise ValueError(f"policy iteration did not settle in {max_iterations} iterations")
+
+
+def _check_policy(mdp: FiniteMDP, policy: ArrayLike) -> NDArray[np.int64]:
+    pi = np.asarray(policy, dtype=np.int64)
+    if pi.shape != (mdp.n_states,):
+        raise ValueError(f"policy must have shape ({mdp.n_states},), got {pi.shape}")
+    if ((pi < 0) | (pi >= mdp.n_actions)).any():
+        s = int(np.argmax((pi < 0) | (pi >= mdp.n_actions)))
+        raise ValueError(
+            f"policy action {pi[s]} in state {s} is out of range 0..{mdp.n_actions - 1}"
+        )
+    return pi
+
+
+def _policy_outcomes(
+    mdp: FiniteMDP, pi: NDArray[np.int64], gamma: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    rows = np.arange(mdp.n_states)
+    p = mdp.prob[rows, pi]
+    r = (p * mdp.reward[rows, pi]).sum(axis=1)
+    w = gamma * p * ~mdp.terminated[rows, pi]
+    return r, w, mdp.next_state[rows, pi]
+
+
+def _solve_values(mdp: FiniteMDP, pi: NDArray[np.int64], gamma: float) -> NDArray[np.float64]:
+    """V^pi as the solution of (I - gamma P_pi) V = r_pi (least squares if singular)."""
+    r, w, nxt = _policy_outcomes(mdp, pi, gamma)
+    S = mdp.n_states
+    M = np.eye(S)
+    np.add.at(M, (np.repeat(np.arange(S), nxt.shape[1]), nxt.ravel()), -w.ravel())
+    try:
+        return np.asarray(np.linalg.solve(M, r), dtype=np.float64)
+    except np.linalg.LinAlgError:
+        return np.asarray(np.linalg.lstsq(M, r, rcond=None)[0], dtype=np.float64)
+
+
+def _improper(mdp: FiniteMDP, pi: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """States from which, under pi, the episode may never end."""
+    rows = np.arange(mdp.n_states)
+    live = mdp.prob[rows, pi] > 0
+    ends = (live & mdp.terminated[rows, pi]).any(axis=1)
+    nxt = mdp.next_state[rows, pi]
+    cont = live & ~mdp.terminated[rows, pi]
+    # can_end: some path reaches a terminating outcome (backward fixed point).
+    can_end = ends.copy()
+    while True:
+        grown = can_end | (cont & can_end[nxt]).any(axis=1)
+        if (grown == can_end).all():
+            break
+        can_end = grown
+    # improper: some path reaches a state that cannot end.
+    bad = ~can_end
+    while True:
+        grown = bad | (cont & bad[nxt]).any(axis=1)
+        if (grown == bad).all():
+            return bad
+        bad = grown
+
+
+def evaluate_policy(
+    mdp: FiniteMDP,
+    policy: ArrayLike,
+    *,
+    gamma: float = 1.0,
+    tol: float = 1e-12,
+    max_iterations: int = 1_000_000,
+) -> PolicyValue:
+    """Exact expected return and episode length of a deterministic policy.
+
+    With ``mdp.max_steps`` set, the time limit is honoured exactly (backward
+    recursion over the horizon). Without it, the Bellman equations of the
+    policy are iterated to ``tol``; where the policy may never end the episode,
+    the expected length is infinite (and, with gamma = 1, the return is nan).
+
+    Example:
+        >>> import qlearn
+        >>> mdp = qlearn.FiniteMDP.from_gymnasium("taxi")
+        >>> plan = qlearn.value_iteration(mdp, 0.6)
+        >>> round(evaluate_policy(mdp, plan.policy).expected_length, 2)
+        13.07
+    """
+    gamma = _check_gamma(gamma)
+    pi = _check_policy(mdp, policy)
+    r, w, nxt = _policy_outcomes(mdp, pi, gamma)
+    w1 = _policy_outcomes(mdp, pi, 1.0)[1]
+    V = np.zeros(mdp.n_states)
+    L = np.zeros(mdp.n_states)
+    if mdp.max_steps is not None:
+        for _ in range(mdp.max_steps):
+            V, L = r + (w * V[nxt]).sum(axis=1), 1.0 + (w1 * L[nxt]).sum(axis=1)
+        return PolicyValue(float(mdp.initial @ V), float(mdp.initial @ L), V, L)
+    bad = _improper(mdp, pi)
+    w1 = np.where(bad[:, None], 0.0, w1)  # iterate lengths only where they are finite
+    if gamma == 1.0:
+        w = w1
+    for _ in range(max_iterations):
+        V_new = r + (w * V[nxt]).sum(axis=1)
+        L_new = 1.0 + (w1 * L[nxt]).sum(axis=1)
+        done = np.max(np.abs(V_new - V)) <= tol * max(1.0, np.max(np.abs(V_new))) and np.max(
+            np.abs(L_new - L)
+        ) <= tol * max(1.0, np.max(L_new))
+        V, L = V_new, L_new
+        if done:
+            break
+    else:
+        raise ValueError(f"policy evaluation did not converge in {max_iterations} iterations")
+    L[bad] = np.inf
+    if gamma == 1.0:
+        V[bad] = np.nan
+    start = mdp.initial > 0
+    return PolicyValue(
+        float(mdp.initial[start] @ V[start]), float(mdp.initial[start] @ L[start]), V, L
+    )

@@ -1,0 +1,106 @@
+"""The qlearn command: outputs and exit codes (run as a real process)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def qlearn(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "qlearn", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=300)  # fmt: skip
+
+
+def test_train_taxi_json_and_eval_round_trip(tmp_path):
+    model = tmp_path / "taxi.npz"
+    r = qlearn("train", "taxi", "--json", "--out", str(model))
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["episodes"] == 100_000 and data["steps"] > 1_000_000
+    assert data["train_seconds"] > 0
+    assert data["eval"]["mean_penalties"] == 0.0 and data["eval"]["success_rate"] == 1.0
+    assert data["optimal"]["mean_steps"] == pytest.approx(13.07)
+    assert data["policy_agreement"] >= 0.99
+    assert data["random"]["mean_penalties"] > 100
+    r = qlearn("eval", str(model), "--json")
+    assert r.returncode == 0, r.stderr
+    ev = json.loads(r.stdout)
+    assert ev["mean_penalties"] == 0.0 and ev["optimality"]["agreement"] >= 0.99
+    r = qlearn("eval", str(model))
+    assert "optimality gap" in r.stdout
+
+
+def test_train_text_output():
+    r = qlearn("train", "taxi", "--episodes", "20000", "--algo", "double-q")
+    assert r.returncode == 0, r.stderr
+    assert "Random agent:" in r.stdout and "Trained agent, 100 episodes" in r.stdout
+    assert "optimality gap" in r.stdout
+
+
+def test_route():
+    r = qlearn("route", "L1", "L9")
+    assert r.returncode == 0
+    assert "L1 -> L2 -> L5 -> L8 -> L9" in r.stdout
+    assert "3996.00" in r.stdout and "2998.00" in r.stdout
+    data = json.loads(qlearn("route", "L1", "L9", "--json").stdout)
+    assert data["route"] == ["L1", "L2", "L5", "L8", "L9"]
+
+
+def test_plan():
+    r = qlearn("plan", "taxi", "--json")
+    data = json.loads(r.stdout)
+    assert data["mean_steps"] == pytest.approx(13.07) and data["states"] == 500
+    r = qlearn("plan", "frozenlake", "--method", "policy", "--gamma", "0.99")
+    assert r.returncode == 0 and "policy iteration" in r.stdout
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["train", "nope"], "unknown environment 'nope'"),
+        (["train", "taxi", "--alpha", "1.5"], "alpha must be in (0, 1], got 1.5"),
+        (["train", "taxi", "--alpha", "0"], "alpha must be in (0, 1]"),
+        (["train", "taxi", "--gamma", "2"], "gamma must be in [0, 1], got 2.0"),
+        (["train", "taxi", "--episodes", "0"], "must be a positive integer, got 0"),
+        (["train", "taxi", "--episodes", "-5"], "must be a positive integer"),
+        (["train", "taxi", "--algo", "bogus"], "bogus"),
+        (["train", "taxi", "--seed", "-1"], "seed"),
+        (["eval", "/nonexistent/model.npz"], "no such file"),
+        (["route", "L1", "L99"], "unknown location 'L99'; valid: L1"),
+        (["plan", "CartPole-v1"], "no P table"),
+        (["plan", "taxi", "--gamma", "1.5"], "gamma must be in [0, 1]"),
+        (["bench", "pong"], "pong"),
+        (["frobnicate"], "No such command"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args, message):
+    r = qlearn(*args)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert message in lines[0]
+    assert "Traceback" not in r.stderr
+
+
+def test_corrupt_model_file(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"\x00garbage")
+    r = qlearn("eval", str(bad))
+    assert r.returncode == 2 and "not a qlearn model file" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_every_subcommand_has_help():
+    for cmd in ("train", "eval", "plan", "route", "bench"):
+        r = qlearn(cmd, "--help")
+        assert r.returncode == 0 and "--json" in r.stdout
+        assert "--seed" in r.stdout or cmd == "plan"
+
+
+def test_bench_small():
+    r = qlearn("bench", "taxi", "--episodes", "5000", "--python-episodes", "20", "--seeds", "4",
+               "--json")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["speedup"] > 1 and data["many_seeds"]["runs"] == 4

@@ -1,0 +1,98 @@
+"""Saving: round trip, atomic writes, and refusal of corrupt, foreign, newer and pickled files."""
+
+import json
+import pickle
+import zipfile
+
+import numpy as np
+import pytest
+
+import qlearn
+from qlearn.io import ModelFileError, load_npz, save_npz
+
+
+@pytest.mark.parametrize("cls", [qlearn.QLearning, qlearn.Sarsa, qlearn.ExpectedSarsa,
+                                 qlearn.DoubleQLearning])  # fmt: skip
+def test_round_trip(tmp_path, cls, taxi):
+    agent = cls(alpha=qlearn.linear(0.5, 0.1, episodes=500), gamma=0.7, epsilon=0.2)
+    agent.fit(taxi, episodes=1_000, seed=4)
+    path = tmp_path / "agent.npz"
+    agent.save(path)
+    back = qlearn.TabularAgent.load(path)
+    assert type(back) is cls
+    assert np.array_equal(back.tables, agent.tables)
+    assert back.config == agent.config
+    assert back.env_id == taxi.env_id and back.seed == 4
+    assert np.array_equal(back.policy(), agent.policy())
+    assert cls.load(path).config == agent.config
+
+
+def test_load_with_wrong_class_is_refused(tmp_path, taxi):
+    agent = qlearn.Sarsa()
+    agent.fit(taxi, episodes=100, seed=0)
+    agent.save(tmp_path / "s.npz")
+    with pytest.raises(ModelFileError, match="holds a sarsa agent, not q"):
+        qlearn.QLearning.load(tmp_path / "s.npz")
+
+
+def test_save_is_atomic_and_leaves_no_temporary(tmp_path, monkeypatch):
+    path = tmp_path / "m.npz"
+    save_npz(path, {"x": np.ones(3)}, {"kind": "demo"})
+    import os
+
+    def boom(*a, **k):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", boom)
+    with pytest.raises(OSError, match="disk full"):
+        save_npz(path, {"x": np.zeros(3)}, {"kind": "demo"})
+    arrays, _ = load_npz(path)
+    assert np.array_equal(arrays["x"], np.ones(3))  # the old file is intact
+    assert [p.name for p in tmp_path.iterdir()] == ["m.npz"]
+
+
+def test_refusals(tmp_path):
+    missing = tmp_path / "missing.npz"
+    with pytest.raises(ModelFileError, match="no such file"):
+        load_npz(missing)
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not a zip at all")
+    with pytest.raises(ModelFileError, match="not a qlearn model file"):
+        load_npz(junk)
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, q=np.zeros(3))
+    with pytest.raises(ModelFileError, match="no qlearn metadata"):
+        load_npz(foreign)
+    pickled = tmp_path / "pickled.npz"
+    np.savez(pickled, q=np.array([{"a": 1}], dtype=object))
+    with pytest.raises(ModelFileError, match="not a qlearn model file"):
+        load_npz(pickled)
+    raw_pickle = tmp_path / "raw.npz"
+    raw_pickle.write_bytes(pickle.dumps({"q": 1}))
+    with pytest.raises(ModelFileError):
+        load_npz(raw_pickle)
+
+
+def test_newer_format_is_refused(tmp_path):
+    path = tmp_path / "new.npz"
+    meta = {"format": "qlearn", "format_version": 99, "kind": "tabular"}
+    np.savez(path, __metadata__=np.frombuffer(json.dumps(meta).encode(), np.uint8))
+    with pytest.raises(ModelFileError, match="newer qlearn .*format 99"):
+        load_npz(path)
+
+
+def test_truncated_file_is_refused(tmp_path, taxi):
+    agent = qlearn.QLearning()
+    agent.fit(taxi, episodes=100, seed=0)
+    path = tmp_path / "a.npz"
+    agent.save(path)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ModelFileError):
+        qlearn.TabularAgent.load(path)
+    assert zipfile.is_zipfile(tmp_path / "a.npz") is False
+
+
+def test_untrained_agent_cannot_save(tmp_path):
+    with pytest.raises(ValueError, match="has not been trained"):
+        qlearn.QLearning().save(tmp_path / "x.npz")

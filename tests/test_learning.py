@@ -1,0 +1,106 @@
+"""Learning checked against planning: the learned greedy policy against value iteration's."""
+
+import numpy as np
+import pytest
+
+import qlearn
+from qlearn import FiniteMDP, evaluate, evaluate_policy, optimality, value_iteration
+
+
+def test_taxi_q_learning_reaches_the_optimum(taxi):
+    agent = qlearn.QLearning(alpha=0.1, gamma=0.6, epsilon=0.1)
+    result = agent.fit(taxi, episodes=100_000, seed=0)
+    assert result.episodes == 100_000 and result.steps == result.lengths.sum()
+    cert = optimality(taxi, agent.policy(), gamma=0.6)
+    assert cert.optimal_mean_steps == pytest.approx(13.07, abs=1e-9)
+    assert abs(cert.policy_mean_steps - 13.07) <= 0.1
+    assert cert.agreement >= 0.99 and cert.states_checked == 400
+    report = evaluate(agent, taxi, episodes=100, seed=1)
+    assert report.mean_penalties == 0.0 and report.success_rate == 1.0
+    assert report.truncation_rate == 0.0
+
+
+@pytest.mark.parametrize("cls", [qlearn.Sarsa, qlearn.ExpectedSarsa, qlearn.DoubleQLearning])
+def test_other_rules_learn_taxi(cls, taxi):
+    # Epsilon decays so that the on-policy rules converge to the greedy optimum too.
+    agent = cls(alpha=0.2, gamma=0.9, epsilon=qlearn.linear(0.3, 0.01, episodes=30_000))
+    agent.fit(taxi, episodes=40_000, seed=0)
+    cert = optimality(taxi, agent.policy(), gamma=0.9)
+    assert cert.policy_mean_steps < 13.07 + 0.5
+    assert cert.agreement > 0.9
+
+
+def test_frozenlake_deterministic_policy_is_optimal():
+    mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", is_slippery=False)
+    agent = qlearn.QLearning(alpha=0.5, gamma=0.9, epsilon=0.3)
+    agent.fit(mdp, episodes=3_000, seed=0)
+    plan = value_iteration(mdp, 0.9)
+    assert evaluate_policy(mdp, agent.policy()).expected_return == pytest.approx(1.0)
+    cert = optimality(mdp, agent.policy(), gamma=0.9)
+    assert cert.gap == pytest.approx(0.0, abs=1e-12)
+    start = int(np.argmax(mdp.initial))
+    assert agent.q[start].max() == pytest.approx(plan.V[start], rel=1e-3)
+
+
+def test_frozenlake_slippery_success_near_optimum():
+    mdp = FiniteMDP.from_gymnasium("FrozenLake-v1")
+    agent = qlearn.QLearning(alpha=qlearn.linear(0.5, 0.01, episodes=60_000), gamma=0.99,
+                             epsilon=qlearn.linear(1.0, 0.05, episodes=30_000))  # fmt: skip
+    agent.fit(mdp, episodes=80_000, seed=0)
+    cert = optimality(mdp, agent.policy(), gamma=0.99)
+    # Success probability of the optimal slippery policy within the 100-step limit ~0.74.
+    assert cert.optimal_return > 0.7
+    assert cert.gap < 0.05
+
+
+def test_slip_grid_q_learning_matches_value_iteration():
+    mdp = FiniteMDP.from_gymnasium("slipgrid")
+    plan = value_iteration(mdp, 0.95)
+    # Off-policy: a uniformly random behaviour still learns the greedy optimum.
+    agent = qlearn.QLearning(alpha=qlearn.linear(0.5, 0.005, episodes=48_000), gamma=0.95,
+                             epsilon=1.0)  # fmt: skip
+    agent.fit(mdp, episodes=60_000, seed=1)
+    cert = optimality(mdp, agent.policy(), gamma=0.95)
+    assert cert.agreement == 1.0
+    live = mdp.reachable()
+    np.testing.assert_allclose(agent.q.max(axis=1)[live], plan.V[live], atol=0.05)
+
+
+def test_hyperparameters_are_checked():
+    for kw, msg in [
+        ({"alpha": 0.0}, r"alpha must be in \(0, 1\], got 0.0"),
+        ({"alpha": 1.5}, "alpha must be in"),
+        ({"gamma": -0.1}, r"gamma must be in \[0, 1\], got -0.1"),
+        ({"epsilon": 2}, "epsilon must be in"),
+        ({"alpha": qlearn.linear(1.0, 0.0, episodes=10)}, "alpha must be in"),
+    ]:
+        with pytest.raises(ValueError, match=msg):
+            qlearn.QLearning(**kw)
+    with pytest.raises(ValueError, match="episodes must be a positive integer, got 0"):
+        qlearn.QLearning().fit("taxi", episodes=0)
+    with pytest.raises(ValueError, match="seed must be a non-negative integer"):
+        qlearn.QLearning().fit("taxi", episodes=1, seed=-1)
+
+
+def test_untrained_agent_says_so():
+    with pytest.raises(ValueError, match="call fit"):
+        qlearn.QLearning().act(0)
+
+
+def test_non_discrete_env_is_refused_with_a_hint():
+    with pytest.raises(ValueError, match="needs Discrete .*use DQN"):
+        qlearn.QLearning().fit("CartPole-v1", episodes=1)
+
+
+def test_evaluate_random_agent_on_taxi_has_many_penalties(taxi):
+    report = evaluate("random", taxi, episodes=50, seed=0, time_limit=False)
+    assert report.mean_steps > 500 and report.mean_penalties > 100
+    assert report.success_rate == 1.0 and report.optimality is None
+    limited = evaluate("random", taxi, episodes=50, seed=0)
+    assert limited.truncation_rate > 0.9
+
+
+def test_evaluate_same_seed_same_report(taxi):
+    a = evaluate("random", taxi, episodes=20, seed=3)
+    b = evaluate("random", taxi, episodes=20, seed=3)
+    assert a == b
