@@ -104,3 +104,24 @@ def test_evaluate_same_seed_same_report(taxi):
     a = evaluate("random", taxi, episodes=20, seed=3)
     b = evaluate("random", taxi, episodes=20, seed=3)
     assert a == b
+
+
+def test_act_agrees_with_policy_and_respects_the_mask():
+    from qlearn.envs.factory import factory_mdp
+
+    mdp = factory_mdp("L9")
+    agent = qlearn.QLearning(alpha=0.9, gamma=0.75, epsilon=1.0)
+    agent.fit(mdp, episodes=1000, seed=0)
+    policy = agent.policy()
+    for s in range(mdp.n_states):
+        assert agent.act(s) == policy[s] and mdp.allowed[s, agent.act(s)]
+    with pytest.raises(ValueError, match="state 9 is out of range 0..8"):
+        agent.act(9)
+
+
+def test_evaluate_refuses_a_policy_with_disallowed_moves():
+    from qlearn.envs.factory import factory_mdp
+
+    mdp = factory_mdp("L9")
+    with pytest.raises(ValueError, match="disallowed action in state L1"):
+        evaluate(np.zeros(9, np.int64), mdp, episodes=5)

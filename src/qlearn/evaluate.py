@@ -153,8 +153,9 @@ def _evaluate_mdp(
 ) -> EvalReport:
     from qlearn.kernels.rollout import _rollout
 
-    if not mdp.allowed[np.arange(mdp.n_states), pi][mdp.reachable()].all() and epsilon < 1.0:
-        s = int(np.flatnonzero(~mdp.allowed[np.arange(mdp.n_states), pi] & mdp.reachable())[0])
+    illegal = ~mdp.allowed[np.arange(mdp.n_states), pi] & mdp.reachable()
+    if illegal.any() and epsilon < 1.0:
+        s = int(np.flatnonzero(illegal)[0])
         raise ValueError(f"the policy plays a disallowed action in state {mdp.state_name(s)}")
     ends = (mdp.terminated & (mdp.prob > 0)).any()
     max_steps = mdp.max_steps if time_limit and mdp.max_steps else 0

@@ -153,7 +153,8 @@ class TabularAgent:
         q = self.q
         if not (isinstance(state, (int, np.integer)) and 0 <= state < q.shape[0]):
             raise ValueError(f"state {state!r} is out of range 0..{q.shape[0] - 1}")
-        return int(self.policy()[state])
+        row = q[state] if self.allowed is None else np.where(self.allowed[state], q[state], -np.inf)
+        return int(np.argmax(row))
 
     # -------------------------------------------------------------------- fit
     def fit(
