@@ -139,22 +139,33 @@ class TabularAgent:
     @property
     def q(self) -> NDArray[np.float64]:
         """The Q-table, shape (S, A) (for Double Q-learning, the mean of its two tables)."""
+        return self._q_rows(slice(None))
+
+    def _trained_tables(self) -> NDArray[np.float64]:
         if self.tables is None:
             raise ValueError(f"{type(self).__name__} has not been trained: call fit() first")
-        return self.tables[0] if self.n_tables == 1 else self.tables.mean(axis=0)
+        return self.tables
+
+    def _q_rows(self, index: int | slice) -> NDArray[np.float64]:
+        t = self._trained_tables()[:, index]
+        return t[0] if self.n_tables == 1 else t.mean(axis=0)
+
+    def _greedy(self, index: int | slice) -> NDArray[np.int64]:
+        """First allowed action of highest Q in the given state(s)."""
+        q = self._q_rows(index)
+        assert self.allowed is not None  # set together with the tables
+        return np.argmax(np.where(self.allowed[index], q, -np.inf), axis=-1).astype(np.int64)
 
     def policy(self) -> NDArray[np.int64]:
         """The greedy policy: in each state the first allowed action of highest Q."""
-        q = np.where(self.allowed, self.q, -np.inf) if self.allowed is not None else self.q
-        return np.argmax(q, axis=1).astype(np.int64)
+        return self._greedy(slice(None))
 
     def act(self, state: int) -> int:
         """The greedy action in ``state``."""
-        q = self.q
-        if not (isinstance(state, (int, np.integer)) and 0 <= state < q.shape[0]):
-            raise ValueError(f"state {state!r} is out of range 0..{q.shape[0] - 1}")
-        row = q[state] if self.allowed is None else np.where(self.allowed[state], q[state], -np.inf)
-        return int(np.argmax(row))
+        S = self._trained_tables().shape[1]
+        if not (isinstance(state, (int, np.integer)) and 0 <= state < S):
+            raise ValueError(f"state {state!r} is out of range 0..{S - 1}")
+        return int(self._greedy(int(state)))
 
     # -------------------------------------------------------------------- fit
     def fit(
