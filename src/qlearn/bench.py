@@ -17,8 +17,9 @@ def seminar_python_loop(
     """The seminar's Taxi training loop in plain Python on a live Gymnasium env.
 
     Written as the tutorial writes it (per step: a random draw, ``np.argmax`` of
-    the row, ``env.step``, the update), on Gymnasium 1.x's API and without its
-    bootstrap-at-termination bug. Returns (steps, seconds).
+    the row, ``env.step``, the update, the penalty and step counts), on
+    Gymnasium 1.x's API and without its bootstrap-at-termination bug; its
+    per-100-episode printing is left out. Returns (steps, seconds).
 
     Example:
         >>> steps, seconds = seminar_python_loop(10)
@@ -35,19 +36,23 @@ def seminar_python_loop(
     t0 = time.perf_counter()
     for i in range(episodes):
         state, _ = env.reset(seed=seed if i == 0 else None)
+        epochs, penalties = 0, 0
         done = False
         while not done:
             if rng.uniform(0, 1) < epsilon:
-                action = env.action_space.sample()
+                action = env.action_space.sample()  # explore
             else:
-                action = int(np.argmax(q_table[state]))
+                action = int(np.argmax(q_table[state]))  # exploit
             next_state, reward, terminated, truncated, _ = env.step(action)
             old_value = q_table[state, action]
             next_max = 0.0 if terminated else np.max(q_table[next_state])
             q_table[state, action] = (1 - alpha) * old_value + alpha * (reward + gamma * next_max)
+            if reward == -10:
+                penalties += 1
             state = next_state
             done = terminated or truncated
-            steps += 1
+            epochs += 1
+        steps += epochs
     return steps, time.perf_counter() - t0
 
 

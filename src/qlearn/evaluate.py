@@ -151,7 +151,9 @@ def _evaluate_mdp(
     penalty_threshold: float,
     time_limit: bool,
 ) -> EvalReport:
+    from qlearn.kernels.pcg import pcg_state
     from qlearn.kernels.rollout import _rollout
+    from qlearn.kernels.td import flat_model
 
     illegal = ~mdp.allowed[np.arange(mdp.n_states), pi] & mdp.reachable()
     if illegal.any() and epsilon < 1.0:
@@ -167,10 +169,9 @@ def _evaluate_mdp(
     penalties = np.zeros(episodes, np.int64)
     outcome = np.zeros(episodes, np.int64)
     _rollout(
-        mdp.prob, mdp.next_state, mdp.reward, mdp.terminated, mdp.allowed,
-        np.cumsum(mdp.initial), max_steps, pi, float(epsilon), float(penalty_threshold),
-        mdp.best_terminal_reward(), rs.env_rng, rs.agent_rng,
-        returns, lengths, penalties, outcome,
+        *flat_model(mdp), mdp.n_actions, np.cumsum(mdp.initial), max_steps, pi,
+        float(epsilon), float(penalty_threshold), mdp.best_terminal_reward(),
+        pcg_state(rs.env_rng), pcg_state(rs.agent_rng), returns, lengths, penalties, outcome,
     )  # fmt: skip
     return _summary(returns, lengths, penalties, outcome)
 

@@ -118,13 +118,14 @@ def test_schedules_in_kernel_match_python(taxi):
 
 def test_tie_breaking_is_uniform():
     """With a table of zeros every allowed action must be chosen about equally often."""
+    from qlearn.kernels.pcg import pcg_state
     from qlearn.kernels.td import _epsilon_greedy
 
-    q = np.zeros(4)
+    Q = np.zeros((1, 4))
     allowed = np.array([True, False, True, True])
-    rng = np.random.default_rng(0)
+    st = pcg_state(np.random.default_rng(0))
     counts = np.zeros(4)
     for _ in range(6000):
-        counts[_epsilon_greedy(q, allowed, 0.0, rng.random(), rng.random())] += 1
+        counts[_epsilon_greedy(Q, 0, 4, allowed, 0.0, st)] += 1
     assert counts[1] == 0
     assert np.all(np.abs(counts[[0, 2, 3]] / 6000 - 1 / 3) < 0.03)

@@ -217,7 +217,8 @@ class TabularAgent:
     def _fit_mdp(
         self, mdp: FiniteMDP, episodes: int, rs: Streams, progress: bool | None
     ) -> TrainResult:
-        from qlearn.kernels.td import _train
+        from qlearn.kernels.pcg import pcg_state, set_pcg_state
+        from qlearn.kernels.td import _TRAIN, flat_model
 
         if (
             mdp.max_steps is None
@@ -232,22 +233,29 @@ class TabularAgent:
         epsilon = as_schedule(self.config.epsilon).as_array()
         cdf = np.cumsum(mdp.initial)
         max_steps = mdp.max_steps or 0
-        tables, allowed = self.tables, self.allowed
+        S, A = mdp.n_states, mdp.n_actions
+        self.tables = np.ascontiguousarray(self.tables)
+        tables = self.tables.reshape(self.n_tables, S * A)  # a view: updates land in place
+        prob, next_state, reward, terminated, _ = flat_model(mdp)
+        allowed = self.allowed.reshape(S * A)
         steps = 0
+        train = _TRAIN[self.rule]
+        env_st, agent_st = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
 
         def run(lo: int, hi: int) -> None:
             nonlocal steps
-            steps += _train(
-                mdp.prob, mdp.next_state, mdp.reward, mdp.terminated, allowed, cdf,
-                max_steps, self.rule, tables, alpha, epsilon, self.config.gamma, lo,
-                self.config.penalty_threshold, rs.env_rng, rs.agent_rng,
-                returns[lo:hi], lengths[lo:hi], penalties[lo:hi],
+            steps += train(
+                prob, next_state, reward, terminated, allowed, A, cdf, max_steps, tables,
+                alpha, epsilon, self.config.gamma, lo, self.config.penalty_threshold,
+                env_st, agent_st, returns[lo:hi], lengths[lo:hi], penalties[lo:hi],
             )  # fmt: skip
 
         run(0, 0)  # loads the compiled kernel from numba's cache outside the timing
         t0 = time.perf_counter()
         run_in_chunks(run, episodes, progress, f"{self.algorithm} on {mdp.env_id or 'MDP'}")
         seconds = time.perf_counter() - t0
+        set_pcg_state(rs.env_rng, env_st)
+        set_pcg_state(rs.agent_rng, agent_st)
         return TrainResult(episodes, steps, seconds, rs.seed, returns, lengths, penalties)
 
     # ------------------------------------------------------------- save, load

@@ -1,16 +1,26 @@
 """The temporal-difference episode loop, one for every TD rule.
 
-Private nopython kernels over plain arrays. Randomness comes from explicit
-``numpy.random.Generator`` objects: ``env_rng`` samples the MDP exactly as
-Gymnasium's ``categorical_sample`` does (one ``random()`` per reset and per
-step), ``agent_rng`` drives exploration and tie-breaking. The kernels release
-the GIL, so independent runs go in parallel on threads.
+Private nopython kernels over plain arrays. The model arrays come flat: row
+``sa = s * A + a`` of ``prob``, ``next_state``, ``reward`` and ``terminated``
+(shape (S*A, K)) is what FiniteMDP holds at [s, a]; ``allowed`` has shape (S*A,)
+and Q has shape (tables, S*A). Indices are unsigned, so numba emits no
+negative-index fix-up on each access (see ``flat_model``).
+
+Randomness comes from two explicit PCG64 streams, passed as state arrays
+(``kernels.pcg``): ``env_st`` samples the MDP exactly as Gymnasium's
+``categorical_sample`` does (one ``random()`` per reset and per step),
+``agent_st`` drives exploration and tie-breaking. The kernels release the GIL,
+so independent runs go in parallel on threads.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-from numba import njit
+
+from qlearn.kernels.jit import inline, jit
+from qlearn.kernels.pcg import _output, _random, _step
 
 RULE_Q = 0
 RULE_SARSA = 1
@@ -21,12 +31,10 @@ SCHEDULE_CONSTANT = 0
 SCHEDULE_LINEAR = 1
 SCHEDULE_EXPONENTIAL = 2
 
-# On-disk cache (a second process does not compile), GIL released (threads run
-# in parallel), numpy error model (no division checks that would block inlining).
-_jit = njit(cache=True, nogil=True, error_model="numpy")
+_U = np.uint64  # index type: unsigned, so no wrap-around code on each access
 
 
-@_jit
+@jit
 def _schedule(kind, start, end, param, i):  # type: ignore[no-untyped-def]
     """The value of a schedule at episode ``i``."""
     if kind == SCHEDULE_LINEAR:  # param: episodes to go from start to end
@@ -41,18 +49,39 @@ def _schedule(kind, start, end, param, i):  # type: ignore[no-untyped-def]
     return start
 
 
-@_jit
-def _sample(p, u):  # type: ignore[no-untyped-def]
-    """First index whose cumulative probability exceeds ``u`` (Gymnasium's rule)."""
+def flat_model(mdp: Any) -> tuple[Any, Any, Any, Any, Any]:
+    """The FiniteMDP's arrays as the kernels take them: views with one row per (s, a).
+
+    Example:
+        >>> from qlearn import FiniteMDP
+        >>> prob, next_state, reward, terminated, allowed = flat_model(
+        ...     FiniteMDP.from_gymnasium("taxi")
+        ... )
+        >>> prob.shape, allowed.shape
+        ((3000, 1), (3000,))
+    """
+    SA = mdp.n_states * mdp.n_actions
+    return (
+        np.ascontiguousarray(mdp.prob).reshape(SA, -1),
+        np.ascontiguousarray(mdp.next_state).reshape(SA, -1),
+        np.ascontiguousarray(mdp.reward).reshape(SA, -1),
+        np.ascontiguousarray(mdp.terminated).reshape(SA, -1),
+        np.ascontiguousarray(mdp.allowed).reshape(SA),
+    )
+
+
+@inline
+def _sample(prob, sa, u):  # type: ignore[no-untyped-def]
+    """First k whose cumulative prob[sa, :k+1] exceeds ``u`` (Gymnasium's rule)."""
     c = 0.0
-    for k in range(p.shape[0]):
-        c += p[k]
+    for k in range(prob.shape[1]):
+        c += prob[sa, _U(k)]
         if c > u:
-            return k
-    return 0
+            return _U(k)
+    return _U(0)
 
 
-@_jit
+@jit
 def _sample_cdf(cdf, u):  # type: ignore[no-untyped-def]
     """``_sample`` on a precomputed ``np.cumsum(p)``: binary search, same answer."""
     if not u < cdf[-1]:
@@ -68,205 +97,255 @@ def _sample_cdf(cdf, u):  # type: ignore[no-untyped-def]
     return lo
 
 
-@_jit
-def _max_allowed(q, allowed):  # type: ignore[no-untyped-def]
-    best = -np.inf
-    for a in range(q.shape[0]):
-        if allowed[a] and q[a] > best:
-            best = q[a]
-    return best
+@inline
+def _value(Q, i, double):  # type: ignore[no-untyped-def]
+    """The value the agent acts on: Q[0, i], or Q_A + Q_B for Double Q (same argmax
+    as their mean)."""
+    if double:
+        return Q[0, i] + Q[1, i]
+    return Q[0, i]
 
 
-@_jit
-def _first_argmax(q, allowed):  # type: ignore[no-untyped-def]
+@inline
+def _scan(Q, base, A, allowed, double):  # type: ignore[no-untyped-def]
+    """One pass over the allowed actions of the state whose row starts at ``base``:
+    (best value, how many tie for it, the first of them, how many are allowed)."""
     best = -np.inf
-    arg = -1
-    for a in range(q.shape[0]):
-        if allowed[a] and q[a] > best:
-            best = q[a]
-            arg = a
+    ties = 0
+    first = _U(0)
+    n_allowed = 0
+    for b in range(A):
+        i = base + _U(b)
+        if allowed[i]:
+            n_allowed += 1
+            q = _value(Q, i, double)
+            if q > best:
+                best = q
+                first = _U(b)
+                ties = 1
+            elif q == best:
+                ties += 1
+    return best, ties, first, n_allowed
+
+
+@inline
+def _nth_allowed(allowed, base, A, n):  # type: ignore[no-untyped-def]
+    """The n-th (from 0) allowed action of the state whose row starts at ``base``."""
+    for b in range(A):
+        if allowed[base + _U(b)]:
+            if n == 0:
+                return _U(b)
+            n -= 1
+    return _U(0)
+
+
+@inline
+def _nth_best(Q, base, A, allowed, double, best, n):  # type: ignore[no-untyped-def]
+    """The n-th (from 0) allowed action whose value equals ``best``."""
+    for b in range(A):
+        i = base + _U(b)
+        if allowed[i] and _value(Q, i, double) == best:
+            if n == 0:
+                return _U(b)
+            n -= 1
+    return _U(0)
+
+
+@inline
+def _choose(Q, base, A, allowed, double, epsilon, u, st, scan):  # type: ignore[no-untyped-def]
+    """Epsilon-greedy on a ``_scan`` of the state, given the first draw ``u``; the
+    second draw is already stepped in ``st`` and turned into a number only if used.
+
+    u < epsilon: the int(v * n)-th of the n allowed actions (exploration);
+    otherwise the int(v * m)-th of the m allowed actions that tie for the best
+    value (greedy, ties broken uniformly at random).
+    """
+    best, ties, first, n_allowed = scan
+    if u < epsilon:
+        return _nth_allowed(allowed, base, A, int(_output(st) * n_allowed))
+    if ties == 1:
+        return first
+    return _nth_best(Q, base, A, allowed, double, best, int(_output(st) * ties))
+
+
+@jit
+def _epsilon_greedy(Q, s, A, allowed, epsilon, st):  # type: ignore[no-untyped-def]
+    """The epsilon-greedy action in state s of A actions, taking two draws from ``st``.
+
+    Q has shape (tables, S*A) and allowed (S*A,), as in the kernels.
+    """
+    base = _U(s) * _U(A)
+    double = Q.shape[0] == 2
+    u = _random(st)
+    _step(st)
+    scan = _scan(Q, base, _U(A), allowed, double)
+    return _choose(Q, base, _U(A), allowed, double, epsilon, u, st, scan)
+
+
+@inline
+def _random_allowed(allowed, base, A, v):  # type: ignore[no-untyped-def]
+    """The int(v * n)-th of the n allowed actions: uniform for v ~ U[0, 1)."""
+    n = 0
+    for b in range(A):
+        n += allowed[base + _U(b)]
+    return _nth_allowed(allowed, base, A, int(v * n))
+
+
+@inline
+def _first_argmax(Q, t, base, A, allowed):  # type: ignore[no-untyped-def]
+    """The first allowed action with the highest Q[t, base + a]."""
+    best = -np.inf
+    arg = _U(0)
+    for b in range(A):
+        i = base + _U(b)
+        if allowed[i] and Q[t, i] > best:
+            best = Q[t, i]
+            arg = _U(b)
     return arg
 
 
-@_jit
-def _random_allowed(allowed, v):  # type: ignore[no-untyped-def]
-    """The int(v * n)-th of the n allowed actions: uniform for v ~ U[0, 1)."""
-    n = 0
-    for a in range(allowed.shape[0]):
-        n += allowed[a]
-    pick = int(v * n)
-    for a in range(allowed.shape[0]):
-        if allowed[a]:
-            if pick == 0:
-                return a
-            pick -= 1
-    return -1
-
-
-@_jit
-def _epsilon_greedy(q, allowed, epsilon, u, v):  # type: ignore[no-untyped-def]
-    """The epsilon-greedy action, a pure function of two uniform draws u and v.
-
-    u < epsilon: a random allowed action picked by v (exploration); otherwise
-    the int(v * m)-th of the m allowed actions that tie for the highest q
-    (greedy, ties broken uniformly at random).
-    """
-    if u < epsilon:  # written out, not a call to _random_allowed: this keeps it inlined
-        n = 0
-        for a in range(allowed.shape[0]):
-            n += allowed[a]
-        pick = int(v * n)
-        for a in range(allowed.shape[0]):
-            if allowed[a]:
-                if pick == 0:
-                    return a
-                pick -= 1
-    best = -np.inf
-    arg = -1
-    ties = 0
-    for a in range(q.shape[0]):
-        if allowed[a]:
-            if q[a] > best:
-                best = q[a]
-                arg = a
-                ties = 1
-            elif q[a] == best:
-                ties += 1
-    if ties == 1:
-        return arg
-    pick = int(v * ties)
-    for a in range(q.shape[0]):
-        if allowed[a] and q[a] == best:
-            if pick == 0:
-                return a
-            pick -= 1
-    return -1
-
-
-@_jit
-def _expected_value(q, allowed, epsilon):  # type: ignore[no-untyped-def]
-    """E[Q(s', A')] under epsilon-greedy on q: eps spread over the allowed actions,
-    1 - eps over the greedy ones (which all hold the same value)."""
-    best = -np.inf
-    n = 0
+@inline
+def _allowed_sum(Q, base, A, allowed):  # type: ignore[no-untyped-def]
+    """The sum of Q[0, base + a] over the allowed a, in order."""
     total = 0.0
-    for a in range(q.shape[0]):
-        if allowed[a]:
-            n += 1
-            total += q[a]
-            if q[a] > best:
-                best = q[a]
-    return epsilon * (total / n) + (1.0 - epsilon) * best
-
-
-@_jit
-def _sum_tables(Q, s, out):  # type: ignore[no-untyped-def]
-    for a in range(Q.shape[2]):
-        out[a] = Q[0, s, a] + Q[1, s, a]
-    return out
-
-
-@_jit
-def _train(  # type: ignore[no-untyped-def]
-    prob,
-    next_state,
-    reward,
-    terminated,
-    allowed,
-    initial_cdf,
-    max_steps,
-    rule,
-    Q,
-    alpha_schedule,
-    epsilon_schedule,
-    gamma,
-    first_episode,
-    penalty_threshold,
-    env_rng,
-    agent_rng,
-    returns,
-    lengths,
-    penalties,
-):
-    """Run ``len(returns)`` episodes of TD learning on the MDP, updating Q in place.
-
-    Q has shape (1, S, A), or (2, S, A) for Double Q-learning. ``max_steps`` <= 0
-    means no truncation. Schedules are (kind, start, end, param) arrays evaluated
-    at the global episode index ``first_episode + i``. Returns the total steps.
-
-    The update, with the target the rule decides (no bootstrap on termination,
-    bootstrap on truncation):
-        Q-learning      r + gamma max_a' Q(s', a')
-        SARSA           r + gamma Q(s', a'), a' the next action taken
-        Expected SARSA  r + gamma sum_a' pi(a'|s') Q(s', a')
-        Double Q        r + gamma Q_B(s', argmax_a' Q_A(s', a')), A a coin flip
-        Q(s, a) <- Q(s, a) + alpha [target - Q(s, a)]
-    Agent draws per step: two for the epsilon-greedy choice, one more for
-    Double Q's coin; the environment draws one per reset and one per step.
-    """
-    double = rule == RULE_DOUBLE_Q
-    buf = np.empty(Q.shape[2])
-    total = 0
-    for i in range(returns.shape[0]):
-        e = first_episode + i
-        alpha = _schedule(
-            int(alpha_schedule[0]), alpha_schedule[1], alpha_schedule[2], alpha_schedule[3], e
-        )
-        epsilon = _schedule(
-            int(epsilon_schedule[0]),
-            epsilon_schedule[1],
-            epsilon_schedule[2],
-            epsilon_schedule[3],
-            e,
-        )
-        s = _sample_cdf(initial_cdf, env_rng.random())
-        q_s = _sum_tables(Q, s, buf) if double else Q[0, s]
-        a = _epsilon_greedy(q_s, allowed[s], epsilon, agent_rng.random(), agent_rng.random())
-        G = 0.0
-        n_penalties = 0
-        t = 0
-        while True:
-            k = _sample(prob[s, a], env_rng.random())
-            s_next = next_state[s, a, k]
-            r = reward[s, a, k]
-            term = terminated[s, a, k]
-            t += 1
-            trunc = max_steps > 0 and t >= max_steps
-            a_next = -1
-            if rule == RULE_SARSA and not term:  # SARSA picks A' before the update
-                a_next = _epsilon_greedy(
-                    Q[0, s_next], allowed[s_next], epsilon, agent_rng.random(), agent_rng.random()
-                )
-            table = 0
-            if double:
-                table = 0 if agent_rng.random() < 0.5 else 1
-            target = r
-            if not term:
-                if rule == RULE_Q:
-                    target += gamma * _max_allowed(Q[0, s_next], allowed[s_next])
-                elif rule == RULE_SARSA:
-                    target += gamma * Q[0, s_next, a_next]
-                elif rule == RULE_EXPECTED_SARSA:
-                    target += gamma * _expected_value(Q[0, s_next], allowed[s_next], epsilon)
-                else:
-                    a_star = _first_argmax(Q[table, s_next], allowed[s_next])
-                    target += gamma * Q[1 - table, s_next, a_star]
-            Q[table, s, a] += alpha * (target - Q[table, s, a])
-            G += r
-            if r <= penalty_threshold:
-                n_penalties += 1
-            if term or trunc:
-                break
-            s = s_next
-            if rule == RULE_SARSA:
-                a = a_next
-            else:
-                q_s = _sum_tables(Q, s, buf) if double else Q[0, s]
-                a = _epsilon_greedy(
-                    q_s, allowed[s], epsilon, agent_rng.random(), agent_rng.random()
-                )
-        returns[i] = G
-        lengths[i] = t
-        penalties[i] = n_penalties
-        total += t
+    for b in range(A):
+        i = base + _U(b)
+        if allowed[i]:
+            total += Q[0, i]
     return total
+
+
+def _make_train(rule: int):  # type: ignore[no-untyped-def]
+    """The episode loop compiled for one TD rule: ``rule`` is a constant inside, so
+    each of the four kernels keeps only its own branches."""
+    double = rule == RULE_DOUBLE_Q
+
+    @jit
+    def train(  # type: ignore[no-untyped-def]
+        prob,
+        next_state,
+        reward,
+        terminated,
+        allowed,
+        n_actions,
+        initial_cdf,
+        max_steps,
+        Q,
+        alpha_schedule,
+        epsilon_schedule,
+        gamma,
+        first_episode,
+        penalty_threshold,
+        env_st,
+        agent_st,
+        returns,
+        lengths,
+        penalties,
+    ):
+        """Run ``len(returns)`` episodes of TD learning on the MDP, updating Q in place.
+
+        Model arrays flat as ``flat_model`` gives them; Q has shape (1, S*A), or
+        (2, S*A) for Double Q-learning. ``max_steps`` <= 0 means no truncation.
+        Schedules are (kind, start, end, param) arrays evaluated at the global
+        episode index ``first_episode + i``. Returns the total steps.
+
+        The update, with the target the rule decides (no bootstrap on
+        termination, bootstrap on truncation):
+            Q-learning      r + gamma max_a' Q(s', a')
+            SARSA           r + gamma Q(s', a'), a' the next action taken
+            Expected SARSA  r + gamma sum_a' pi(a'|s') Q(s', a')
+            Double Q        r + gamma Q_B(s', argmax_a' Q_A(s', a')), A a coin flip
+            Q(s, a) <- Q(s, a) + alpha [target - Q(s, a)]
+        Agent draws per step: two for the epsilon-greedy choice (the second is
+        turned into a number only when it is used), one more for Double Q's
+        coin; the environment draws one per reset and one per step (a
+        deterministic step only advances the stream). One scan of s' serves both
+        the target and the next choice; it is redone only when the update
+        touched that row (s' = s).
+        """
+        A = _U(n_actions)
+        total = 0
+        for i in range(returns.shape[0]):
+            e = first_episode + i
+            alpha = _schedule(
+                int(alpha_schedule[0]), alpha_schedule[1], alpha_schedule[2], alpha_schedule[3], e
+            )
+            epsilon = _schedule(
+                int(epsilon_schedule[0]),
+                epsilon_schedule[1],
+                epsilon_schedule[2],
+                epsilon_schedule[3],
+                e,
+            )
+            s = _U(_sample_cdf(initial_cdf, _random(env_st)))
+            base = s * A
+            scan = _scan(Q, base, A, allowed, double)
+            u = _random(agent_st)
+            _step(agent_st)
+            a = _choose(Q, base, A, allowed, double, epsilon, u, agent_st, scan)
+            G = 0.0
+            n_penalties = 0
+            t = 0
+            while True:
+                sa = base + a
+                if prob[sa, 0] == 1.0:  # deterministic: the draw cannot matter, only advance
+                    _step(env_st)
+                    k = _U(0)
+                else:
+                    k = _sample(prob, sa, _random(env_st))
+                s_next = _U(next_state[sa, k])
+                r = reward[sa, k]
+                term = terminated[sa, k]
+                t += 1
+                trunc = max_steps > 0 and t >= max_steps
+                base_next = s_next * A
+                scan = _scan(Q, base_next, A, allowed, double)
+                a_next = _U(0)
+                if rule == RULE_SARSA and not term:  # SARSA picks A' before the update
+                    u = _random(agent_st)
+                    _step(agent_st)
+                    a_next = _choose(Q, base_next, A, allowed, double, epsilon, u, agent_st, scan)
+                table = 0
+                if double:
+                    table = 0 if _random(agent_st) < 0.5 else 1
+                target = r
+                if not term:
+                    if rule == RULE_Q:
+                        target += gamma * scan[0]
+                    elif rule == RULE_SARSA:
+                        target += gamma * Q[0, base_next + a_next]
+                    elif rule == RULE_EXPECTED_SARSA:  # eps spread evenly, 1 - eps on the best
+                        mean = _allowed_sum(Q, base_next, A, allowed) / scan[3]
+                        target += gamma * (epsilon * mean + (1.0 - epsilon) * scan[0])
+                    else:
+                        a_star = _first_argmax(Q, table, base_next, A, allowed)
+                        target += gamma * Q[1 - table, base_next + a_star]
+                Q[table, sa] += alpha * (target - Q[table, sa])
+                G += r
+                if r <= penalty_threshold:
+                    n_penalties += 1
+                if term or trunc:
+                    break
+                if rule == RULE_SARSA:
+                    a = a_next
+                else:
+                    if s_next == s:  # the update changed the row just scanned
+                        scan = _scan(Q, base_next, A, allowed, double)
+                    u = _random(agent_st)
+                    _step(agent_st)
+                    a = _choose(Q, base_next, A, allowed, double, epsilon, u, agent_st, scan)
+                s = s_next
+                base = base_next
+            returns[i] = G
+            lengths[i] = t
+            penalties[i] = n_penalties
+            total += t
+        return total
+
+    return train
+
+
+# One kernel per rule, indexed by RULE_*; each is compiled on first use and cached.
+_TRAIN = tuple(
+    _make_train(rule) for rule in (RULE_Q, RULE_SARSA, RULE_EXPECTED_SARSA, RULE_DOUBLE_Q)
+)
