@@ -19,7 +19,9 @@ def seminar_python_loop(
     Written as the tutorial writes it (per step: a random draw, ``np.argmax`` of
     the row, ``env.step``, the update, the penalty and step counts), on
     Gymnasium 1.x's API and without its bootstrap-at-termination bug; its
-    per-100-episode printing is left out. Returns (steps, seconds).
+    per-100-episode printing is left out. Like the tutorial it steps the
+    unwrapped env, so early episodes are not cut at 200 steps.
+    Returns (steps, seconds).
 
     Example:
         >>> steps, seconds = seminar_python_loop(10)
@@ -28,7 +30,7 @@ def seminar_python_loop(
     """
     from qlearn.envs.registry import make
 
-    env, _ = make("taxi")
+    env = make("taxi")[0].unwrapped  # the tutorial's gym.make(...).env: no time limit
     rng = random.Random(seed)
     env.action_space.seed(seed)
     q_table = np.zeros((env.observation_space.n, env.action_space.n))
