@@ -92,18 +92,32 @@ def main() -> None:
               help="episodes to evaluate the trained agent on")  # fmt: skip
 @click.option("--penalty", type=float, default=-10.0, show_default=True,
               help=_HELP["penalty_threshold"])  # fmt: skip
-@click.option("--out", type=click.Path(dir_okay=False), help="save the trained agent here")
+@click.option("--out", type=click.Path(), help="save the trained agent here (tictactoe: a folder)")
+@click.option("--opponent", help="tictactoe only: perfect (default), random, mixed:P, or self")
+@click.option("--side", type=click.Choice(["x", "o", "both"]), default="both", show_default=True,
+              help="tictactoe only: the side(s) to train")  # fmt: skip
 @seed_option
 @json_option
+@click.pass_context
 def train(
-    env: str, algo: str, alpha: float, gamma: float, epsilon: float, episodes: int,
-    eval_episodes: int, penalty: float, out: str | None, seed: int, as_json: bool,
+    ctx: click.Context, env: str, algo: str, alpha: float, gamma: float, epsilon: float,
+    episodes: int, eval_episodes: int, penalty: float, out: str | None, opponent: str | None,
+    side: str, seed: int, as_json: bool,
 ) -> None:  # fmt: skip
     """Train a tabular agent on ENV (taxi, frozenlake, cliffwalking, slipgrid, or a
-    Gymnasium id) and report how it does, beside a random agent and the optimum."""
+    Gymnasium id) and report how it does, beside a random agent and the optimum.
+
+    `qlearn train tictactoe` remakes the shipped tic-tac-toe agents (X and O,
+    Q-learning against the perfect opponent from every position) and verifies
+    them; options left out take tic-tac-toe's own defaults."""
     from qlearn.evaluate import evaluate
     from qlearn.mdp import FiniteMDP, as_problem
 
+    if env.lower() == "tictactoe":
+        _train_tictactoe(ctx, opponent, side, out, as_json)
+        return
+    if opponent is not None:
+        raise click.BadParameter("applies to tictactoe only", param_hint="--opponent")
     agent = _agent(algo, alpha, gamma, epsilon, penalty)
     problem = as_problem(env)
     result = agent.fit(problem, episodes=episodes, seed=seed)
@@ -152,6 +166,32 @@ def train(
                    f"{opt.states_checked} states")  # fmt: skip
     if out:
         click.echo(f"Saved to {out}")
+
+
+def _train_tictactoe(
+    ctx: click.Context, opponent: str | None, side: str, out: str | None, as_json: bool
+) -> None:
+    from click.core import ParameterSource
+
+    from qlearn.agents.tictactoe import TicTacToeTraining
+    from qlearn.cli_tictactoe import train_tictactoe
+
+    given = {
+        name: ctx.params[name]
+        for name in ("alpha", "gamma", "epsilon", "episodes", "seed")
+        if ctx.get_parameter_source(name) is not ParameterSource.DEFAULT
+    }
+    if (
+        ctx.get_parameter_source("algo") is not ParameterSource.DEFAULT
+        and ctx.params["algo"] != "q"
+    ):
+        raise click.BadParameter("tictactoe trains with Q-learning", param_hint="--algo")
+    if opponent is not None:
+        given["opponent"] = opponent
+    config = TicTacToeTraining(**given)
+    data = train_tictactoe(config, side, out, as_json)
+    if as_json:
+        _print_json(data)
 
 
 @main.command("eval")
@@ -289,6 +329,15 @@ def bench(env: str, episodes: int, python_episodes: int, seeds: int, seed: int,
                f"parallel on {m['workers']} cores {m['parallel_seconds']:.2f} s: "
                f"{m['parallel_speedup']:.2f}x")  # fmt: skip
 
+
+def _add_game_commands() -> None:
+    from qlearn.cli_tictactoe import play, verify
+
+    main.add_command(verify)
+    main.add_command(play)
+
+
+_add_game_commands()
 
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -48,9 +48,12 @@ class EvalReport:
     success_rate: float
     truncation_rate: float
     optimality: Optimality | None = None
+    # Every episode's return, for those who want more than the mean (not in to_dict).
+    returns: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
+        d.pop("returns")
         d["optimality"] = self.optimality.to_dict() if self.optimality else None
         return d
 
@@ -121,7 +124,7 @@ def evaluate(
     report = _evaluate_mdp(mdp, pi, episodes, seed, epsilon, penalty_threshold, time_limit)
     if certify and not isinstance(agent_or_policy, str):
         gamma = float(getattr(getattr(agent_or_policy, "config", None), "gamma", 0.99))
-        report = EvalReport(**{**asdict(report), "optimality": optimality(mdp, pi, gamma=gamma)})
+        report = replace(report, optimality=optimality(mdp, pi, gamma=gamma))
     return report
 
 
@@ -139,6 +142,7 @@ def _summary(
         mean_penalties=float(penalties.mean()),
         success_rate=float((outcome == 2).mean()),
         truncation_rate=float((outcome == 0).mean()),
+        returns=returns,
     )
 
 

@@ -17,6 +17,10 @@ FORMAT_VERSION = 1
 _META_KEY = "__metadata__"
 
 
+_UMASK = os.umask(0o022)  # read once (reading it means setting it), then put back
+os.umask(_UMASK)
+
+
 class ModelFileError(ValueError):
     """A file that is missing, corrupt, foreign or from a newer format."""
 
@@ -29,6 +33,7 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
     try:
+        os.fchmod(fd, 0o666 & ~_UMASK)  # as open() would make it, not mkstemp's 0600
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()

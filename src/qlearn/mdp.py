@@ -291,7 +291,9 @@ class FiniteMDP:
 
         ``env_or_id`` is an environment or an id (``"taxi"``, ``"Taxi-v3"`` and the
         like resolve to the installed Taxi); ``kwargs`` go to ``gymnasium.make``.
-        The start distribution and ``max_episode_steps`` come from the environment.
+        The start distribution and ``max_episode_steps`` come from the environment,
+        and the action mask from ``unwrapped.action_mask_table`` (S, A) where the
+        env has one (all actions allowed otherwise).
 
         Example:
             >>> mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", is_slippery=False)
@@ -355,12 +357,15 @@ def _from_gym_env(env: Any, env_id: str | None, kwargs: dict[str, Any]) -> Finit
                 term[s, a, k] = terminated
             nxt[s, a, len(outcomes) :] = nxt[s, a, 0]
     max_steps = env.spec.max_episode_steps if env.spec is not None else None
+    # An env whose legal actions depend on the state may list them (ours do).
+    mask = getattr(u, "action_mask_table", None)
+    allowed = np.ones((S, A), bool) if mask is None else np.asarray(mask, dtype=bool)
     return FiniteMDP(
         prob=prob,
         next_state=nxt,
         reward=rew,
         terminated=term,
-        allowed=np.ones((S, A), bool),
+        allowed=allowed,
         initial=np.asarray(init, dtype=np.float64),
         max_steps=max_steps,
         env_id=env_id,

@@ -89,7 +89,7 @@ def fit_env(
     Q, allowed, rule = agent.tables, agent.allowed, agent.rule
     cfg = agent.config
     alpha_s, eps_s = as_schedule(cfg.alpha), as_schedule(cfg.epsilon)
-    gamma, threshold = cfg.gamma, cfg.penalty_threshold
+    gamma, threshold = cfg.signed_gamma, cfg.penalty_threshold
     agent_rng = rs.agent_rng
     returns = np.zeros(episodes)
     lengths = np.zeros(episodes, np.int64)

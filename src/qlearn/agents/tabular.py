@@ -38,6 +38,19 @@ class TabularConfig:
     penalty_threshold: float = field(
         default=-10.0, metadata={"help": "rewards at or below this count as penalties"}
     )
+    zero_sum: bool = field(
+        default=False,
+        metadata={
+            "help": "self-play in a two-player zero-sum game of alternating moves: s' is "
+            "the opponent's turn, so its value counts against the mover "
+            "(target r - gamma max_a' Q(s', a'), negamax)"
+        },
+    )
+
+    @property
+    def signed_gamma(self) -> float:
+        """The factor on the next state's value: gamma, or -gamma in zero-sum self-play."""
+        return -self.gamma if self.zero_sum else self.gamma
 
     def __post_init__(self) -> None:
         alpha, epsilon = as_schedule(self.alpha), as_schedule(self.epsilon)
@@ -120,8 +133,9 @@ class TabularAgent:
         gamma: float = 0.6,
         epsilon: float | Schedule = 0.1,
         penalty_threshold: float = -10.0,
+        zero_sum: bool = False,
     ) -> None:
-        self.config = TabularConfig(alpha, gamma, epsilon, penalty_threshold)
+        self.config = TabularConfig(alpha, gamma, epsilon, penalty_threshold, zero_sum)
         self.tables: NDArray[np.float64] | None = None
         self.allowed: NDArray[np.bool_] | None = None
         self.env_id: str | None = None
@@ -196,7 +210,8 @@ class TabularAgent:
             from qlearn.agents.loop import fit_env, spaces_of
 
             S, A = spaces_of(problem)
-            self._prepare(S, A, np.ones((S, A), bool), warm_start)
+            mask = getattr(problem.unwrapped, "action_mask_table", None)  # legal moves, if listed
+            self._prepare(S, A, np.ones((S, A), bool) if mask is None else mask, warm_start)
             spec = getattr(problem, "spec", None)
             self.env_id = spec.id if spec is not None else None
             self.env_kwargs = dict(spec.kwargs) if spec is not None else {}
@@ -246,7 +261,7 @@ class TabularAgent:
             nonlocal steps
             steps += train(
                 prob, next_state, reward, terminated, allowed, A, cdf, max_steps, tables,
-                alpha, epsilon, self.config.gamma, lo, self.config.penalty_threshold,
+                alpha, epsilon, self.config.signed_gamma, lo, self.config.penalty_threshold,
                 env_st, agent_st, returns[lo:hi], lengths[lo:hi], penalties[lo:hi],
             )  # fmt: skip
 

@@ -11,6 +11,7 @@ ALIASES: dict[str, str] = {
     "frozenlake8x8": "FrozenLake8x8-v1",
     "cliffwalking": "CliffWalking-v1",
     "slipgrid": "qlearn/SlipGrid-v0",
+    "tictactoe": "qlearn/TicTacToe-v0",
 }
 
 _VERSIONED = re.compile(r"^(?P<family>.+)-v(?P<version>\d+)$")
@@ -25,6 +26,8 @@ def _register_own() -> None:
             entry_point="qlearn.envs.slipgrid:SlipGridEnv",
             max_episode_steps=100,
         )
+    if "qlearn/TicTacToe-v0" not in gym.registry:
+        gym.register("qlearn/TicTacToe-v0", entry_point="qlearn.envs.tictactoe.env:TicTacToeEnv")
 
 
 def _latest(family: str) -> str | None:
