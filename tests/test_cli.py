@@ -104,3 +104,51 @@ def test_bench_small():
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert data["speedup"] > 1 and data["many_seeds"]["runs"] == 4
+
+
+# ------------------------------------------------------------------ tic-tac-toe
+def test_train_tictactoe_remakes_and_verifies_both_sides(tmp_path):
+    import numpy as np
+
+    from qlearn.agents.tictactoe import SHIPPED, load_model
+
+    r = qlearn("train", "tictactoe", "--out", str(tmp_path), "--json")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert [run["side"] for run in data["runs"]] == ["x", "o"]
+    assert [run["flaws"] for run in data["runs"]] == [{"x": 0}, {"o": 0}]
+    for side in ("x", "o"):
+        made, shipped = load_model(tmp_path / f"{side}.npz"), load_model(SHIPPED[side])
+        assert np.array_equal(made.tables, shipped.tables)
+    r = qlearn("train", "tictactoe", "--out", str(tmp_path), "--opponent", "self", "--side", "x")
+    assert r.returncode == 0, r.stderr
+    assert "flawed moves: X 0, O 0" in r.stdout and (tmp_path / "self.npz").exists()
+
+
+def test_verify_tictactoe_shipped_and_a_flawed_model(tmp_path):
+    r = qlearn("verify", "tictactoe", "--games", "2000", "--perfect-games", "200")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count("0 flawed moves") == 2 and "PASSED" in r.stdout
+    assert "0 losses in 2,000 games" in r.stdout and "200 draws" in r.stdout
+    weak = tmp_path / "weak"
+    r = qlearn("train", "tictactoe", "--out", str(weak), "--episodes", "1", "--side", "x")
+    assert r.returncode == 0, r.stderr
+    r = qlearn("verify", "tictactoe", str(weak / "x.npz"), "--games", "500", "--json")
+    assert r.returncode == 1
+    report = json.loads(r.stdout)
+    assert not report["passed"] and report["reports"][0]["flaws"] > 0
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["train", "tictactoe", "--opponent", "clever"], "unknown opponent 'clever'"),
+        (["train", "taxi", "--opponent", "perfect"], "applies to tictactoe only"),
+        (["train", "tictactoe", "--algo", "sarsa"], "tictactoe trains with Q-learning"),
+        (["verify", "chess"], "'chess' is not 'tictactoe'"),
+    ],
+)
+def test_tictactoe_bad_input_exits_2(args, message):
+    r = qlearn(*args)
+    assert r.returncode == 2 and message in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1

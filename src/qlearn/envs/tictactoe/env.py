@@ -31,18 +31,19 @@ def parse_side(side: str | int) -> int:
 
 @lru_cache(maxsize=16)
 def _tables(side: int, random_share: float) -> dict[str, NDArray[Any]]:
-    """The model of playing ``side`` against the opponent: arrays of shape (N, 9, 8)."""
+    """The model of playing ``side`` against the opponent: arrays of shape (N, 9, K)."""
     g = game()
     n, opp = g.n_positions, other(side)
     replies = move_table(random_share, g)
-    K = 8
+    allowed = (g.child >= 0) & (g.mover[:, None] == side) & ~g.over[:, None]
+    after = g.child[allowed]  # the positions the agent's moves lead to
+    K = max(1, int((replies[after] > 0).sum(axis=1).max()))  # the most replies anywhere
     prob = np.zeros((n, 9, K))
     next_state = np.repeat(np.arange(n)[:, None, None], 9, axis=1).repeat(K, axis=2)
     reward = np.zeros((n, 9, K))
     terminated = np.ones((n, 9, K), bool)
     prob[:, :, 0] = 1.0  # by default: a forfeit (taken cell) or a dead row
     reward[:, :, 0] = ILLEGAL_REWARD
-    allowed = (g.child >= 0) & (g.mover[:, None] == side) & ~g.over[:, None]
     for s, a in np.argwhere(allowed):
         s1 = g.child[s, a]
         if g.over[s1]:  # the agent's move ends the game

@@ -166,8 +166,8 @@ def outcome_probabilities(
     Example:
         >>> from qlearn.envs.tictactoe.opponents import move_table
         >>> perfect = move_table(0.0)
-        >>> outcome_probabilities(perfect, perfect)  # perfect play always draws
-        (0.0, 1.0, 0.0)
+        >>> [round(p, 12) for p in outcome_probabilities(perfect, perfect)]  # always a draw
+        [0.0, 1.0, 0.0]
     """
     g = g or game()
     reach = np.zeros(g.n_positions)

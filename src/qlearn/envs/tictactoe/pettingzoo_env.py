@@ -26,14 +26,24 @@ PLAYER_MARK = {"player_1": X, "player_2": O}
 
 
 def make_pettingzoo(**kwargs: Any) -> Any:
-    """``pettingzoo.classic.tictactoe_v3.env(**kwargs)``, or a clear error without it."""
+    """PettingZoo's ``tictactoe_v3`` AEC env, or a clear error without PettingZoo.
+
+    Example:
+        >>> env = make_pettingzoo()
+        >>> env.possible_agents
+        ['player_1', 'player_2']
+    """
     try:
-        from pettingzoo.classic import tictactoe_v3
+        import pettingzoo
     except ImportError as e:
         raise ImportError(
             f"PettingZoo's tic-tac-toe needs the pettingzoo extra: "
             f"pip install 'qlearn[pettingzoo]' ({e})"
         ) from None
+    if hasattr(pettingzoo, "make"):  # the registry of PettingZoo 1.27 and later
+        return pettingzoo.make("aec", "classic/tictactoe-v3", **kwargs)
+    from pettingzoo.classic import tictactoe_v3
+
     return tictactoe_v3.env(**kwargs)
 
 
