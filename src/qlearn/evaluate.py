@@ -95,9 +95,9 @@ def evaluate(
     Example:
         >>> import qlearn
         >>> agent = qlearn.QLearning()
-        >>> _ = agent.fit("taxi", episodes=20_000, seed=0)
+        >>> _ = agent.fit("taxi", episodes=100_000, seed=0)
         >>> report = qlearn.evaluate(agent, "taxi", episodes=100, seed=1)
-        >>> report.success_rate, report.optimality.agreement > 0.9
+        >>> report.success_rate, report.optimality.agreement > 0.99
         (1.0, True)
     """
     from qlearn.agents.tabular import _check_episodes

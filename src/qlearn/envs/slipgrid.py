@@ -45,7 +45,7 @@ class SlipGridEnv(gym.Env):
     Example:
         >>> env = SlipGridEnv()
         >>> s, info = env.reset(seed=0)
-        >>> s, env.observation_space.n
+        >>> s, int(env.observation_space.n)
         (8, 12)
     """
 
