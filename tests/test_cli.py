@@ -152,3 +152,44 @@ def test_tictactoe_bad_input_exits_2(args, message):
     r = qlearn(*args)
     assert r.returncode == 2 and message in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+# ------------------------------------------------------------------ DQN
+def test_train_dqn_run_folder_resume_and_plot(tmp_path):
+    pytest.importorskip("torch")
+    run = tmp_path / "run"
+    args = ["train", "CartPole-v1", "--algo", "dqn", "--steps", "2500", "--learning-starts",
+            "300", "--run-dir", str(run), "--checkpoint-every", "1000",
+            "--eval-episodes", "5"]  # fmt: skip
+    r = qlearn(*args, "--json", "--plot", str(tmp_path / "curve.png"))
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["steps"] == 2500 and data["algo"] == "dqn" and data["eval"]["episodes"] == 5
+    for name in ("metrics.csv", "checkpoint.safetensors", "model.safetensors"):
+        assert (run / name).is_file()
+    assert (tmp_path / "curve.png").read_bytes()[:4] == b"\x89PNG"
+    header = (run / "metrics.csv").read_text().splitlines()[0]
+    assert header.startswith("step,episode,return,length,epsilon")
+    # Resuming a finished run: nothing left to do, the same result.
+    r2 = qlearn(*args, "--json", "--resume")
+    assert r2.returncode == 0, r2.stderr
+    assert json.loads(r2.stdout)["final_returns"] == data["final_returns"]
+    r3 = qlearn("eval", str(run / "model.safetensors"), "--episodes", "3", "--json")
+    assert r3.returncode == 0, r3.stderr
+    assert json.loads(r3.stdout)["algo"] == "dqn" and json.loads(r3.stdout)["episodes"] == 3
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--algo", "dqn", "--lr", "-1"], "lr must be positive"),
+        (["--algo", "dqn", "--hidden", "a,b"], "give sizes like 64,64"),
+        (["--lr", "0.1"], "--lr, --steps: DQN options; give --algo dqn"),
+        (["--algo", "dqn", "--device", "tpu"], "unknown device 'tpu'"),
+    ],
+)
+def test_dqn_bad_input_exits_2(args, message):
+    pytest.importorskip("torch")
+    r = qlearn("train", "CartPole-v1", "--steps", "10", *args)
+    assert r.returncode == 2 and message in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1

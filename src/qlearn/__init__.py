@@ -36,6 +36,8 @@ from qlearn.planning import (
 from qlearn.schedules import Schedule, constant, exponential, linear
 
 __all__ = [
+    "DQN",
+    "DQNConfig",
     "DoubleQLearning",
     "EvalReport",
     "ExpectedSarsa",
@@ -61,3 +63,12 @@ __all__ = [
     "policy_iteration",
     "value_iteration",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """``qlearn.DQN`` and ``qlearn.DQNConfig`` load torch only when first used."""
+    if name in ("DQN", "DQNConfig"):
+        from qlearn.agents import dqn
+
+        return getattr(dqn, name)
+    raise AttributeError(f"module 'qlearn' has no attribute {name!r}")

@@ -12,8 +12,9 @@ from typing import Any
 import click
 
 from qlearn.agents.tabular import TabularConfig
+from qlearn.cli_dqn import dqn_options
 
-ALGOS = ("q", "sarsa", "expected-sarsa", "double-q")
+ALGOS = ("q", "sarsa", "expected-sarsa", "double-q", "dqn")
 _HELP = {f.name: f.metadata["help"] for f in fields(TabularConfig)}
 
 
@@ -96,13 +97,14 @@ def main() -> None:
 @click.option("--opponent", help="tictactoe only: perfect (default), random, mixed:P, or self")
 @click.option("--side", type=click.Choice(["x", "o", "both"]), default="both", show_default=True,
               help="tictactoe only: the side(s) to train")  # fmt: skip
+@dqn_options
 @seed_option
 @json_option
 @click.pass_context
 def train(
     ctx: click.Context, env: str, algo: str, alpha: float, gamma: float, epsilon: float,
     episodes: int, eval_episodes: int, penalty: float, out: str | None, opponent: str | None,
-    side: str, seed: int, as_json: bool,
+    side: str, seed: int, as_json: bool, **dqn: Any,
 ) -> None:  # fmt: skip
     """Train a tabular agent on ENV (taxi, frozenlake, cliffwalking, slipgrid, or a
     Gymnasium id) and report how it does, beside a random agent and the optimum.
@@ -116,6 +118,25 @@ def train(
     if env.lower() == "tictactoe":
         _train_tictactoe(ctx, opponent, side, out, as_json)
         return
+    plot = dqn.pop("plot")
+    given = {k for k, v in dqn.items() if v is not None and v is not False}
+    given -= (
+        {"checkpoint_every"}
+        if ctx.get_parameter_source("checkpoint_every") is (click.core.ParameterSource.DEFAULT)
+        else set()
+    )
+    if algo == "dqn":
+        from qlearn.cli_dqn import dqn_config, print_dqn, train_dqn
+
+        explicit = ctx.get_parameter_source("gamma") is not click.core.ParameterSource.DEFAULT
+        config = dqn_config(dqn, gamma if explicit else None)
+        run = {**dqn, "seed": seed, "out": out, "plot": plot, "eval_episodes": eval_episodes}
+        summary = train_dqn(env, config, run)
+        _print_json(summary) if as_json else print_dqn(summary)
+        return
+    if given:
+        names = ", ".join("--" + k.replace("_", "-") for k in sorted(given))
+        raise click.BadParameter(f"{names}: DQN options; give --algo dqn", param_hint="--algo")
     if opponent is not None:
         raise click.BadParameter("applies to tictactoe only", param_hint="--opponent")
     agent = _agent(algo, alpha, gamma, epsilon, penalty)
@@ -123,6 +144,10 @@ def train(
     result = agent.fit(problem, episodes=episodes, seed=seed)
     if out:
         agent.save(out)
+    if plot:
+        from qlearn.plots import learning_curve
+
+        learning_curve(result, plot, title=f"{algo} on {env}, seed {seed}")
     report = evaluate(agent, problem, episodes=eval_episodes, seed=seed + 1)
     data: dict[str, Any] = {
         "env": getattr(problem, "env_id", None) or env,
@@ -145,6 +170,8 @@ def train(
     data["eval"].pop("optimality", None)
     if out:
         data["saved"] = out
+    if plot:
+        data["plot"] = plot
     if as_json:
         _print_json(data)
         return
@@ -202,12 +229,18 @@ def _train_tictactoe(
 @seed_option
 @json_option
 def eval_(model: str, env_name: str | None, episodes: int, seed: int, as_json: bool) -> None:
-    """Evaluate a saved agent (MODEL, written by `qlearn train --out`)."""
+    """Evaluate a saved agent (MODEL, written by `qlearn train --out`: a tabular .npz
+    or a DQN .safetensors)."""
     from qlearn.agents.tabular import TabularAgent
     from qlearn.evaluate import evaluate
     from qlearn.mdp import as_problem
 
-    agent = TabularAgent.load(model)
+    if model.endswith(".safetensors"):
+        from qlearn.agents.dqn import DQN
+
+        agent: Any = DQN.load(model)
+    else:
+        agent = TabularAgent.load(model)
     name = env_name or agent.env_id
     if not name:
         raise ValueError(f"{model} does not say which env it was trained on: give --env")

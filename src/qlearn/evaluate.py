@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -110,6 +111,13 @@ def evaluate(
         penalty_threshold = float(getattr(cfg, "penalty_threshold", -10.0))
     problem = as_problem(env)
     mdp = problem if isinstance(problem, FiniteMDP) else None
+    if mdp is None and getattr(agent_or_policy, "uses_action_mask", False):  # DQN: acts on obs
+        agent = agent_or_policy
+        return evaluate_live(
+            lambda obs, info: agent.act(obs, info.get("action_mask")), problem,
+            episodes=episodes, seed=seed, epsilon=epsilon,
+            penalty_threshold=penalty_threshold, time_limit=time_limit,
+        )  # fmt: skip
     pi = _policy_of(agent_or_policy, mdp)
     if mdp is None:
         from qlearn.agents.loop import spaces_of
@@ -189,6 +197,33 @@ def _evaluate_env(
     penalty_threshold: float,
     time_limit: bool,
 ) -> EvalReport:
+    return evaluate_live(lambda s, info: int(pi[s]), env, episodes=episodes, seed=seed,
+                         epsilon=epsilon, penalty_threshold=penalty_threshold,
+                         time_limit=time_limit)  # fmt: skip
+
+
+def evaluate_live(
+    act: Callable[[Any, dict[str, Any]], int],
+    env: Any,
+    *,
+    episodes: int = 100,
+    seed: int | None = 0,
+    epsilon: float = 0.0,
+    penalty_threshold: float = -10.0,
+    time_limit: bool = True,
+) -> EvalReport:
+    """Play ``act(observation, info) -> action`` on a live Gymnasium env.
+
+    With probability epsilon a uniformly random action is played instead (among
+    ``info["action_mask"]``'s where the env gives one). Without a model, success
+    means a terminal step that pays more than it costs.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> report = evaluate_live(lambda obs, info: 0, gym.make("CartPole-v1"), episodes=5)
+        >>> report.episodes, report.mean_steps < 20
+        (5, True)
+    """
     rs = streams(seed)
     if not time_limit:
         env = env.unwrapped
@@ -201,16 +236,16 @@ def _evaluate_env(
         s, info = env.reset(seed=rs.env_seed if i == 0 else None)
         G, t, n_pen = 0.0, 0, 0
         while True:
-            a = int(pi[s])
             if epsilon > 0 and rs.agent_rng.random() < epsilon:
                 mask = info.get("action_mask")
                 allowed = np.flatnonzero(mask) if mask is not None else np.arange(n_actions)
                 a = int(allowed[int(rs.agent_rng.random() * len(allowed))])
+            else:
+                a = act(s, info)
             s, r, terminated, truncated, info = env.step(a)
             G, t = G + float(r), t + 1
             n_pen += float(r) <= penalty_threshold
             if terminated or truncated:
-                # Without a model, success means a terminal step that pays more than it costs.
                 outcome[i] = (2 if float(r) > 0 else 1) if terminated else 0
                 break
         returns[i], lengths[i], penalties[i] = G, t, n_pen

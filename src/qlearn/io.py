@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 FORMAT = "qlearn"
 FORMAT_VERSION = 1
 _META_KEY = "__metadata__"
+_SAFETENSORS_KEY = "qlearn"  # our entry in the safetensors header's __metadata__
 
 
 _UMASK = os.umask(0o022)  # read once (reading it means setting it), then put back
@@ -59,10 +60,7 @@ def save_npz(
     """
     import io
 
-    from qlearn import __version__
-
-    meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "qlearn_version": __version__}
-    meta.update(metadata)
+    meta = _with_format(metadata)
     payload = {k: np.asarray(v) for k, v in arrays.items()}
     for k, v in payload.items():
         if v.dtype == object:
@@ -94,6 +92,19 @@ def load_npz(
         meta = json.loads(raw.tobytes().decode())
     except (UnicodeDecodeError, json.JSONDecodeError):
         raise ModelFileError(f"{p}: corrupt qlearn model file (metadata is not JSON)") from None
+    return arrays, _checked(p, meta, kind)
+
+
+def _with_format(metadata: dict[str, Any]) -> dict[str, Any]:
+    from qlearn import __version__
+
+    meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "qlearn_version": __version__}
+    meta.update(metadata)
+    return meta
+
+
+def _checked(p: Path, meta: Any, kind: str | None) -> dict[str, Any]:
+    """The metadata, if it is qlearn's, of a version this qlearn reads, of ``kind``."""
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise ModelFileError(f"{p}: not a qlearn model file (foreign metadata)")
     version = meta.get("format_version")
@@ -106,4 +117,58 @@ def load_npz(
         )
     if kind is not None and meta.get("kind") != kind:
         raise ModelFileError(f"{p}: holds a {meta.get('kind')!r} model, not a {kind!r} one")
-    return arrays, meta
+    return meta
+
+
+def save_safetensors(
+    path: str | os.PathLike[str], arrays: dict[str, NDArray[Any]], metadata: dict[str, Any]
+) -> None:
+    """Save arrays as safetensors with qlearn's JSON metadata in its header, atomically.
+
+    Example:
+        >>> import numpy as np, tempfile, os
+        >>> p = os.path.join(tempfile.mkdtemp(), "w.safetensors")
+        >>> save_safetensors(p, {"w": np.ones((2, 2), np.float32)}, {"kind": "demo"})
+        >>> arrays, meta = load_safetensors(p, kind="demo")
+        >>> arrays["w"].sum(), meta["format_version"]
+        (np.float32(4.0), 1)
+    """
+    from safetensors.numpy import save
+
+    payload = {k: np.ascontiguousarray(v) for k, v in arrays.items()}
+    atomic_write_bytes(
+        path, save(payload, metadata={_SAFETENSORS_KEY: json.dumps(_with_format(metadata))})
+    )
+
+
+def load_safetensors(
+    path: str | os.PathLike[str], *, kind: str | None = None
+) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
+    """Load what ``save_safetensors`` wrote (no pickle is involved in the format)."""
+    from safetensors import SafetensorError
+    from safetensors.numpy import load
+
+    p = Path(path)
+    if not p.is_file():
+        raise ModelFileError(f"{p}: no such file")
+    data = p.read_bytes()
+    try:
+        n = int.from_bytes(data[:8], "little")
+        header = json.loads(data[8 : 8 + n].decode()) if 0 < n <= len(data) - 8 else None
+        arrays = load(data)
+    except (SafetensorError, UnicodeDecodeError, json.JSONDecodeError, ValueError) as e:
+        raise ModelFileError(
+            f"{p}: not a qlearn model file (corrupt or not safetensors: {e})"
+        ) from None
+    raw = (
+        (header or {}).get("__metadata__", {}).get(_SAFETENSORS_KEY)
+        if isinstance(header, dict)
+        else None
+    )
+    if raw is None:
+        raise ModelFileError(f"{p}: not a qlearn model file (no qlearn metadata)")
+    try:
+        meta = json.loads(raw)
+    except json.JSONDecodeError:
+        raise ModelFileError(f"{p}: corrupt qlearn model file (metadata is not JSON)") from None
+    return arrays, _checked(p, meta, kind)

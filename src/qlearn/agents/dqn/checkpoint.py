@@ -1,0 +1,66 @@
+"""The whole state of a DQN run in one .safetensors file, so a crash loses little.
+
+Taken at an episode's end (nothing is pending in the n-step window, the env is
+about to reset), it holds the networks, Adam's moments, the replay buffer, the
+curves so far, the agent's random stream and the env's, so a resumed run gives
+the same numbers as one never stopped.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+from qlearn.io import ModelFileError, load_safetensors, save_safetensors
+
+CURVES = ("returns", "lengths", "end_steps", "losses")
+
+
+def save_checkpoint(
+    path: str | os.PathLike[str], agent: Any, learner: Any, buffer: Any,
+    rng: np.random.Generator, env: Any, step: int, elapsed: float,
+    curves: dict[str, list[float]],
+) -> None:  # fmt: skip
+    arrays = dict(learner.state_arrays())
+    arrays.update({f"buffer.{k}": v for k, v in buffer.arrays().items()})
+    arrays.update({f"curve.{k}": np.asarray(curves[k], np.float64) for k in CURVES})
+    if agent.mask_table is not None:
+        arrays["mask_table"] = agent.mask_table.astype(np.uint8)
+    env_rng = getattr(env.unwrapped, "np_random", None)
+    meta = {
+        "kind": "dqn-checkpoint", "config": agent.config.to_json(), "env_id": agent.env_id,
+        "step": step, "elapsed": elapsed, "buffer_pos": buffer.pos,
+        "gradient_steps": learner.gradient_steps, "agent_rng": rng.bit_generator.state,
+        "env_rng": env_rng.bit_generator.state if env_rng is not None else None,
+    }  # fmt: skip
+    save_safetensors(path, arrays, meta)
+
+
+def load_checkpoint(
+    path: str | os.PathLike[str], agent: Any, learner: Any, buffer: Any,
+    rng: np.random.Generator, env: Any,
+) -> tuple[int, float, dict[str, list[float]]]:  # fmt: skip
+    """Restore a run in place; returns (step, elapsed seconds, curves)."""
+    arrays, meta = load_safetensors(path, kind="dqn-checkpoint")
+    if meta.get("config") != agent.config.to_json():
+        raise ModelFileError(f"{path}: the checkpoint was written with other hyperparameters")
+    if meta.get("env_id") != agent.env_id:
+        raise ModelFileError(
+            f"{path}: the checkpoint is of {meta.get('env_id')}, not {agent.env_id}"
+        )
+    try:
+        learner.load_state_arrays(arrays)
+        learner.gradient_steps = int(meta["gradient_steps"])
+        buffer.restore({k[len("buffer."):]: v for k, v in arrays.items()
+                        if k.startswith("buffer.")}, int(meta["buffer_pos"]))  # fmt: skip
+        rng.bit_generator.state = meta["agent_rng"]
+        if meta.get("env_rng") is not None:
+            env.unwrapped.np_random.bit_generator.state = meta["env_rng"]
+        if "mask_table" in arrays:
+            agent.mask_table = arrays["mask_table"].astype(bool)
+        curves = {k: arrays[f"curve.{k}"].tolist() for k in CURVES}
+        return int(meta["step"]), float(meta["elapsed"]), curves
+    except (KeyError, TypeError, ValueError, RuntimeError) as e:
+        raise ModelFileError(f"{path}: corrupt qlearn checkpoint ({e})") from None

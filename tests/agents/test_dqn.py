@@ -1,0 +1,140 @@
+"""DQN: it learns (CartPole solved, Taxi against value iteration), it is reproducible,
+it resumes exactly, and its files are safe."""
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from qlearn import evaluate  # noqa: E402
+from qlearn.agents.dqn import DQN, DQNConfig  # noqa: E402
+from qlearn.agents.dqn.replay import ReplayBuffer  # noqa: E402
+from qlearn.io import ModelFileError  # noqa: E402
+
+
+def test_cartpole_is_solved_in_50k_steps():
+    """Where the table cannot go (continuous state): mean return >= 475 of 500."""
+    agent = DQN()
+    result = agent.fit("CartPole-v1", steps=50_000, seed=0, progress=False)
+    assert result.steps == 50_000 and result.episodes > 100
+    early = result.returns[:20].mean()
+    report = agent.evaluate("CartPole-v1", episodes=100, seed=1)
+    assert early < 50 and report.mean_return >= 475
+
+
+def test_taxi_one_hot_policy_against_value_iteration():
+    """Where both can go: DQN's greedy policy is optimal in >= 95% of reachable states."""
+    agent = DQN(gamma=0.99)
+    agent.fit("taxi", steps=60_000, seed=0, progress=False)
+    report = evaluate(agent, "taxi", episodes=100, seed=1)
+    assert report.optimality is not None
+    assert report.optimality.agreement >= 0.95
+    assert report.mean_penalties == 0.0
+    pi = agent.policy()
+    assert agent.mask_table is not None and agent.mask_table[np.arange(500), pi].all()
+
+
+def test_same_seed_same_learning_curve_and_weights():
+    runs = []
+    for _ in range(2):
+        agent = DQN(learning_starts=200)
+        result = agent.fit("CartPole-v1", steps=3000, seed=7, progress=False)
+        runs.append((result.returns, result.losses, agent.online.state_dict()))
+    assert np.array_equal(runs[0][0], runs[1][0])
+    assert np.array_equal(runs[0][1], runs[1][1], equal_nan=True)
+    for k, v in runs[0][2].items():
+        assert torch.equal(v, runs[1][2][k])
+    other = DQN(learning_starts=200).fit("CartPole-v1", steps=3000, seed=8, progress=False)
+    assert not np.array_equal(other.returns, runs[0][0])
+
+
+def test_resume_after_a_crash_gives_the_uninterrupted_run(tmp_path):
+    cfg = dict(learning_starts=200, buffer_size=1000)  # the buffer wraps before the crash
+    whole = DQN(**cfg)
+    ref = whole.fit("CartPole-v1", steps=4000, seed=3, progress=False)
+
+    class Crash(Exception):
+        pass
+
+    def crash(step, partial):
+        if step >= 2500:
+            raise Crash
+
+    ck, csv = tmp_path / "ck.safetensors", tmp_path / "m.csv"
+    first = DQN(**cfg)
+    with pytest.raises(Crash):
+        first.fit("CartPole-v1", steps=4000, seed=3, progress=False, checkpoint=ck,
+                  checkpoint_every=1000, metrics=csv, callback=crash)  # fmt: skip
+    assert ck.is_file()
+    second = DQN(**cfg)
+    res = second.fit("CartPole-v1", steps=4000, seed=3, progress=False, checkpoint=ck,
+                     checkpoint_every=1000, metrics=csv, resume=True)  # fmt: skip
+    assert np.array_equal(res.returns, ref.returns)
+    for k, v in whole.online.state_dict().items():
+        assert torch.equal(v, second.online.state_dict()[k])
+    rows = csv.read_text().strip().splitlines()
+    assert len(rows) == 1 + len(ref.returns)  # no duplicate rows from the crashed run
+    assert [int(r.split(",")[0]) for r in rows[1:]] == list(ref.end_steps)
+
+
+def test_checkpoint_of_other_hyperparameters_is_refused(tmp_path):
+    ck = tmp_path / "ck.safetensors"
+    DQN(learning_starts=100).fit("CartPole-v1", steps=600, seed=0, progress=False, checkpoint=ck)
+    with pytest.raises(ModelFileError, match="other hyperparameters"):
+        DQN(learning_starts=100, lr=1e-4).fit("CartPole-v1", steps=600, seed=0, progress=False,
+                                              checkpoint=ck, resume=True)  # fmt: skip
+
+
+def test_save_load_round_trip_and_refusals(tmp_path):
+    agent = DQN(learning_starts=100)
+    agent.fit("CartPole-v1", steps=800, seed=0, progress=False)
+    path = tmp_path / "cp.safetensors"
+    agent.save(path)
+    back = DQN.load(path)
+    obs = np.random.default_rng(0).normal(size=(50, 4)).astype(np.float32)
+    assert np.array_equal(agent.q_values(obs), back.q_values(obs))
+    assert [agent.act(o) for o in obs] == [back.act(o) for o in obs]
+    assert back.env_id == "CartPole-v1" and back.config == agent.config
+    bad = tmp_path / "bad.safetensors"
+    bad.write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{not json}")
+    with pytest.raises(ModelFileError, match="not a qlearn model file"):
+        DQN.load(bad)
+    with pytest.raises(ModelFileError, match="no such file"):
+        DQN.load(tmp_path / "missing.safetensors")
+    from qlearn.agents.tictactoe import SHIPPED
+
+    with pytest.raises(ModelFileError):
+        DQN.load(SHIPPED["x"])  # an npz, not safetensors
+
+
+def test_fast_acting_path_matches_the_network():
+    agent = DQN(learning_starts=50)
+    agent.fit("CartPole-v1", steps=300, seed=0, progress=False)
+    obs = np.random.default_rng(1).normal(size=(20, 4)).astype(np.float32)
+    with torch.inference_mode():
+        ref = agent.online(torch.from_numpy(obs)).numpy()
+    assert [agent.act(o) for o in obs] == list(ref.argmax(axis=1))
+
+
+def test_nstep_returns_and_truncation_in_the_buffer():
+    buf = ReplayBuffer(10, (), np.int64, 2, gamma=0.5, n_step=3)
+    for t in range(4):
+        buf.push(t, 0, 1.0, t + 1, None, terminated=False, truncated=t == 3)
+    # two full windows of 3, then the truncated tail bootstraps from s' = 4
+    assert list(buf.reward[: buf.size]) == [1.75, 1.75, 1.5, 1.0]
+    assert list(buf.discount[: buf.size]) == [0.125, 0.125, 0.25, 0.5]
+    assert list(buf.next_obs[: buf.size]) == [3, 4, 4, 4]
+
+
+def test_bad_hyperparameters_and_spaces():
+    for kw, msg in [({"lr": -1}, "lr"), ({"gamma": 2}, "gamma"), ({"hidden": (0,)}, "hidden"),
+                    ({"device": "tpu"}, "device"), ({"n_step": 0}, "n_step")]:  # fmt: skip
+        with pytest.raises(ValueError, match=msg):
+            DQNConfig(**kw)
+    with pytest.raises(ValueError, match="Discrete action space"):
+        DQN().fit("Pendulum-v1", steps=10, progress=False)
+    with pytest.raises(ValueError, match="steps"):
+        DQN().fit("CartPole-v1", steps=0)
+    if not torch.cuda.is_available():
+        with pytest.raises(ValueError, match="CUDA is not available"):
+            DQN(device="cuda").fit("CartPole-v1", steps=10, progress=False)
