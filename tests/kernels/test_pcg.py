@@ -55,6 +55,7 @@ def test_kernel_draws_once_per_reset_and_step_from_the_env_stream():
         *flat_model(taxi)[:4], taxi.allowed.reshape(-1), taxi.n_actions,
         np.cumsum(taxi.initial), taxi.max_steps, Q, constant, constant, 0.9, 0, -10.0,
         env_st, agent_st, returns, lengths, penalties,
+        np.empty(taxi.n_states), np.empty((taxi.n_states, 3), np.int64),
     )  # fmt: skip
     assert steps == lengths.sum() > n
     rs.env_rng.random(n + steps)

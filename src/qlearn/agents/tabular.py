@@ -256,13 +256,14 @@ class TabularAgent:
         steps = 0
         train = _TRAIN[self.rule]
         env_st, agent_st = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
+        best, counts = np.empty(S), np.empty((S, 3), np.int64)  # the kernel's scan cache
 
         def run(lo: int, hi: int) -> None:
             nonlocal steps
             steps += train(
                 prob, next_state, reward, terminated, allowed, A, cdf, max_steps, tables,
                 alpha, epsilon, self.config.signed_gamma, lo, self.config.penalty_threshold,
-                env_st, agent_st, returns[lo:hi], lengths[lo:hi], penalties[lo:hi],
+                env_st, agent_st, returns[lo:hi], lengths[lo:hi], penalties[lo:hi], best, counts,
             )  # fmt: skip
 
         run(0, 0)  # loads the compiled kernel from numba's cache outside the timing

@@ -215,6 +215,40 @@ def _allowed_sum(Q, base, A, allowed):  # type: ignore[no-untyped-def]
     return total
 
 
+@inline
+def _refresh(Q, s, A, allowed, double, best, counts):  # type: ignore[no-untyped-def]
+    """Scan state s into the cache: best[s]; counts[s] = (ties, first, n_allowed)."""
+    b, ties, first, n_allowed = _scan(Q, s * A, A, allowed, double)
+    best[s] = b
+    counts[s, 0] = ties
+    counts[s, 1] = first
+    counts[s, 2] = n_allowed
+
+
+@inline
+def _cached(best, counts, s):  # type: ignore[no-untyped-def]
+    """The cached ``_scan`` of state s."""
+    return best[s], counts[s, 0], _U(counts[s, 1]), counts[s, 2]
+
+
+@inline
+def _recache(Q, s, a, old, new, A, allowed, double, best, counts):  # type: ignore[no-untyped-def]
+    """Keep state s's cache true after its action a's value went from old to new:
+    an O(1) change, except when one of the best actions lost value (then a rescan)."""
+    b = best[s]
+    if new > b:
+        best[s] = new
+        counts[s, 0] = 1
+        counts[s, 1] = a
+    elif new == b:
+        if old != b:  # a joins the tie
+            counts[s, 0] += 1
+            if a < _U(counts[s, 1]):
+                counts[s, 1] = a
+    elif old == b:
+        _refresh(Q, s, A, allowed, double, best, counts)
+
+
 def _make_train(rule: int):  # type: ignore[no-untyped-def]
     """The episode loop compiled for one TD rule: ``rule`` is a constant inside, so
     each of the four kernels keeps only its own branches."""
@@ -241,6 +275,8 @@ def _make_train(rule: int):  # type: ignore[no-untyped-def]
         returns,
         lengths,
         penalties,
+        best,
+        counts,
     ):
         """Run ``len(returns)`` episodes of TD learning on the MDP, updating Q in place.
 
@@ -259,11 +295,16 @@ def _make_train(rule: int):  # type: ignore[no-untyped-def]
         Agent draws per step: two for the epsilon-greedy choice (the second is
         turned into a number only when it is used), one more for Double Q's
         coin; the environment draws one per reset and one per step (a
-        deterministic step only advances the stream). One scan of s' serves both
-        the target and the next choice; it is redone only when the update
-        touched that row (s' = s).
+        deterministic step only advances the stream).
+
+        ``best`` (S,) and ``counts`` (S, 3) are scratch space for a cache of every
+        state's scan (the best value the agent acts on, its ties, the first of
+        them, the allowed actions), kept true through each update, so a step
+        reads s' in O(1) instead of scanning it: the same numbers, faster.
         """
         A = _U(n_actions)
+        for x in range(best.shape[0]):
+            _refresh(Q, _U(x), A, allowed, double, best, counts)
         total = 0
         for i in range(returns.shape[0]):
             e = first_episode + i
@@ -279,10 +320,9 @@ def _make_train(rule: int):  # type: ignore[no-untyped-def]
             )
             s = _U(_sample_cdf(initial_cdf, _random(env_st)))
             base = s * A
-            scan = _scan(Q, base, A, allowed, double)
             u = _random(agent_st)
             _step(agent_st)
-            a = _choose(Q, base, A, allowed, double, epsilon, u, agent_st, scan)
+            a = _choose(Q, base, A, allowed, double, epsilon, u, agent_st, _cached(best, counts, s))
             G = 0.0
             n_penalties = 0
             t = 0
@@ -299,7 +339,7 @@ def _make_train(rule: int):  # type: ignore[no-untyped-def]
                 t += 1
                 trunc = max_steps > 0 and t >= max_steps
                 base_next = s_next * A
-                scan = _scan(Q, base_next, A, allowed, double)
+                scan = _cached(best, counts, s_next)
                 a_next = _U(0)
                 if rule == RULE_SARSA and not term:  # SARSA picks A' before the update
                     u = _random(agent_st)
@@ -320,7 +360,9 @@ def _make_train(rule: int):  # type: ignore[no-untyped-def]
                     else:
                         a_star = _first_argmax(Q, table, base_next, A, allowed)
                         target += gamma * Q[1 - table, base_next + a_star]
+                old = _value(Q, sa, double)
                 Q[table, sa] += alpha * (target - Q[table, sa])
+                _recache(Q, s, a, old, _value(Q, sa, double), A, allowed, double, best, counts)
                 G += r
                 if r <= penalty_threshold:
                     n_penalties += 1
@@ -328,11 +370,10 @@ def _make_train(rule: int):  # type: ignore[no-untyped-def]
                     break
                 if rule == RULE_SARSA:
                     a = a_next
-                else:
-                    if s_next == s:  # the update changed the row just scanned
-                        scan = _scan(Q, base_next, A, allowed, double)
+                else:  # the cache already holds the update, also when s' = s
                     u = _random(agent_st)
                     _step(agent_st)
+                    scan = _cached(best, counts, s_next)
                     a = _choose(Q, base_next, A, allowed, double, epsilon, u, agent_st, scan)
                 s = s_next
                 base = base_next

@@ -184,7 +184,7 @@ class DQN:
             raise ValueError(f"steps must be a positive integer, got {steps!r}")
         if resume and checkpoint is None:
             raise ValueError("resume needs a checkpoint path")
-        torch.set_num_threads(self.config.threads)
+        made = isinstance(env, str)
         if isinstance(env, str):
             env, self.env_id = make(env)
             self.env_kwargs = {}
@@ -226,6 +226,8 @@ class DQN:
         t0 = time.perf_counter() - elapsed
         G, length, losses = 0.0, 0, []
         last_checkpoint = step
+        threads = torch.get_num_threads()
+        torch.set_num_threads(c.threads)  # put back when the run ends
         try:
             while step < steps:
                 epsilon = c.epsilon_at(step, steps)
@@ -268,11 +270,14 @@ class DQN:
                     if callback is not None:
                         callback(step, self._result(step, t0, rs.seed, curves))
                     obs, info = env.reset()
+            if checkpoint is not None:
+                save_checkpoint(checkpoint, self, learner, buffer, rng, env, step,
+                                time.perf_counter() - t0, curves)  # fmt: skip
         finally:
             log.close()
-        if checkpoint is not None:
-            save_checkpoint(checkpoint, self, learner, buffer, rng, env, step,
-                            time.perf_counter() - t0, curves)  # fmt: skip
+            torch.set_num_threads(threads)
+            if made:
+                env.close()
         return self._result(step, t0, rs.seed, curves)
 
     def _result(self, step: int, t0: float, seed: int, curves: dict[str, list[float]]) -> DQNResult:
