@@ -120,6 +120,18 @@ def _checked(p: Path, meta: Any, kind: str | None) -> dict[str, Any]:
     return meta
 
 
+def known_fields(cls: Any, d: dict[str, Any], what: str) -> dict[str, Any]:
+    """A copy of ``d``, a config dataclass's fields as a file stored them; a
+    ValueError naming any key the dataclass does not have."""
+    from dataclasses import fields
+
+    names = {f.name for f in fields(cls)}
+    unknown = set(d) - names
+    if unknown:
+        raise ValueError(f"unknown {what} {sorted(unknown)}; valid: {sorted(names)}")
+    return dict(d)
+
+
 def save_safetensors(
     path: str | os.PathLike[str], arrays: dict[str, NDArray[Any]], metadata: dict[str, Any]
 ) -> None:

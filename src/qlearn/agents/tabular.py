@@ -16,7 +16,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.io import ModelFileError, load_npz, save_npz
+from qlearn.io import ModelFileError, known_fields, load_npz, save_npz
 from qlearn.mdp import FiniteMDP, as_problem
 from qlearn.schedules import Schedule, as_schedule
 from qlearn.seeding import Streams, streams
@@ -74,11 +74,7 @@ class TabularConfig:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> TabularConfig:
-        names = {f.name for f in fields(cls)}
-        unknown = set(d) - names
-        if unknown:
-            raise ValueError(f"unknown hyperparameters {sorted(unknown)}; valid: {sorted(names)}")
-        kw = dict(d)
+        kw = known_fields(cls, d, "hyperparameters")
         for k in ("alpha", "epsilon"):
             if isinstance(kw.get(k), dict):
                 kw[k] = Schedule(**kw[k])

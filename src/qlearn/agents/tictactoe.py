@@ -16,8 +16,8 @@ from numpy.typing import NDArray
 
 from qlearn.agents.tabular import QLearning, TabularAgent, TrainResult
 from qlearn.envs.tictactoe.env import ENV_ID, parse_side, selfplay_mdp, tictactoe_mdp
-from qlearn.envs.tictactoe.game import O, X, game, outcome_probabilities, render
-from qlearn.envs.tictactoe.opponents import move_table, parse_opponent
+from qlearn.envs.tictactoe.game import X, game, outcome_probabilities, render
+from qlearn.envs.tictactoe.opponents import move_table
 
 MODELS = Path(__file__).resolve().parent.parent / "models" / "tictactoe"
 SHIPPED = {"x": MODELS / "x.npz", "o": MODELS / "o.npz"}
@@ -281,5 +281,5 @@ def play_pettingzoo(
 
 __all__ = [
     "SHIPPED", "TicTacToeTraining", "agent_move", "greedy_moves", "load_model", "play_pettingzoo",
-    "parse_opponent", "q_values", "sides_of", "train_tictactoe", "verify", "O", "X",
+    "q_values", "sides_of", "train_tictactoe", "verify",
 ]  # fmt: skip

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 
@@ -88,11 +88,10 @@ class DQNConfig:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> DQNConfig:
-        names = {f.name for f in fields(cls)}
-        unknown = set(d) - names
-        if unknown:
-            raise ValueError(f"unknown DQN hyperparameters {sorted(unknown)}")
-        return cls(**{**d, "hidden": tuple(d.get("hidden", (64, 64)))})
+        from qlearn.io import known_fields
+
+        kw = known_fields(cls, d, "DQN hyperparameters")
+        return cls(**{**kw, "hidden": tuple(kw.get("hidden", (64, 64)))})
 
     def epsilon_at(self, step: int, total: int) -> float:
         """Linear decay from epsilon_start to epsilon_end over exploration_fraction of total."""
