@@ -119,16 +119,12 @@ def train(
         _train_tictactoe(ctx, opponent, side, out, as_json)
         return
     plot = dqn.pop("plot")
-    given = {k for k, v in dqn.items() if v is not None and v is not False}
-    given -= (
-        {"checkpoint_every"}
-        if ctx.get_parameter_source("checkpoint_every") is (click.core.ParameterSource.DEFAULT)
-        else set()
-    )
+    default = click.core.ParameterSource.DEFAULT
+    given = {k for k in dqn if ctx.get_parameter_source(k) is not default}  # typed by the user
     if algo == "dqn":
         from qlearn.cli_dqn import dqn_config, print_dqn, train_dqn
 
-        explicit = ctx.get_parameter_source("gamma") is not click.core.ParameterSource.DEFAULT
+        explicit = ctx.get_parameter_source("gamma") is not default
         config = dqn_config(dqn, gamma if explicit else None)
         run = {**dqn, "seed": seed, "out": out, "plot": plot, "eval_episodes": eval_episodes}
         summary = train_dqn(env, config, run)

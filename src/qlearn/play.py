@@ -76,37 +76,36 @@ def _number(text: str, what: str, say: Say) -> int | None:
         return None
 
 
+def _ask_number(ask: Ask, say: Say, prompt: str, what: str, lo: int, hi: int,
+                refusal: Callable[[int], str]) -> int:  # fmt: skip
+    """Ask until the answer is a number in lo..hi; explain each bad answer."""
+    while True:
+        n = _number(_ask(ask, prompt), what, say)
+        if n is None:
+            continue
+        if lo <= n <= hi:
+            return n
+        say(refusal(n))
+
+
 def ask_cell(board: list[int], ask: Ask, say: Say, *, cells: bool = False) -> int:
     """The person's move: a row and a column 0-2 (or, at the row question, a cell
     number 3-9; with ``cells`` one question for a cell 1-9, row by row)."""
     while True:
         if cells:
-            n = _number(_ask(ask, "Input your cell (1-9): "), "cell 1-9", say)
-            if n is None:
-                continue
-            if not 1 <= n <= 9:
-                say(f"There is no cell {n}: cells are 1-9, row by row from the top left.")
-                continue
-            cell = n - 1
+            cell = _ask_number(ask, say, "Input your cell (1-9): ", "cell 1-9", 1, 9,
+                               lambda n: f"There is no cell {n}: cells are 1-9, row by row "
+                               "from the top left.") - 1  # fmt: skip
         else:
-            n = _number(_ask(ask, "Input your action row: "), "row 0-2 (or a cell 3-9)", say)
-            if n is None:
-                continue
-            if 3 <= n <= 9:
+            n = _ask_number(ask, say, "Input your action row: ", "row 0-2 (or a cell 3-9)", 0, 9,
+                            lambda n: f"There is no row {n}: rows are 0, 1 and 2 "
+                            "(or type a cell 3-9).")  # fmt: skip
+            if n >= 3:
                 cell = n - 1
-            elif 0 <= n <= 2:
-                while True:
-                    c = _number(_ask(ask, "Input your action col: "), "column 0-2", say)
-                    if c is None:
-                        continue
-                    if not 0 <= c <= 2:
-                        say(f"There is no column {c}: columns are 0, 1 and 2.")
-                        continue
-                    break
-                cell = 3 * n + c
             else:
-                say(f"There is no row {n}: rows are 0, 1 and 2 (or type a cell 3-9).")
-                continue
+                c = _ask_number(ask, say, "Input your action col: ", "column 0-2", 0, 2,
+                                lambda c: f"There is no column {c}: columns are 0-2.")  # fmt: skip
+                cell = 3 * n + c
         if board[cell] != EMPTY:
             say(f"Row {cell // 3}, col {cell % 3} is taken: choose an empty cell.")
             continue
