@@ -3,11 +3,11 @@ from pathlib import Path
 
 import pytest
 
+import qlearn
+
 sys.path.insert(0, str(Path(__file__).parent))
 
 
 @pytest.fixture(scope="session")
 def taxi():
-    from qlearn import FiniteMDP
-
-    return FiniteMDP.from_gymnasium("taxi")
+    return qlearn.from_gymnasium("taxi")

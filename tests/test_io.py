@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import qlearn
+from qlearn import UserError
 from qlearn.io import ModelFileError, load_npz, save_npz
 
 
@@ -94,5 +95,5 @@ def test_truncated_file_is_refused(tmp_path, taxi):
 
 
 def test_untrained_agent_cannot_save(tmp_path):
-    with pytest.raises(ValueError, match="has not been trained"):
+    with pytest.raises(UserError, match="has not been trained"):
         qlearn.QLearning().save(tmp_path / "x.npz")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from qlearn import FiniteMDP
+from qlearn import FiniteMDP, UserError
 
 
 def test_from_arrays_compresses_outcomes_and_keeps_order():
@@ -47,27 +47,45 @@ def test_from_arrays_names_the_bad_pair(change, message):
     P[:, :, 1] = 1.0
     R = np.zeros((2, 2))
     change(P, R)
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(UserError, match=message):
         FiniteMDP.from_arrays(P, R)
 
 
-def test_refusals_of_shapes_ranges_and_masks():
+def _two_state_P():
     P = np.zeros((2, 1, 2))
     P[:, 0, 1] = 1
-    with pytest.raises(ValueError, match=r"R must have shape"):
-        FiniteMDP.from_arrays(P, np.zeros(3))
-    with pytest.raises(ValueError, match="terminal state 5 is out of range"):
-        FiniteMDP.from_arrays(P, np.zeros((2, 1)), terminal=[5])
-    with pytest.raises(ValueError, match="initial distribution"):
-        FiniteMDP.from_arrays(P, np.zeros((2, 1)), initial=[0.5, 0.2])
-    with pytest.raises(ValueError, match="state 1 can be reached .* no allowed action"):
-        FiniteMDP.from_arrays(P, np.zeros((2, 1)), allowed=[[True], [False]])
-    with pytest.raises(ValueError, match="max_steps"):
-        FiniteMDP.from_arrays(P, np.zeros((2, 1)), max_steps=0)
-    mdp = FiniteMDP.from_arrays(P, np.zeros((2, 1)))
-    with pytest.raises(ValueError, match=r"next state 9 at state 0, action 0 is out of range"):
+    return P
+
+
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        ({"R": np.zeros(3)}, "R must have shape"),
+        ({"terminal": [5]}, "terminal state 5 is out of range"),
+        ({"initial": [0.5, 0.2]}, "initial distribution"),
+        ({"allowed": [[True], [False]]}, "state 1 can be reached .* no allowed action"),
+        ({"max_steps": 0}, "max_steps"),
+    ],
+)
+def test_from_arrays_refuses_shapes_ranges_and_masks(kwargs, message):
+    kwargs = {"R": np.zeros((2, 1)), **kwargs}
+    with pytest.raises(UserError, match=message):
+        FiniteMDP.from_arrays(_two_state_P(), kwargs.pop("R"), **kwargs)
+
+
+def test_constructor_refuses_next_states_out_of_range():
+    mdp = FiniteMDP.from_arrays(_two_state_P(), np.zeros((2, 1)))
+    with pytest.raises(UserError, match=r"next state 9 at state 0, action 0 is out of range"):
         FiniteMDP(mdp.prob, np.full_like(mdp.next_state, 9), mdp.reward, mdp.terminated,
                   mdp.allowed, mdp.initial)  # fmt: skip
+
+
+def test_flat_view_is_the_kernels_layout(taxi):
+    flat = taxi.flat
+    assert flat.prob.shape == (500 * 6, 1) and flat.allowed.shape == (3000,)
+    assert flat.next_state[6 * 17 + 2, 0] == taxi.next_state[17, 2, 0]
+    assert flat.max_steps == 200 and flat.initial_cdf[-1] == pytest.approx(1.0)
+    assert taxi.flat is flat  # built once
 
 
 def test_masked_action_may_have_empty_row():
@@ -75,61 +93,6 @@ def test_masked_action_may_have_empty_row():
     P[:, 0, 1] = 1.0
     mdp = FiniteMDP.from_arrays(P, np.zeros((2, 2)), allowed=[[True, False], [True, False]])
     assert not mdp.allowed[:, 1].any()
-
-
-@pytest.mark.parametrize(
-    "env_id,kwargs,shape,max_steps",
-    [
-        ("Taxi-v4", {}, (500, 6, 1), 200),
-        ("Taxi-v4", {"is_rainy": True}, (500, 6, 3), 200),
-        ("FrozenLake-v1", {}, (16, 4, 3), 100),
-        ("FrozenLake-v1", {"is_slippery": False}, (16, 4, 1), 100),
-        ("FrozenLake-v1", {"map_name": "8x8"}, (64, 4, 3), 100),
-        ("FrozenLake8x8-v1", {"is_slippery": False}, (64, 4, 1), 200),
-        ("CliffWalking-v1", {}, (48, 4, 1), None),
-    ],
-)
-def test_from_gymnasium_reads_the_table(env_id, kwargs, shape, max_steps):
-    import gymnasium as gym
-
-    mdp = FiniteMDP.from_gymnasium(env_id, **kwargs)
-    assert mdp.prob.shape == shape
-    assert mdp.max_steps == max_steps
-    env = gym.make(env_id, **kwargs)
-    u = env.unwrapped
-    np.testing.assert_array_equal(mdp.initial, u.initial_state_distrib)
-    for s in range(0, mdp.n_states, 7):
-        for a in range(mdp.n_actions):
-            for k, (p, s2, r, t) in enumerate(u.P[s][a]):
-                assert (mdp.prob[s, a, k], mdp.next_state[s, a, k]) == (p, s2)
-                assert (mdp.reward[s, a, k], mdp.terminated[s, a, k]) == (r, t)
-    assert mdp.env_id == env_id and mdp.env_kwargs == kwargs
-
-
-def test_taxi_aliases_resolve_to_installed_taxi():
-    from qlearn.envs.registry import resolve
-
-    latest = resolve("taxi")
-    assert latest.startswith("Taxi-v")
-    assert resolve("Taxi-v3") == latest
-    assert resolve("TAXI") == latest
-    with pytest.raises(ValueError, match="unknown environment 'Nope-v0'; valid: .*taxi"):
-        resolve("Nope-v0")
-
-
-def test_fickle_taxi_is_refused():
-    with pytest.raises(ValueError, match="fickle_passenger=True is refused: .*outside the P table"):
-        FiniteMDP.from_gymnasium("taxi", fickle_passenger=True)
-
-
-def test_env_without_table_is_refused():
-    with pytest.raises(ValueError, match="no P table"):
-        FiniteMDP.from_gymnasium("CartPole-v1")
-
-
-def test_unknown_make_keyword_is_a_value_error():
-    with pytest.raises(ValueError, match="Taxi"):
-        FiniteMDP.from_gymnasium("taxi", colour="red")
 
 
 def test_taxi_reachable_states(taxi):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import qlearn
-from qlearn import FiniteMDP, evaluate_policy, policy_iteration, value_iteration
+from qlearn import FiniteMDP, UserError, evaluate_policy, policy_iteration, value_iteration
 
 
 def two_state(gamma_stay_reward=1.0, go_reward=5.0):
@@ -82,27 +82,27 @@ def test_taxi_value_iteration_matches_policy_iteration(taxi):
 
 
 def test_gamma_one_policy_iteration_on_episodic_problem():
-    mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", is_slippery=False)
+    mdp = qlearn.from_gymnasium("FrozenLake-v1", is_slippery=False)
     vi, pi = value_iteration(mdp, 1.0), policy_iteration(mdp, 1.0)
     start = int(np.argmax(mdp.initial))
     assert vi.V[start] == pytest.approx(1.0) and pi.V[start] == pytest.approx(1.0)
 
 
 def test_gamma_out_of_range_is_refused(taxi):
-    with pytest.raises(ValueError, match="gamma must be in"):
+    with pytest.raises(UserError, match="gamma must be in"):
         value_iteration(taxi, 1.5)
 
 
 def test_evaluate_policy_refuses_bad_policy(taxi):
-    with pytest.raises(ValueError, match="out of range"):
+    with pytest.raises(UserError, match="out of range"):
         evaluate_policy(taxi, np.full(500, 7))
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(UserError, match="shape"):
         evaluate_policy(taxi, [0, 1])
 
 
 def test_slip_grid_bellman_equation_holds():
     """V(s) = max_a (R(s,a) + gamma sum_s' P(s,a,s') V(s')) at the fixed point."""
-    mdp = qlearn.FiniteMDP.from_gymnasium("slipgrid")
+    mdp = qlearn.from_gymnasium("slipgrid")
     plan = value_iteration(mdp, 0.95, tol=1e-13)
     P = np.zeros((mdp.n_states, mdp.n_actions, mdp.n_states))
     R = (mdp.prob * mdp.reward).sum(axis=2)

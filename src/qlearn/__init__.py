@@ -11,20 +11,23 @@ Example:
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from typing import Any
 
+from qlearn import apps as _apps  # noqa: F401  (registers qlearn's own environments)
+from qlearn._version import __version__
+from qlearn.agents import dqn as _dqn
+from qlearn.agents.config import TabularConfig, TrainResult
 from qlearn.agents.tabular import (
     DoubleQLearning,
     ExpectedSarsa,
     QLearning,
     Sarsa,
     TabularAgent,
-    TabularConfig,
-    TrainResult,
     fit_many,
 )
-from qlearn.evaluate import EvalReport, Optimality, evaluate, optimality
-from qlearn.io import ModelFileError
+from qlearn.envs.adapters import as_problem, from_gymnasium
+from qlearn.errors import ModelFileError, UserError
+from qlearn.evaluate import EvalReport, Optimality, evaluate, evaluate_live, optimality
 from qlearn.mdp import FiniteMDP
 from qlearn.planning import (
     PlanResult,
@@ -33,10 +36,12 @@ from qlearn.planning import (
     policy_iteration,
     value_iteration,
 )
+from qlearn.protocol import Agent, TableAgent
 from qlearn.schedules import Schedule, constant, exponential, linear
 
 __all__ = [
     "DQN",
+    "Agent",
     "DQNConfig",
     "DoubleQLearning",
     "EvalReport",
@@ -49,15 +54,20 @@ __all__ = [
     "QLearning",
     "Sarsa",
     "Schedule",
+    "TableAgent",
     "TabularAgent",
     "TabularConfig",
     "TrainResult",
+    "UserError",
     "__version__",
+    "as_problem",
     "constant",
     "evaluate",
+    "evaluate_live",
     "evaluate_policy",
     "exponential",
     "fit_many",
+    "from_gymnasium",
     "linear",
     "optimality",
     "policy_iteration",
@@ -65,10 +75,8 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> object:
+def __getattr__(name: str) -> Any:
     """``qlearn.DQN`` and ``qlearn.DQNConfig`` load torch only when first used."""
     if name in ("DQN", "DQNConfig"):
-        from qlearn.agents import dqn
-
-        return getattr(dqn, name)
+        return getattr(_dqn, name)
     raise AttributeError(f"module 'qlearn' has no attribute {name!r}")

@@ -1,4 +1,10 @@
-"""Run a policy and report; and the certificate: how far from the exact optimum it is."""
+"""Run a policy and report; and the certificate: how far from the exact optimum it is.
+
+``evaluate`` takes anything that satisfies the agent contract (``qlearn.Agent``),
+a bare policy array, or ``"random"``. On a model (a FiniteMDP, or an env with a
+``P`` table) episodes run in a kernel and the report carries the certificate; on
+a live env they run through ``env.step``.
+"""
 
 from __future__ import annotations
 
@@ -9,9 +15,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.mdp import FiniteMDP, as_problem
+from qlearn.envs.adapters import as_problem, spaces_of
+from qlearn.envs.registry import recommended_gamma
+from qlearn.errors import UserError, positive_int, unit_interval
+from qlearn.kernels.codes import Ending
+from qlearn.kernels.model import EpisodeLog, episode_log
+from qlearn.kernels.pcg import pcg_state
+from qlearn.kernels.rollout import rollout
+from qlearn.mdp import FiniteMDP
 from qlearn.planning import evaluate_policy, value_iteration
-from qlearn.seeding import streams
+from qlearn.protocol import Agent, TableAgent
+from qlearn.seeding import streams, uniform_pick
+
+PENALTY_THRESHOLD = -10.0  # Taxi's illegal pick-up or drop-off pays -10
 
 
 @dataclass(frozen=True)
@@ -59,20 +75,28 @@ class EvalReport:
         return d
 
 
-def _policy_of(agent_or_policy: Any, mdp: FiniteMDP | None) -> NDArray[np.int64] | None:
-    if isinstance(agent_or_policy, str):
-        if agent_or_policy != "random":
-            raise ValueError(
-                f"unknown policy {agent_or_policy!r}; valid: an agent, an array, 'random'"
-            )
-        return None
-    if hasattr(agent_or_policy, "policy"):
-        pi = np.asarray(agent_or_policy.policy(), dtype=np.int64)
-    else:
-        pi = np.asarray(agent_or_policy, dtype=np.int64)
-    if mdp is not None and pi.shape != (mdp.n_states,):
-        raise ValueError(f"the policy covers {pi.shape[0]} states, the MDP has {mdp.n_states}")
+def _check_policy_shape(pi: NDArray[np.int64], mdp: FiniteMDP) -> NDArray[np.int64]:
+    if pi.shape != (mdp.n_states,):
+        raise UserError(
+            f"the policy has shape {pi.shape}: it needs one action per state, and the MDP "
+            f"has {mdp.n_states}"
+        )
     return pi
+
+
+def _gamma_of(who: Any, mdp: FiniteMDP, gamma: float | None) -> float:
+    """The discount to certify with: the one given, the agent's, or the problem's own."""
+    if gamma is not None:
+        return unit_interval("gamma", gamma)
+    if isinstance(who, Agent):
+        return float(who.config.gamma)
+    known = recommended_gamma(mdp.env_id)
+    if known is None:
+        raise UserError(
+            f"a bare policy has no discount and {mdp.env_id or 'this MDP'} recommends none: "
+            "give gamma=..."
+        )
+    return known
 
 
 def evaluate(
@@ -82,16 +106,20 @@ def evaluate(
     episodes: int = 100,
     seed: int | None = 0,
     epsilon: float = 0.0,
-    penalty_threshold: float | None = None,
+    penalty_threshold: float = PENALTY_THRESHOLD,
     time_limit: bool = True,
     certify: bool = True,
+    gamma: float | None = None,
 ) -> EvalReport:
     """Play ``episodes`` episodes and report mean and std of return, mean steps,
-    mean penalties (rewards at or below ``penalty_threshold``; default the agent's,
-    else -10), success rate (episodes that end on the best terminal reward) and
-    truncation rate. On a model (FiniteMDP or env with P), ``certify`` adds the
-    exact optimality certificate. ``agent_or_policy`` is an agent, an array of
-    actions, or ``"random"``; ``time_limit=False`` ignores max_steps.
+    mean penalties (rewards at or below ``penalty_threshold``), success rate
+    (episodes that end on the best terminal reward) and truncation rate.
+
+    ``agent_or_policy`` is an Agent, an array of actions (one per state), or
+    ``"random"``. On a model (FiniteMDP or env with P), ``certify`` adds the exact
+    optimality certificate, with ``gamma`` (default: the agent's; for a bare
+    policy, the environment's recommended discount, else give it).
+    ``time_limit=False`` ignores max_steps.
 
     Example:
         >>> import qlearn
@@ -101,56 +129,56 @@ def evaluate(
         >>> report.success_rate, report.optimality.agreement > 0.99
         (1.0, True)
     """
-    from qlearn.agents.tabular import _check_episodes
-
-    episodes = _check_episodes(episodes)
-    if not 0.0 <= epsilon <= 1.0:
-        raise ValueError(f"epsilon must be in [0, 1], got {epsilon}")
-    if penalty_threshold is None:
-        cfg = getattr(agent_or_policy, "config", None)
-        penalty_threshold = float(getattr(cfg, "penalty_threshold", -10.0))
+    episodes = positive_int("episodes", episodes)
+    epsilon = unit_interval("epsilon", epsilon)
     problem = as_problem(env)
-    mdp = problem if isinstance(problem, FiniteMDP) else None
-    if mdp is None and getattr(agent_or_policy, "uses_action_mask", False):  # DQN: acts on obs
-        agent = agent_or_policy
-        return evaluate_live(
-            lambda obs, info: agent.act(obs, info.get("action_mask")), problem,
-            episodes=episodes, seed=seed, epsilon=epsilon,
-            penalty_threshold=penalty_threshold, time_limit=time_limit,
-        )  # fmt: skip
-    pi = _policy_of(agent_or_policy, mdp)
-    if mdp is None:
-        from qlearn.agents.loop import spaces_of
-
-        S, A = spaces_of(problem)
-        if pi is None:
-            pi = np.zeros(S, np.int64)
+    who = agent_or_policy
+    if isinstance(who, str) and who != "random":
+        raise UserError(f"unknown policy {who!r}; valid: an agent, an array of actions, 'random'")
+    if not isinstance(problem, FiniteMDP):  # a live env
+        if isinstance(who, str):
+            spaces_of(problem)
+            act: Callable[[Any, dict[str, Any]], int] = lambda obs, info: 0  # noqa: E731
             epsilon = 1.0
-        return _evaluate_env(problem, pi, episodes, seed, epsilon, penalty_threshold, time_limit)
-    if pi is None:
+        elif isinstance(who, Agent):
+            act = lambda obs, info: who.act(obs, info.get("action_mask"))  # noqa: E731
+        else:
+            pi = np.asarray(who, dtype=np.int64)
+            act = lambda obs, info: int(pi[obs])  # noqa: E731
+        return evaluate_live(
+            act,
+            problem,
+            episodes=episodes,
+            seed=seed,
+            epsilon=epsilon,
+            penalty_threshold=penalty_threshold,
+            time_limit=time_limit,
+        )
+    mdp = problem
+    if isinstance(who, str):
         pi, epsilon = np.argmax(mdp.allowed, axis=1).astype(np.int64), 1.0
+    elif isinstance(who, TableAgent):
+        pi = _check_policy_shape(np.asarray(who.policy(), dtype=np.int64), mdp)
+    elif isinstance(who, Agent):
+        raise UserError(f"{type(who).__name__} has no policy over states to run on a model")
+    else:
+        pi = _check_policy_shape(np.asarray(who, dtype=np.int64), mdp)
     report = _evaluate_mdp(mdp, pi, episodes, seed, epsilon, penalty_threshold, time_limit)
-    if certify and not isinstance(agent_or_policy, str):
-        gamma = float(getattr(getattr(agent_or_policy, "config", None), "gamma", 0.99))
-        report = replace(report, optimality=optimality(mdp, pi, gamma=gamma))
+    if certify and not isinstance(who, str):
+        report = replace(report, optimality=optimality(mdp, pi, gamma=_gamma_of(who, mdp, gamma)))
     return report
 
 
-def _summary(
-    returns: NDArray[np.float64],
-    lengths: NDArray[np.int64],
-    penalties: NDArray[np.int64],
-    outcome: NDArray[np.int64],
-) -> EvalReport:
+def _summary(log: EpisodeLog) -> EvalReport:
     return EvalReport(
-        episodes=len(returns),
-        mean_return=float(returns.mean()),
-        std_return=float(returns.std()),
-        mean_steps=float(lengths.mean()),
-        mean_penalties=float(penalties.mean()),
-        success_rate=float((outcome == 2).mean()),
-        truncation_rate=float((outcome == 0).mean()),
-        returns=returns,
+        episodes=len(log.returns),
+        mean_return=float(log.returns.mean()),
+        std_return=float(log.returns.std()),
+        mean_steps=float(log.lengths.mean()),
+        mean_penalties=float(log.penalties.mean()),
+        success_rate=float((log.endings == Ending.SUCCESS).mean()),
+        truncation_rate=float((log.endings == Ending.TRUNCATED).mean()),
+        returns=log.returns,
     )
 
 
@@ -163,43 +191,26 @@ def _evaluate_mdp(
     penalty_threshold: float,
     time_limit: bool,
 ) -> EvalReport:
-    from qlearn.kernels.pcg import pcg_state
-    from qlearn.kernels.rollout import _rollout
-    from qlearn.kernels.td import flat_model
-
     illegal = ~mdp.allowed[np.arange(mdp.n_states), pi] & mdp.reachable()
     if illegal.any() and epsilon < 1.0:
         s = int(np.flatnonzero(illegal)[0])
-        raise ValueError(f"the policy plays a disallowed action in state {mdp.state_name(s)}")
-    ends = (mdp.terminated & (mdp.prob > 0)).any()
-    max_steps = mdp.max_steps if time_limit and mdp.max_steps else 0
-    if max_steps == 0 and not ends:
-        raise ValueError("episodes of this MDP never end and it has no time limit")
+        raise UserError(f"the policy plays a disallowed action in state {mdp.state_name(s)}")
+    model = mdp.flat if time_limit else mdp.flat._replace(max_steps=0)
+    if model.max_steps == 0 and not (mdp.terminated & (mdp.prob > 0)).any():
+        raise UserError("episodes of this MDP never end and it has no time limit")
     rs = streams(seed)
-    returns = np.zeros(episodes)
-    lengths = np.zeros(episodes, np.int64)
-    penalties = np.zeros(episodes, np.int64)
-    outcome = np.zeros(episodes, np.int64)
-    _rollout(
-        *flat_model(mdp), mdp.n_actions, np.cumsum(mdp.initial), max_steps, pi,
-        float(epsilon), float(penalty_threshold), mdp.best_terminal_reward(),
-        pcg_state(rs.env_rng), pcg_state(rs.agent_rng), returns, lengths, penalties, outcome,
-    )  # fmt: skip
-    return _summary(returns, lengths, penalties, outcome)
-
-
-def _evaluate_env(
-    env: Any,
-    pi: NDArray[np.int64],
-    episodes: int,
-    seed: int | None,
-    epsilon: float,
-    penalty_threshold: float,
-    time_limit: bool,
-) -> EvalReport:
-    return evaluate_live(lambda s, info: int(pi[s]), env, episodes=episodes, seed=seed,
-                         epsilon=epsilon, penalty_threshold=penalty_threshold,
-                         time_limit=time_limit)  # fmt: skip
+    log = episode_log(episodes)
+    rollout(
+        model,
+        pi,
+        float(epsilon),
+        float(penalty_threshold),
+        mdp.best_terminal_reward(),
+        pcg_state(rs.env_rng),
+        pcg_state(rs.agent_rng),
+        log,
+    )
+    return _summary(log)
 
 
 def evaluate_live(
@@ -209,7 +220,7 @@ def evaluate_live(
     episodes: int = 100,
     seed: int | None = 0,
     epsilon: float = 0.0,
-    penalty_threshold: float = -10.0,
+    penalty_threshold: float = PENALTY_THRESHOLD,
     time_limit: bool = True,
 ) -> EvalReport:
     """Play ``act(observation, info) -> action`` on a live Gymnasium env.
@@ -227,10 +238,7 @@ def evaluate_live(
     rs = streams(seed)
     if not time_limit:
         env = env.unwrapped
-    returns = np.zeros(episodes)
-    lengths = np.zeros(episodes, np.int64)
-    penalties = np.zeros(episodes, np.int64)
-    outcome = np.zeros(episodes, np.int64)
+    log = episode_log(episodes)
     n_actions = int(env.action_space.n)
     for i in range(episodes):
         s, info = env.reset(seed=rs.env_seed if i == 0 else None)
@@ -239,37 +247,43 @@ def evaluate_live(
             if epsilon > 0 and rs.agent_rng.random() < epsilon:
                 mask = info.get("action_mask")
                 allowed = np.flatnonzero(mask) if mask is not None else np.arange(n_actions)
-                a = int(allowed[int(rs.agent_rng.random() * len(allowed))])
+                a = uniform_pick(allowed, rs.agent_rng.random())
             else:
                 a = act(s, info)
             s, r, terminated, truncated, info = env.step(a)
             G, t = G + float(r), t + 1
             n_pen += float(r) <= penalty_threshold
             if terminated or truncated:
-                outcome[i] = (2 if float(r) > 0 else 1) if terminated else 0
+                success = terminated and float(r) > 0
+                log.endings[i] = (
+                    Ending.SUCCESS
+                    if success
+                    else Ending.TERMINATED
+                    if terminated
+                    else Ending.TRUNCATED
+                )
                 break
-        returns[i], lengths[i], penalties[i] = G, t, n_pen
-    return _summary(returns, lengths, penalties, outcome)
+        log.returns[i], log.lengths[i], log.penalties[i] = G, t, n_pen
+    return _summary(log)
 
 
 def optimality(mdp: FiniteMDP, policy: Any, *, gamma: float) -> Optimality:
-    """Certify a policy against value iteration's optimum on the same MDP.
+    """Certify a policy (an array of actions or a TableAgent) against value
+    iteration's optimum on the same MDP, discounted with ``gamma``.
 
     Example:
         >>> import qlearn
-        >>> from qlearn.envs.factory import factory_mdp
-        >>> mdp = factory_mdp("L9")
-        >>> plan = qlearn.value_iteration(mdp, 0.75)
-        >>> cert = optimality(mdp, plan.policy, gamma=0.75)
+        >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
+        >>> plan = qlearn.value_iteration(mdp, 0.9)
+        >>> cert = optimality(mdp, plan.policy, gamma=0.9)
         >>> cert.gap, cert.agreement
         (0.0, 1.0)
     """
-    pi = _policy_of(policy, mdp)
-    assert pi is not None
+    raw = policy.policy() if isinstance(policy, TableAgent) else policy
+    pi = _check_policy_shape(np.asarray(raw, dtype=np.int64), mdp)
     plan = value_iteration(mdp, gamma)
-    ends = bool((mdp.terminated & (mdp.prob > 0) & mdp.allowed[:, :, None]).any())
     # Episodes that end (or are cut) are scored undiscounted, as they are played.
-    eval_gamma = 1.0 if mdp.max_steps is not None or ends else gamma
+    eval_gamma = 1.0 if mdp.max_steps is not None or mdp.episodes_end() else gamma
     mine = evaluate_policy(mdp, pi, gamma=eval_gamma)
     best = evaluate_policy(mdp, plan.policy, gamma=eval_gamma)
     live = mdp.reachable()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import tempfile
@@ -11,6 +12,12 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from safetensors import SafetensorError
+from safetensors.numpy import load as load_safetensors_bytes
+from safetensors.numpy import save as save_safetensors_bytes
+
+from qlearn._version import __version__
+from qlearn.errors import ModelFileError
 
 FORMAT = "qlearn"
 FORMAT_VERSION = 1
@@ -20,10 +27,6 @@ _SAFETENSORS_KEY = "qlearn"  # our entry in the safetensors header's __metadata_
 
 _UMASK = os.umask(0o022)  # read once (reading it means setting it), then put back
 os.umask(_UMASK)
-
-
-class ModelFileError(ValueError):
-    """A file that is missing, corrupt, foreign or from a newer format."""
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
@@ -58,8 +61,6 @@ def save_npz(
         >>> arrays["q"].shape, meta["format_version"]
         ((2, 2), 1)
     """
-    import io
-
     meta = _with_format(metadata)
     payload = {k: np.asarray(v) for k, v in arrays.items()}
     for k, v in payload.items():
@@ -96,8 +97,6 @@ def load_npz(
 
 
 def _with_format(metadata: dict[str, Any]) -> dict[str, Any]:
-    from qlearn import __version__
-
     meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "qlearn_version": __version__}
     meta.update(metadata)
     return meta
@@ -120,18 +119,6 @@ def _checked(p: Path, meta: Any, kind: str | None) -> dict[str, Any]:
     return meta
 
 
-def known_fields(cls: Any, d: dict[str, Any], what: str) -> dict[str, Any]:
-    """A copy of ``d``, a config dataclass's fields as a file stored them; a
-    ValueError naming any key the dataclass does not have."""
-    from dataclasses import fields
-
-    names = {f.name for f in fields(cls)}
-    unknown = set(d) - names
-    if unknown:
-        raise ValueError(f"unknown {what} {sorted(unknown)}; valid: {sorted(names)}")
-    return dict(d)
-
-
 def save_safetensors(
     path: str | os.PathLike[str], arrays: dict[str, NDArray[Any]], metadata: dict[str, Any]
 ) -> None:
@@ -145,11 +132,12 @@ def save_safetensors(
         >>> arrays["w"].sum(), meta["format_version"]
         (np.float32(4.0), 1)
     """
-    from safetensors.numpy import save
-
     payload = {k: np.ascontiguousarray(v) for k, v in arrays.items()}
     atomic_write_bytes(
-        path, save(payload, metadata={_SAFETENSORS_KEY: json.dumps(_with_format(metadata))})
+        path,
+        save_safetensors_bytes(
+            payload, metadata={_SAFETENSORS_KEY: json.dumps(_with_format(metadata))}
+        ),
     )
 
 
@@ -157,9 +145,6 @@ def load_safetensors(
     path: str | os.PathLike[str], *, kind: str | None = None
 ) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     """Load what ``save_safetensors`` wrote (no pickle is involved in the format)."""
-    from safetensors import SafetensorError
-    from safetensors.numpy import load
-
     p = Path(path)
     if not p.is_file():
         raise ModelFileError(f"{p}: no such file")
@@ -167,7 +152,7 @@ def load_safetensors(
     try:
         n = int.from_bytes(data[:8], "little")
         header = json.loads(data[8 : 8 + n].decode()) if 0 < n <= len(data) - 8 else None
-        arrays = load(data)
+        arrays = load_safetensors_bytes(data)
     except (SafetensorError, UnicodeDecodeError, json.JSONDecodeError, ValueError) as e:
         raise ModelFileError(
             f"{p}: not a qlearn model file (corrupt or not safetensors: {e})"

@@ -11,10 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from qlearn.errors import UserError
+from qlearn.kernels.model import FlatMDP, flat_mdp
 
 PROB_TOL = 1e-9
 
@@ -27,7 +31,10 @@ def _readonly(a: NDArray[Any]) -> NDArray[Any]:
 
 @dataclass(frozen=True, eq=False)
 class FiniteMDP:
-    """A finite Markov decision process as dense arrays (see DESIGN.md).
+    """A finite Markov decision process as dense arrays (ARCHITECTURE.md, FiniteMDP).
+
+    Build one with ``FiniteMDP.from_arrays`` (pymdptoolbox's layout) or
+    ``qlearn.from_gymnasium`` (an env's ``P`` table), or give the arrays directly.
 
     Example:
         >>> import numpy as np
@@ -83,42 +90,52 @@ class FiniteMDP:
     def action_name(self, a: int) -> str:
         return self.action_names[a] if self.action_names else str(a)
 
+    @cached_property
+    def flat(self) -> FlatMDP:
+        """The arrays as the kernels read them (views, built once)."""
+        arrays = (self.prob, self.next_state, self.reward, self.terminated, self.allowed)
+        return flat_mdp(*arrays, self.initial, self.max_steps)
+
+    def episodes_end(self) -> bool:
+        """Whether some allowed action can end an episode (else only a time limit can)."""
+        return bool((self.terminated & (self.prob > 0) & self.allowed[:, :, None]).any())
+
     def _where(self, s: int, a: int) -> str:
         return f"state {self.state_name(s)}, action {self.action_name(a)}"
 
     # ------------------------------------------------------------ validation
     def _validate(self) -> None:
         if self.prob.ndim != 3:
-            raise ValueError(f"prob must have shape (S, A, K), got {self.prob.shape}")
+            raise UserError(f"prob must have shape (S, A, K), got {self.prob.shape}")
         S, A, _ = self.prob.shape
         if S == 0 or A == 0:
-            raise ValueError(f"an MDP needs at least one state and one action, got S={S}, A={A}")
+            raise UserError(f"an MDP needs at least one state and one action, got S={S}, A={A}")
         for name in ("next_state", "reward", "terminated"):
             shape = getattr(self, name).shape
             if shape != self.prob.shape:
-                raise ValueError(f"{name} must have shape {self.prob.shape}, got {shape}")
+                raise UserError(f"{name} must have shape {self.prob.shape}, got {shape}")
         if self.allowed.shape != (S, A):
-            raise ValueError(f"allowed must have shape {(S, A)}, got {self.allowed.shape}")
+            raise UserError(f"allowed must have shape {(S, A)}, got {self.allowed.shape}")
         if self.initial.shape != (S,):
-            raise ValueError(f"initial must have shape {(S,)}, got {self.initial.shape}")
+            raise UserError(f"initial must have shape {(S,)}, got {self.initial.shape}")
         if self.max_steps is not None and (
             not isinstance(self.max_steps, (int, np.integer)) or self.max_steps <= 0
         ):
-            raise ValueError(f"max_steps must be a positive integer or None, got {self.max_steps}")
+            raise UserError(f"max_steps must be a positive integer or None, got {self.max_steps}")
         for names, n, what in ((self.state_names, S, "state"), (self.action_names, A, "action")):
             if names is not None and len(names) != n:
-                raise ValueError(f"{what}_names has {len(names)} names for {n} {what}s")
+                raise UserError(f"{what}_names has {len(names)} names for {n} {what}s")
 
         live = self.allowed[:, :, None] & (self.prob > 0)
         bad = np.argwhere(self.allowed & ~(self.prob >= 0).all(axis=2))
         if len(bad):
             s, a = bad[0]
-            raise ValueError(f"negative or NaN probability at {self._where(s, a)}")
+            raise UserError(f"negative or NaN probability at {self._where(s, a)}")
         total = self.prob.sum(axis=2)
         bad = np.argwhere(self.allowed & (np.abs(total - 1.0) > PROB_TOL))
         if len(bad):
             s, a = bad[0]
-            raise ValueError(
+            raise UserError(
                 f"probabilities at {self._where(s, a)} sum to {float(total[s, a])!r}, not 1"
             )
         bad = np.argwhere((live & ((self.next_state < 0) | (self.next_state >= S))).any(axis=2))
@@ -127,16 +144,16 @@ class FiniteMDP:
             k = int(
                 np.argmax(live[s, a] & ((self.next_state[s, a] < 0) | (self.next_state[s, a] >= S)))
             )
-            raise ValueError(
+            raise UserError(
                 f"next state {self.next_state[s, a, k]} at {self._where(s, a)} "
                 f"is out of range 0..{S - 1}"
             )
         bad = np.argwhere((live & ~np.isfinite(self.reward)).any(axis=2))
         if len(bad):
             s, a = bad[0]
-            raise ValueError(f"non-finite reward at {self._where(s, a)}")
+            raise UserError(f"non-finite reward at {self._where(s, a)}")
         if not (self.initial >= 0).all() or abs(self.initial.sum() - 1.0) > PROB_TOL:
-            raise ValueError(
+            raise UserError(
                 f"initial distribution must be non-negative and sum to 1, "
                 f"got sum {self.initial.sum()!r}"
             )
@@ -149,7 +166,7 @@ class FiniteMDP:
         stuck = np.flatnonzero(entered & ~can_act)
         if len(stuck):
             s = int(stuck[0])
-            raise ValueError(
+            raise UserError(
                 f"state {self.state_name(s)} can be reached without the episode ending "
                 "but has no allowed action"
             )
@@ -159,9 +176,10 @@ class FiniteMDP:
         """States an episode can be in: reachable from the start without terminating.
 
         Example:
-            >>> from qlearn.envs.factory import factory_mdp
-            >>> int(factory_mdp("L9").reachable().sum())
-            9
+            >>> import numpy as np
+            >>> P = np.zeros((3, 1, 3)); P[0, 0, 1] = P[1, 0, 1] = P[2, 0, 2] = 1
+            >>> FiniteMDP.from_arrays(P, np.zeros((3, 1)), initial=[1, 0, 0]).reachable().tolist()
+            [True, True, False]
         """
         live = self.allowed[:, :, None] & (self.prob > 0) & ~self.terminated
         seen = self.initial > 0
@@ -212,39 +230,39 @@ class FiniteMDP:
         """
         P_ = np.asarray(P, dtype=np.float64)
         if P_.ndim != 3 or P_.shape[0] != P_.shape[2]:
-            raise ValueError(f"P must have shape (S, A, S), got {P_.shape}")
+            raise UserError(f"P must have shape (S, A, S), got {P_.shape}")
         S, A, _ = P_.shape
         R_ = np.asarray(R, dtype=np.float64)
         if R_.shape == (S, A):
             R_ = np.broadcast_to(R_[:, :, None], (S, A, S))
         elif R_.shape != (S, A, S):
-            raise ValueError(f"R must have shape {(S, A)} or {(S, A, S)}, got {R_.shape}")
+            raise UserError(f"R must have shape {(S, A)} or {(S, A, S)}, got {R_.shape}")
         allowed_ = np.ones((S, A), bool) if allowed is None else np.asarray(allowed, dtype=bool)
         if allowed_.shape != (S, A):
-            raise ValueError(f"allowed must have shape {(S, A)}, got {allowed_.shape}")
+            raise UserError(f"allowed must have shape {(S, A)}, got {allowed_.shape}")
         term = np.zeros(S, bool)
         if terminal is not None:
             t = np.asarray(terminal)
             if t.dtype == bool:
                 if t.shape != (S,):
-                    raise ValueError(f"terminal mask must have shape {(S,)}, got {t.shape}")
+                    raise UserError(f"terminal mask must have shape {(S,)}, got {t.shape}")
                 term = t.copy()
             else:
                 idx = t.astype(np.int64).ravel()
                 out = idx[(idx < 0) | (idx >= S)]
                 if len(out):
-                    raise ValueError(f"terminal state {out[0]} is out of range 0..{S - 1}")
+                    raise UserError(f"terminal state {out[0]} is out of range 0..{S - 1}")
                 term[idx] = True
         if initial is None:
             if term.all():
-                raise ValueError("every state is terminal; give an initial distribution")
+                raise UserError("every state is terminal; give an initial distribution")
             init = (~term).astype(np.float64) / (~term).sum()
         else:
             init = np.asarray(initial, dtype=np.float64)
         bad = np.argwhere(~(P_ >= 0).all(axis=2) & allowed_)
         if len(bad):
             s, a = bad[0]
-            raise ValueError(f"negative or NaN probability at state {s}, action {a}")
+            raise UserError(f"negative or NaN probability at state {s}, action {a}")
         K = max(1, int((P_ > 0).sum(axis=2).max()))
         prob = np.zeros((S, A, K))
         nxt = np.zeros((S, A, K), np.int64)
@@ -263,7 +281,7 @@ class FiniteMDP:
         bad = np.argwhere(allowed_ & (np.abs(P_.sum(axis=2) - 1.0) > PROB_TOL))
         if len(bad):
             s, a = bad[0]
-            raise ValueError(
+            raise UserError(
                 f"P[{s}, {a}, :] sums to {float(P_[s, a].sum())!r}, not 1"
                 + (
                     " (mask the action with allowed=... if it is not playable)"
@@ -284,120 +302,3 @@ class FiniteMDP:
             state_names=tuple(state_names) if state_names is not None else None,
             action_names=tuple(action_names) if action_names is not None else None,
         )
-
-    @classmethod
-    def from_gymnasium(cls, env_or_id: Any, **kwargs: Any) -> FiniteMDP:
-        """Build from a Gymnasium environment whose ``unwrapped.P`` holds its dynamics.
-
-        ``env_or_id`` is an environment or an id (``"taxi"``, ``"Taxi-v3"`` and the
-        like resolve to the installed Taxi); ``kwargs`` go to ``gymnasium.make``.
-        The start distribution and ``max_episode_steps`` come from the environment,
-        and the action mask from ``unwrapped.action_mask_table`` (S, A) where the
-        env has one (all actions allowed otherwise).
-
-        Example:
-            >>> mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", is_slippery=False)
-            >>> mdp.n_states, mdp.n_actions, mdp.max_steps
-            (16, 4, 100)
-        """
-        from qlearn.envs.registry import make
-
-        env_id: str | None
-        if isinstance(env_or_id, str):
-            env, env_id = make(env_or_id, **kwargs)
-        else:
-            env = env_or_id
-            env_id = env.spec.id if env.spec is not None else None
-            kwargs = dict(env.spec.kwargs) if env.spec is not None else {}
-        try:
-            return _from_gym_env(env, env_id, kwargs)
-        finally:
-            if isinstance(env_or_id, str):
-                env.close()
-
-
-def _from_gym_env(env: Any, env_id: str | None, kwargs: dict[str, Any]) -> FiniteMDP:
-    import gymnasium as gym
-
-    u = env.unwrapped
-    name = env_id or type(u).__name__
-    if getattr(u, "fickle_passenger", False):
-        raise ValueError(
-            f"{name} with fickle_passenger=True is refused: the passenger's change of "
-            "destination happens in step(), outside the P table, so a FiniteMDP "
-            "would model it wrong"
-        )
-    P = getattr(u, "P", None)
-    if not isinstance(P, dict):
-        raise ValueError(f"{name} has no P table (unwrapped.P); its dynamics are not known")
-    if not isinstance(env.observation_space, gym.spaces.Discrete) or not isinstance(
-        env.action_space, gym.spaces.Discrete
-    ):
-        raise ValueError(f"{name} needs Discrete observation and action spaces")
-    S, A = int(env.observation_space.n), int(env.action_space.n)
-    init = getattr(u, "initial_state_distrib", None)
-    if init is None:
-        init = getattr(u, "isd", None)
-    if init is None:
-        raise ValueError(f"{name} has no initial_state_distrib; its start distribution is unknown")
-    K = max(len(P[s][a]) for s in range(S) for a in range(A))
-    prob = np.zeros((S, A, K))
-    nxt = np.zeros((S, A, K), np.int64)
-    rew = np.zeros((S, A, K))
-    term = np.zeros((S, A, K), bool)
-    for s in range(S):
-        for a in range(A):
-            outcomes = P[s][a]
-            if not outcomes:
-                raise ValueError(f"{name}: P[{s}][{a}] lists no outcome")
-            for k, (p, s_next, r, terminated) in enumerate(outcomes):
-                prob[s, a, k] = p
-                nxt[s, a, k] = s_next
-                rew[s, a, k] = r
-                term[s, a, k] = terminated
-            nxt[s, a, len(outcomes) :] = nxt[s, a, 0]
-    max_steps = env.spec.max_episode_steps if env.spec is not None else None
-    # An env whose legal actions depend on the state may list them (ours do).
-    mask = getattr(u, "action_mask_table", None)
-    allowed = np.ones((S, A), bool) if mask is None else np.asarray(mask, dtype=bool)
-    return FiniteMDP(
-        prob=prob,
-        next_state=nxt,
-        reward=rew,
-        terminated=term,
-        allowed=allowed,
-        initial=np.asarray(init, dtype=np.float64),
-        max_steps=max_steps,
-        env_id=env_id,
-        env_kwargs=dict(kwargs),
-    )
-
-
-def as_problem(x: Any, **kwargs: Any) -> Any:
-    """A FiniteMDP where the dynamics are known, else the Gymnasium env itself.
-
-    ``x`` is a FiniteMDP, a Gymnasium env, or an id (made with ``kwargs``).
-
-    Example:
-        >>> type(as_problem("taxi")).__name__
-        'FiniteMDP'
-    """
-    if isinstance(x, FiniteMDP):
-        return x
-    if isinstance(x, str):
-        from qlearn.envs.registry import make
-
-        env, env_id = make(x, **kwargs)
-        if isinstance(getattr(env.unwrapped, "P", None), dict):
-            try:
-                return _from_gym_env(env, env_id, kwargs)
-            finally:
-                env.close()
-        return env
-    if hasattr(x, "step") and hasattr(x, "reset"):
-        if isinstance(getattr(x.unwrapped, "P", None), dict):
-            return FiniteMDP.from_gymnasium(x)
-        return x
-    raise ValueError(
-        f"expected a FiniteMDP, a Gymnasium env or an environment id, got {type(x).__name__}"
-    )

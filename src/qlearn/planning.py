@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from qlearn.errors import UserError, unit_interval
 from qlearn.mdp import FiniteMDP
 
 
@@ -44,12 +45,6 @@ class PolicyValue:
     lengths: NDArray[np.float64]
 
 
-def _check_gamma(gamma: float) -> float:
-    if not 0.0 <= gamma <= 1.0:
-        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
-    return float(gamma)
-
-
 def _continuation(mdp: FiniteMDP, gamma: float) -> NDArray[np.float64]:
     """gamma * p * (1 - terminated): the weight of V(s') in each outcome."""
     return gamma * mdp.prob * ~mdp.terminated
@@ -59,12 +54,11 @@ def q_from_v(mdp: FiniteMDP, V: NDArray[np.float64], gamma: float) -> NDArray[np
     """One Bellman backup: Q(s, a) from V (disallowed actions: -inf).
 
     Example:
-        >>> from qlearn.envs.factory import factory_mdp
         >>> import numpy as np
-        >>> mdp = factory_mdp("L9")
-        >>> Q = q_from_v(mdp, np.zeros(9), 0.75)
-        >>> float(Q[8, 8]), float(Q[0, 2])
-        (999.0, -inf)
+        >>> P = np.zeros((2, 2, 2)); P[:, 0, 0] = 1; P[:, 1, 1] = 1
+        >>> mdp = FiniteMDP.from_arrays(P, [[0, 1], [2, 3]], allowed=[[1, 1], [1, 0]])
+        >>> q_from_v(mdp, np.array([10.0, 20.0]), 0.5).tolist()
+        [[5.0, 11.0], [7.0, -inf]]
     """
     expected_r = (mdp.prob * mdp.reward).sum(axis=2)
     Q = expected_r + (_continuation(mdp, gamma) * V[mdp.next_state]).sum(axis=2)
@@ -82,15 +76,16 @@ def value_iteration(
     """Iterate V <- max_a [R + gamma P V] until the largest change is below ``tol``.
 
     gamma = 1 is allowed on episodic problems where the optimal policy terminates;
-    if values do not settle within ``max_iterations`` a ValueError says so.
+    if values do not settle within ``max_iterations`` a UserError says so.
 
     Example:
-        >>> from qlearn.envs.factory import factory_mdp
-        >>> plan = value_iteration(factory_mdp("L9"), 0.75)
-        >>> round(float(plan.V[8]), 6), round(float(plan.Q[7, 8]), 6)
-        (3996.0, 2998.0)
+        >>> import numpy as np
+        >>> P = np.ones((1, 1, 1))                       # one state, one action: stay
+        >>> plan = value_iteration(FiniteMDP.from_arrays(P, [[1.0]]), 0.75)
+        >>> round(float(plan.V[0]), 6)                   # 1 / (1 - 0.75)
+        4.0
     """
-    gamma = _check_gamma(gamma)
+    gamma = unit_interval("gamma", gamma)
     # A sweep that changes V by delta leaves it within delta * gamma / (1 - gamma) of V*:
     # stop when that bound (relative to |V|) is below tol.
     scale = (1.0 - gamma) / gamma if 0.0 < gamma < 1.0 else 1.0
@@ -103,7 +98,7 @@ def value_iteration(
         if delta <= tol * scale * max(1.0, float(np.max(np.abs(V)))):
             Q = q_from_v(mdp, V, gamma)
             return PlanResult(V, Q, greedy_policy(Q), it, gamma)
-    raise ValueError(
+    raise UserError(
         f"value iteration did not converge in {max_iterations} iterations with gamma={gamma}; "
         "with gamma = 1 every optimal policy must end the episode"
     )
@@ -150,12 +145,12 @@ def policy_iteration(
     it can (so that gamma = 1 is well posed on episodic problems).
 
     Example:
-        >>> from qlearn.envs.factory import factory_mdp
-        >>> mdp = factory_mdp("L9")
-        >>> bool((policy_iteration(mdp, 0.75).policy == value_iteration(mdp, 0.75).policy).all())
+        >>> import qlearn
+        >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
+        >>> bool((policy_iteration(mdp, 0.9).policy == value_iteration(mdp, 0.9).policy).all())
         True
     """
-    gamma = _check_gamma(gamma)
+    gamma = unit_interval("gamma", gamma)
     pi = _proper_policy(mdp) if policy is None else _check_policy(mdp, policy)
     for it in range(1, max_iterations + 1):
         V = _solve_values(mdp, pi, gamma)
@@ -167,16 +162,16 @@ def policy_iteration(
         if (new == pi).all():
             return PlanResult(_max_allowed(Q), Q, pi, it, gamma)
         pi = new
-    raise ValueError(f"policy iteration did not settle in {max_iterations} iterations")
+    raise UserError(f"policy iteration did not settle in {max_iterations} iterations")
 
 
 def _check_policy(mdp: FiniteMDP, policy: ArrayLike) -> NDArray[np.int64]:
     pi = np.asarray(policy, dtype=np.int64)
     if pi.shape != (mdp.n_states,):
-        raise ValueError(f"policy must have shape ({mdp.n_states},), got {pi.shape}")
+        raise UserError(f"policy must have shape ({mdp.n_states},), got {pi.shape}")
     if ((pi < 0) | (pi >= mdp.n_actions)).any():
         s = int(np.argmax((pi < 0) | (pi >= mdp.n_actions)))
-        raise ValueError(
+        raise UserError(
             f"policy action {pi[s]} in state {s} is out of range 0..{mdp.n_actions - 1}"
         )
     return pi
@@ -244,12 +239,12 @@ def evaluate_policy(
 
     Example:
         >>> import qlearn
-        >>> mdp = qlearn.FiniteMDP.from_gymnasium("taxi")
+        >>> mdp = qlearn.from_gymnasium("taxi")
         >>> plan = qlearn.value_iteration(mdp, 0.6)
         >>> round(evaluate_policy(mdp, plan.policy).expected_length, 2)
         13.07
     """
-    gamma = _check_gamma(gamma)
+    gamma = unit_interval("gamma", gamma)
     pi = _check_policy(mdp, policy)
     r, w, nxt = _policy_outcomes(mdp, pi, gamma)
     w1 = _policy_outcomes(mdp, pi, 1.0)[1]
@@ -273,7 +268,7 @@ def evaluate_policy(
         if done:
             break
     else:
-        raise ValueError(f"policy evaluation did not converge in {max_iterations} iterations")
+        raise UserError(f"policy evaluation did not converge in {max_iterations} iterations")
     L[bad] = np.inf
     if gamma == 1.0:
         V[bad] = np.nan

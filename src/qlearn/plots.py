@@ -2,10 +2,26 @@
 
 from __future__ import annotations
 
+import io
 import os
 from typing import Any
 
 import numpy as np
+
+from qlearn.errors import UserError
+from qlearn.io import atomic_write_bytes
+
+
+def _pyplot() -> Any:
+    """matplotlib's pyplot on the file-only Agg backend; the one place it is imported."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise UserError("plots need matplotlib: pip install 'qlearn[plot]'") from None
+    return plt
 
 
 def learning_curve(result: Any, path: str | os.PathLike[str], *, title: str = "") -> None:
@@ -14,13 +30,7 @@ def learning_curve(result: Any, path: str | os.PathLike[str], *, title: str = ""
     ``result`` is a DQNResult (``end_steps``, ``returns``) or a TrainResult
     (``returns``, plotted against the episode).
     """
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise ValueError("plots need matplotlib: pip install 'qlearn[plot]'") from None
+    plt = _pyplot()
     returns = np.asarray(result.returns, dtype=float)
     x = np.asarray(getattr(result, "end_steps", np.arange(1, len(returns) + 1)), dtype=float)
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
@@ -35,10 +45,6 @@ def learning_curve(result: Any, path: str | os.PathLike[str], *, title: str = ""
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right")
     fig.tight_layout()
-    import io
-
-    from qlearn.io import atomic_write_bytes
-
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)

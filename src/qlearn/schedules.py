@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
+from qlearn.errors import UserError
+from qlearn.kernels.codes import ScheduleKind
+from qlearn.kernels.schedule import ScheduleArgs, value_at
 
-KINDS = ("constant", "linear", "exponential")
+KINDS = tuple(k.name.lower() for k in ScheduleKind)
 
 
 @dataclass(frozen=True)
@@ -32,33 +33,53 @@ class Schedule:
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
-            raise ValueError(f"schedule kind {self.kind!r} is not one of {', '.join(KINDS)}")
+            raise UserError(f"schedule kind {self.kind!r} is not one of {', '.join(KINDS)}")
         if self.kind == "linear" and not self.param > 0:
-            raise ValueError(f"a linear schedule needs episodes > 0, got {self.param}")
+            raise UserError(f"a linear schedule needs episodes > 0, got {self.param}")
         if self.kind == "exponential" and not 0 < self.param <= 1:
-            raise ValueError(f"an exponential schedule needs decay in (0, 1], got {self.param}")
+            raise UserError(f"an exponential schedule needs decay in (0, 1], got {self.param}")
+
+    @property
+    def args(self) -> ScheduleArgs:
+        """The schedule as the kernels take it."""
+        kind = int(ScheduleKind[self.kind.upper()])
+        return ScheduleArgs(kind, float(self.start), float(self.end), float(self.param))
 
     def at(self, i: int) -> float:
-        """The value at episode ``i`` (the kernels compute the same)."""
-        if self.kind == "linear":
-            return (
-                self.end
-                if i >= self.param
-                else self.start + (self.end - self.start) * (i / self.param)
-            )
-        if self.kind == "exponential":
-            v = self.start * self.param**i
-            return max(v, self.end) if self.start >= self.end else min(v, self.end)
-        return self.start
+        """The value at episode ``i``: the kernels' own function, so always the same."""
+        return float(value_at(self.args, i))
 
     def bounds(self) -> tuple[float, float]:
         return (min(self.start, self.end), max(self.start, self.end))
 
-    def as_array(self) -> NDArray[np.float64]:
-        return np.array([KINDS.index(self.kind), self.start, self.end, self.param], np.float64)
-
     def to_json(self) -> dict[str, Any]:
-        return asdict(self)
+        return {"kind": self.kind, "start": self.start, "end": self.end, "param": self.param}
+
+    @classmethod
+    def parse(cls, text: str) -> Schedule:
+        """A number or ``kind:start:end:param``, as a command line gives it.
+
+        Example:
+            >>> Schedule.parse("linear:1.0:0.05:50000")
+            Schedule(kind='linear', start=1.0, end=0.05, param=50000.0)
+            >>> Schedule.parse("0.1").at(99)
+            0.1
+        """
+        parts = text.strip().split(":")
+        try:
+            if len(parts) == 1:
+                return constant(float(parts[0]))
+            numbers = [float(x) for x in parts[1:]]
+        except ValueError:
+            numbers = []
+        if parts[0] == "constant" and len(numbers) == 1:
+            return constant(numbers[0])
+        if parts[0] in ("linear", "exponential") and len(numbers) == 3:
+            return cls(parts[0], *numbers)
+        raise UserError(
+            f"{text!r} is not a schedule; valid: a number, constant:V, linear:START:END:EPISODES "
+            "or exponential:START:END:DECAY"
+        )
 
 
 def constant(value: float) -> Schedule:
@@ -91,5 +112,8 @@ def as_schedule(value: float | Schedule | dict[str, Any]) -> Schedule:
     if isinstance(value, Schedule):
         return value
     if isinstance(value, dict):
-        return Schedule(**value)
+        try:
+            return Schedule(**value)
+        except TypeError:
+            raise UserError(f"{value!r} is not a schedule; keys: kind, start, end, param") from None
     return constant(float(value))

@@ -6,10 +6,10 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from qlearn import evaluate  # noqa: E402
-from qlearn.agents.dqn import DQN, DQNConfig  # noqa: E402
+import qlearn  # noqa: E402
+from qlearn import ModelFileError, UserError, evaluate  # noqa: E402
+from qlearn.agents.dqn import DQN  # noqa: E402
 from qlearn.agents.dqn.replay import ReplayBuffer  # noqa: E402
-from qlearn.io import ModelFileError  # noqa: E402
 
 
 def test_cartpole_is_solved_in_50k_steps():
@@ -32,6 +32,8 @@ def test_taxi_one_hot_policy_against_value_iteration():
     assert report.mean_penalties == 0.0
     pi = agent.policy()
     assert agent.mask_table is not None and agent.mask_table[np.arange(500), pi].all()
+    assert isinstance(agent, qlearn.Agent) and isinstance(agent, qlearn.TableAgent)
+    assert agent.evaluate("taxi", episodes=100, seed=1) == report
 
 
 def test_same_seed_same_learning_curve_and_weights():
@@ -101,7 +103,7 @@ def test_save_load_round_trip_and_refusals(tmp_path):
         DQN.load(bad)
     with pytest.raises(ModelFileError, match="no such file"):
         DQN.load(tmp_path / "missing.safetensors")
-    from qlearn.agents.tictactoe import SHIPPED
+    from qlearn.apps.tictactoe import SHIPPED
 
     with pytest.raises(ModelFileError):
         DQN.load(SHIPPED["x"])  # an npz, not safetensors
@@ -126,15 +128,42 @@ def test_nstep_returns_and_truncation_in_the_buffer():
     assert list(buf.next_obs[: buf.size]) == [3, 4, 4, 4]
 
 
-def test_bad_hyperparameters_and_spaces():
-    for kw, msg in [({"lr": -1}, "lr"), ({"gamma": 2}, "gamma"), ({"hidden": (0,)}, "hidden"),
-                    ({"device": "tpu"}, "device"), ({"n_step": 0}, "n_step")]:  # fmt: skip
-        with pytest.raises(ValueError, match=msg):
-            DQNConfig(**kw)
-    with pytest.raises(ValueError, match="Discrete action space"):
-        DQN().fit("Pendulum-v1", steps=10, progress=False)
-    with pytest.raises(ValueError, match="steps"):
-        DQN().fit("CartPole-v1", steps=0)
-    if not torch.cuda.is_available():
-        with pytest.raises(ValueError, match="CUDA is not available"):
-            DQN(device="cuda").fit("CartPole-v1", steps=10, progress=False)
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        ({"lr": -1}, "lr must be positive"),
+        ({"gamma": 2}, "gamma"),
+        ({"hidden": (0,)}, "hidden"),
+        ({"device": "tpu"}, "unknown device 'tpu'"),
+        ({"n_step": 0}, "n_step must be a positive integer"),
+        ({"layers": 3}, r"unknown hyperparameters \['layers'\]"),
+    ],
+)
+def test_bad_hyperparameters(kwargs, message):
+    with pytest.raises(UserError, match=message):
+        DQN(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "env,steps,message",
+    [
+        ("Pendulum-v1", 10, "Discrete action space"),
+        ("CartPole-v1", 0, "steps must be a positive integer"),
+    ],
+)
+def test_bad_runs_are_refused(env, steps, message):
+    with pytest.raises(UserError, match=message):
+        DQN().fit(env, steps=steps, progress=False)
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has CUDA")
+def test_cuda_without_cuda_is_refused():
+    with pytest.raises(UserError, match="CUDA is not available"):
+        DQN(device="cuda").fit("CartPole-v1", steps=10, progress=False)
+
+
+def test_a_box_observation_dqn_has_no_table_to_run_on_a_model():
+    agent = DQN(learning_starts=50)
+    agent.fit("CartPole-v1", steps=100, seed=0, progress=False)
+    with pytest.raises(UserError, match="Discrete observation space"):
+        evaluate(agent, "taxi", episodes=1)

@@ -4,8 +4,13 @@ import numpy as np
 import pytest
 from numba import njit
 
-from qlearn import FiniteMDP
-from qlearn.kernels.pcg import _random, _step, pcg_state, set_pcg_state
+import qlearn
+from qlearn.kernels.codes import Rule
+from qlearn.kernels.greedy import greedy_cache
+from qlearn.kernels.model import episode_log
+from qlearn.kernels.pcg import pcg_state, random, set_pcg_state, step
+from qlearn.kernels.schedule import ScheduleArgs
+from qlearn.kernels.td import TRAIN, TDParams
 from qlearn.seeding import streams
 
 
@@ -13,14 +18,14 @@ from qlearn.seeding import streams
 def _draws(st, n):
     out = np.empty(n)
     for i in range(n):
-        out[i] = _random(st)
+        out[i] = random(st)
     return out
 
 
 @njit
 def _skip(st, n):
     for _ in range(n):
-        _step(st)
+        step(st)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 12345, 2**63 + 7])
@@ -42,22 +47,17 @@ def test_step_advances_like_a_discarded_draw():
 
 def test_kernel_draws_once_per_reset_and_step_from_the_env_stream():
     """Deterministic steps only advance the stream, so they still count one draw each."""
-    from qlearn.kernels.td import _TRAIN, RULE_Q, flat_model
-
-    taxi = FiniteMDP.from_gymnasium("taxi")
+    taxi = qlearn.from_gymnasium("taxi")
     rs = streams(4)
     env_st, agent_st = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
     n = 300
-    returns, lengths, penalties = np.zeros(n), np.zeros(n, np.int64), np.zeros(n, np.int64)
+    log = episode_log(n)
     Q = np.zeros((1, taxi.n_states * taxi.n_actions))
-    constant = np.array([0.0, 0.1, 0.1, 0.0])
-    steps = _TRAIN[RULE_Q](
-        *flat_model(taxi)[:4], taxi.allowed.reshape(-1), taxi.n_actions,
-        np.cumsum(taxi.initial), taxi.max_steps, Q, constant, constant, 0.9, 0, -10.0,
-        env_st, agent_st, returns, lengths, penalties,
-        np.empty(taxi.n_states), np.empty((taxi.n_states, 3), np.int64),
-    )  # fmt: skip
-    assert steps == lengths.sum() > n
+    constant = ScheduleArgs(0, 0.1, 0.1, 0.0)
+    params = TDParams(constant, constant, 0.9, -10.0)
+    cache = greedy_cache(taxi.n_states)
+    steps = TRAIN[Rule.Q_LEARNING](taxi.flat, params, Q, cache, 0, env_st, agent_st, log)
+    assert steps == log.lengths.sum() > n
     rs.env_rng.random(n + steps)
     assert np.array_equal(env_st, pcg_state(rs.env_rng))
 

@@ -1,24 +1,30 @@
 """Every kernel against a plain NumPy reference of the same update on the same seed."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
+from numba import njit
 
 import qlearn
 from qlearn import FiniteMDP, fit_many
 from qlearn.agents.tabular import ALGORITHMS
+from qlearn.apps.factory import factory_mdp
+from qlearn.kernels.greedy import choose, greedy_cache, refresh
+from qlearn.kernels.model import U
+from qlearn.kernels.pcg import pcg_state
 from qlearn.seeding import streams
+from reference import choose as reference_choose
+from reference import sample
 from reference import train as reference_train
 
 RULES = ["q", "sarsa", "expected-sarsa", "double-q"]
 
 
 def _mdps():
-    yield "taxi", FiniteMDP.from_gymnasium("taxi"), 300
-    yield "frozenlake-slippery", FiniteMDP.from_gymnasium("FrozenLake-v1"), 300
-    yield "slipgrid", FiniteMDP.from_gymnasium("slipgrid"), 200
+    yield "taxi", qlearn.from_gymnasium("taxi"), 300
+    yield "frozenlake-slippery", qlearn.from_gymnasium("FrozenLake-v1"), 300
+    yield "slipgrid", qlearn.from_gymnasium("slipgrid"), 200
     # Masked actions and truncation after every step (the factory robot's scheme).
-    from qlearn.envs.factory import factory_mdp
-
     yield "factory", factory_mdp("L9"), 500
 
 
@@ -41,26 +47,27 @@ def test_kernel_matches_numpy_reference(rule, name, mdp, episodes):
     assert result.steps == lengths.sum()
 
 
+class NoTable(gym.Wrapper):
+    """Hides P, so fit() must use the live env."""
+
+    @property
+    def unwrapped(self):
+        return self
+
+
 @pytest.mark.parametrize("rule", RULES)
-def test_python_loop_on_live_env_equals_kernel(rule):
+@pytest.mark.parametrize("env_id,episodes", [("Taxi-v4", 200), ("FrozenLake-v1", 2000)])
+def test_python_loop_on_live_env_equals_kernel(rule, env_id, episodes):
     """An env without P trains in Python; on an env where both apply, same numbers."""
-    import gymnasium as gym
-
-    class NoTable(gym.Wrapper):  # hides P, so fit() must use the live env
-        @property
-        def unwrapped(self):
-            return self
-
-    for env_id in ("Taxi-v4", "FrozenLake-v1"):
-        env_id = qlearn.envs.registry.resolve(env_id)
-        fast = ALGORITHMS[rule](alpha=0.3, gamma=0.9, epsilon=0.3)
-        fast.fit(env_id, episodes=200, seed=11)
-        slow = ALGORITHMS[rule](alpha=0.3, gamma=0.9, epsilon=0.3)
-        live = NoTable(gym.make(env_id))
-        assert not isinstance(qlearn.mdp.as_problem(live), FiniteMDP)
-        result = slow.fit(live, episodes=200, seed=11)
-        assert np.array_equal(fast.tables, slow.tables), env_id
-        assert result.episodes == 200
+    env_id = qlearn.envs.resolve(env_id)
+    fast = ALGORITHMS[rule](alpha=0.3, gamma=0.9, epsilon=0.3)
+    fast.fit(env_id, episodes=episodes, seed=11)
+    slow = ALGORITHMS[rule](alpha=0.3, gamma=0.9, epsilon=0.3)
+    live = NoTable(gym.make(env_id))
+    assert not isinstance(qlearn.as_problem(live), FiniteMDP)
+    result = slow.fit(live, episodes=episodes, seed=11)
+    assert np.array_equal(fast.tables, slow.tables), env_id
+    assert result.episodes == episodes and np.count_nonzero(slow.tables) > 0  # it learned
 
 
 def test_same_seed_same_table_bit_for_bit(taxi):
@@ -94,8 +101,6 @@ def test_fit_many_equals_runs_one_at_a_time(taxi):
 
 def test_schedules_in_kernel_match_python(taxi):
     """A linear epsilon and an exponential alpha: the kernel uses Schedule.at's values."""
-    from reference import choose, sample
-
     alpha = qlearn.exponential(1.0, 0.05, decay=0.99)
     epsilon = qlearn.linear(1.0, 0.0, episodes=50)
     agent = qlearn.QLearning(alpha=alpha, gamma=0.9, epsilon=epsilon)
@@ -106,7 +111,8 @@ def test_schedules_in_kernel_match_python(taxi):
         al, ep = alpha.at(i), epsilon.at(i)
         s = sample(taxi.initial, rs.env_rng.random())
         for _ in range(taxi.max_steps):
-            a = choose(Q[s], taxi.allowed[s], ep, rs.agent_rng.random(), rs.agent_rng.random())
+            u, v = rs.agent_rng.random(), rs.agent_rng.random()
+            a = reference_choose(Q[s], taxi.allowed[s], ep, u, v)
             k = sample(taxi.prob[s, a], rs.env_rng.random())
             s2, r, done = taxi.next_state[s, a, k], taxi.reward[s, a, k], taxi.terminated[s, a, k]
             Q[s, a] += al * ((r if done else r + 0.9 * Q[s2].max()) - Q[s, a])
@@ -116,16 +122,31 @@ def test_schedules_in_kernel_match_python(taxi):
     assert np.array_equal(agent.q, Q)
 
 
-def test_tie_breaking_is_uniform():
-    """With a table of zeros every allowed action must be chosen about equally often."""
-    from qlearn.kernels.pcg import pcg_state
-    from qlearn.kernels.td import _epsilon_greedy
+@njit
+def _choose_in_state_0(Q, allowed, epsilon, st, cache):
+    refresh(Q, U(0), U(4), allowed, False, cache)
+    return choose(Q, U(0), U(4), allowed, False, epsilon, st, cache)
 
+
+@pytest.mark.parametrize("epsilon", [0.0, 1.0])
+def test_choice_is_uniform_over_ties_and_allowed_actions(epsilon):
+    """With a table of zeros every allowed action must be chosen about equally often,
+    greedy (ties) or exploring; the disallowed one never."""
     Q = np.zeros((1, 4))
     allowed = np.array([True, False, True, True])
     st = pcg_state(np.random.default_rng(0))
+    cache = greedy_cache(1)
     counts = np.zeros(4)
     for _ in range(6000):
-        counts[_epsilon_greedy(Q, 0, 4, allowed, 0.0, st)] += 1
+        counts[_choose_in_state_0(Q, allowed, epsilon, st, cache)] += 1
     assert counts[1] == 0
     assert np.all(np.abs(counts[[0, 2, 3]] / 6000 - 1 / 3) < 0.03)
+
+
+def test_greedy_choice_takes_the_single_best():
+    Q = np.array([[0.0, 5.0, 1.0, 4.0]])
+    st = pcg_state(np.random.default_rng(1))
+    cache = greedy_cache(1)
+    picks = {_choose_in_state_0(Q, np.ones(4, bool), 0.0, st, cache) for _ in range(100)}
+    assert picks == {1}
+    assert cache[0]["best"] == 5.0 and cache[0]["ties"] == 1 and cache[0]["n_allowed"] == 4

@@ -1,1 +1,2 @@
-"""Agents: tabular TD learners (and, with the [dqn] extra, a Deep Q-Network)."""
+"""Agents: the tabular TD agents (tabular.py, with loop.py their plain-Python twin)
+and the Deep Q-Network (dqn/, the dqn extra)."""

@@ -8,88 +8,76 @@ It reads like the book's boxed pseudo-code; the kernel is its fast twin.
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from qlearn.agents.config import TabularConfig, TrainResult
+from qlearn.kernels.codes import Rule
+from qlearn.progress import run_in_chunks
 from qlearn.schedules import as_schedule
-
-if TYPE_CHECKING:
-    from qlearn.agents.tabular import TabularAgent, TrainResult
-    from qlearn.seeding import Streams
-
-Q_LEARNING, SARSA, EXPECTED_SARSA, DOUBLE_Q = 0, 1, 2, 3
-
-
-def spaces_of(env: Any) -> tuple[int, int]:
-    """(S, A) of an env with Discrete observation and action spaces."""
-    import gymnasium as gym
-
-    obs, act = env.observation_space, env.action_space
-    if not isinstance(obs, gym.spaces.Discrete) or not isinstance(act, gym.spaces.Discrete):
-        raise ValueError(
-            f"a Q-table needs Discrete observation and action spaces, got "
-            f"{type(obs).__name__} and {type(act).__name__} (use DQN for these)"
-        )
-    return int(obs.n), int(act.n)
+from qlearn.seeding import Streams, uniform_pick
 
 
 def epsilon_greedy(
     q: NDArray[np.float64], allowed: NDArray[np.bool_], epsilon: float, u: float, v: float
 ) -> int:
     """As the kernel: u < epsilon explores (v picks the action), else greedy with
-    ties broken by v."""
+    ties broken by v.
+
+    Example:
+        >>> epsilon_greedy(np.array([0.0, 2.0, 2.0]), np.ones(3, bool), 0.1, 0.5, 0.9)
+        2
+    """
     if u < epsilon:
         candidates = np.flatnonzero(allowed)
     else:
         best = np.max(q[allowed])
         candidates = np.flatnonzero(allowed & (q == best))
-    return int(candidates[int(v * len(candidates))])
+    return uniform_pick(candidates, v)
 
 
-def td_target(
-    rule: int,
+def value_next(
+    rule: Rule,
     Q: NDArray[np.float64],
     table: int,
-    r: float,
     s_next: int,
-    terminated: bool,
     a_next: int,
-    gamma: float,
     epsilon: float,
     allowed: NDArray[np.bool_],
 ) -> float:
-    """The TD target of each rule; no bootstrap on termination."""
-    if terminated:
-        return r
+    """v_next, the value of s' that each rule bootstraps from (s' not terminal)."""
     q_next = Q[table, s_next]
     mask = allowed[s_next]
-    if rule == Q_LEARNING:
-        return r + gamma * float(np.max(q_next[mask]))
-    if rule == SARSA:
-        return r + gamma * float(Q[0, s_next, a_next])
-    if rule == EXPECTED_SARSA:
+    if rule == Rule.Q_LEARNING:
+        return float(np.max(q_next[mask]))
+    if rule == Rule.SARSA:
+        return float(Q[0, s_next, a_next])
+    if rule == Rule.EXPECTED_SARSA:
         n, total = 0, 0.0
         for a in np.flatnonzero(mask):  # the kernel's summation order
             n += 1
             total += q_next[a]
-        return r + gamma * (epsilon * (total / n) + (1.0 - epsilon) * float(np.max(q_next[mask])))
+        return epsilon * (total / n) + (1.0 - epsilon) * float(np.max(q_next[mask]))
     a_star = int(np.flatnonzero(mask)[np.argmax(q_next[mask])])
-    return r + gamma * float(Q[1 - table, s_next, a_star])
+    return float(Q[1 - table, s_next, a_star])
 
 
 def fit_env(
-    agent: TabularAgent, env: Any, episodes: int, rs: Streams, progress: bool | None
+    Q: NDArray[np.float64],
+    allowed: NDArray[np.bool_],
+    rule: Rule,
+    config: TabularConfig,
+    env: Any,
+    episodes: int,
+    rs: Streams,
+    progress: bool | None,
+    label: str,
 ) -> TrainResult:
-    """Train ``agent`` on a live env, episode by episode."""
-    from qlearn.agents.tabular import TrainResult, run_in_chunks
-
-    assert agent.tables is not None and agent.allowed is not None
-    Q, allowed, rule = agent.tables, agent.allowed, agent.rule
-    cfg = agent.config
-    alpha_s, eps_s = as_schedule(cfg.alpha), as_schedule(cfg.epsilon)
-    gamma, threshold = cfg.signed_gamma, cfg.penalty_threshold
+    """Train the tables ``Q`` (shape (tables, S, A)) on a live env, in place."""
+    alpha_s, eps_s = as_schedule(config.alpha), as_schedule(config.epsilon)
+    gamma, threshold = config.signed_gamma, config.penalty_threshold
     agent_rng = rs.agent_rng
     returns = np.zeros(episodes)
     lengths = np.zeros(episodes, np.int64)
@@ -111,24 +99,25 @@ def fit_env(
                 s_next, r, terminated, truncated, _ = env.step(a)
                 r, t = float(r), t + 1
                 a_next = -1
-                if rule == SARSA and not terminated:
+                if rule == Rule.SARSA and not terminated:
                     a_next = behaviour(s_next, epsilon)
                 table = 0
-                if rule == DOUBLE_Q:
+                if rule == Rule.DOUBLE_Q:
                     table = 0 if agent_rng.random() < 0.5 else 1
-                target = td_target(
-                    rule, Q, table, r, s_next, terminated, a_next, gamma, epsilon, allowed
-                )
+                v_next = 0.0
+                if not terminated:
+                    v_next = value_next(rule, Q, table, s_next, a_next, epsilon, allowed)
+                target = r + gamma * v_next
                 Q[table, s, a] += alpha * (target - Q[table, s, a])
                 G += r
                 n_pen += r <= threshold
                 if terminated or truncated:
                     break
                 s = s_next
-                a = a_next if rule == SARSA else behaviour(s, epsilon)
+                a = a_next if rule == Rule.SARSA else behaviour(s, epsilon)
             returns[i], lengths[i], penalties[i] = G, t, n_pen
 
     t0 = time.perf_counter()
-    run_in_chunks(run, episodes, progress, f"{agent.algorithm} (Python loop)")
+    run_in_chunks(run, episodes, progress, label)
     seconds = time.perf_counter() - t0
     return TrainResult(episodes, int(lengths.sum()), seconds, rs.seed, returns, lengths, penalties)

@@ -1,8 +1,16 @@
-"""Our own environments (factory routes, slip grid) and the environment registry.
+"""Environments: the registry of names (and the discount each is posed with), and the
+Gymnasium adapters (P -> FiniteMDP). qlearn's own environments live with their
+applications under ``qlearn.apps`` and register here by name."""
 
-envs never import agents; the factory's route helpers take a Q-table, not an agent.
-"""
+from qlearn.envs.adapters import as_problem, from_gymnasium, spaces_of
+from qlearn.envs.registry import make, recommended_gamma, register, resolve
 
-from qlearn.envs.registry import _register_own
-
-_register_own()  # gymnasium.make("qlearn/...") works once qlearn.envs is imported
+__all__ = [
+    "as_problem",
+    "from_gymnasium",
+    "make",
+    "recommended_gamma",
+    "register",
+    "resolve",
+    "spaces_of",
+]

@@ -1,39 +1,53 @@
-"""Environment ids: short aliases, old version numbers, and our own environments."""
+"""Environment names: short aliases, old version numbers, qlearn's own environments,
+and the discount each is usually posed with."""
 
 from __future__ import annotations
 
 import re
 from typing import Any
 
+import gymnasium as gym
+
+from qlearn.errors import UserError
+
 ALIASES: dict[str, str] = {
     "taxi": "Taxi",
     "frozenlake": "FrozenLake-v1",
     "frozenlake8x8": "FrozenLake8x8-v1",
     "cliffwalking": "CliffWalking-v1",
-    "slipgrid": "qlearn/SlipGrid-v0",
-    "tictactoe": "qlearn/TicTacToe-v0",
+}
+NAMESPACE = "qlearn"  # our own environments: qlearn/Name-vN, also known as "name"
+
+# The discount a problem is usually posed with, by family: what a bare policy is
+# certified with when no gamma is given (the seminar's 0.6 for Taxi).
+_GAMMA: dict[str, float] = {
+    "Taxi": 0.6,
+    "FrozenLake": 0.99,
+    "FrozenLake8x8": 0.99,
+    "CliffWalking": 0.99,
 }
 
 _VERSIONED = re.compile(r"^(?P<family>.+)-v(?P<version>\d+)$")
 
 
-def _register_own() -> None:
-    import gymnasium as gym
+def register(env_id: str, entry_point: str, *, gamma: float | None = None, **kwargs: Any) -> None:
+    """Register one of qlearn's environments with Gymnasium (once), and its discount.
 
-    if "qlearn/SlipGrid-v0" not in gym.registry:
-        gym.register(
-            "qlearn/SlipGrid-v0",
-            entry_point="qlearn.envs.slipgrid:SlipGridEnv",
-            max_episode_steps=100,
-        )
-    if "qlearn/TicTacToe-v0" not in gym.registry:
-        gym.register("qlearn/TicTacToe-v0", entry_point="qlearn.envs.tictactoe.env:TicTacToeEnv")
+    ``env_id`` is ``qlearn/Name-vN``; ``kwargs`` go to ``gymnasium.register``.
+    """
+    if env_id not in gym.registry:
+        gym.register(env_id, entry_point=entry_point, **kwargs)
+    if gamma is not None:
+        _GAMMA[_family(env_id)] = gamma
+
+
+def _family(env_id: str) -> str:
+    m = _VERSIONED.match(env_id)
+    return m["family"] if m else env_id
 
 
 def _latest(family: str) -> str | None:
     """The newest registered id of an environment family (case-insensitive)."""
-    import gymnasium as gym
-
     best: tuple[int, str] | None = None
     for env_id in gym.registry:
         m = _VERSIONED.match(env_id)
@@ -44,30 +58,33 @@ def _latest(family: str) -> str | None:
     return best[1] if best else None
 
 
+def own_names() -> list[str]:
+    """The short names of qlearn's own registered environments ("slipgrid", ...)."""
+    prefix = NAMESPACE + "/"
+    return sorted({_family(i)[len(prefix) :].lower() for i in gym.registry if i.startswith(prefix)})
+
+
 def resolve(name: str) -> str:
     """Map a user's environment name to a registered Gymnasium id.
 
     ``taxi`` and old ids such as ``Taxi-v3`` map to the installed Taxi (Taxi-v4
-    on Gymnasium 1.3 and later).
+    on Gymnasium 1.3 and later); a bare name finds qlearn's own ``qlearn/Name-vN``.
 
     Example:
         >>> resolve("frozenlake")
         'FrozenLake-v1'
     """
-    import gymnasium as gym
-
-    _register_own()
     target = ALIASES.get(name.lower(), name)
     if target in gym.registry:
         return target
     m = _VERSIONED.match(target)
     latest = _latest(m["family"] if m else target)
+    if latest is None and "/" not in target:
+        latest = _latest(f"{NAMESPACE}/{target}")
     if latest is not None:
         return latest
-    valid = ", ".join(sorted(ALIASES))
-    raise ValueError(
-        f"unknown environment {name!r}; valid: {valid}, or any registered Gymnasium id"
-    )
+    valid = ", ".join(sorted([*ALIASES, *own_names()]))
+    raise UserError(f"unknown environment {name!r}; valid: {valid}, or any registered Gymnasium id")
 
 
 def make(name: str, **kwargs: Any) -> tuple[Any, str]:
@@ -78,10 +95,20 @@ def make(name: str, **kwargs: Any) -> tuple[Any, str]:
         >>> env_id.startswith("Taxi-v")
         True
     """
-    import gymnasium as gym
-
     env_id = resolve(name)
     try:
         return gym.make(env_id, **kwargs), env_id
     except TypeError as e:  # an unknown keyword argument
-        raise ValueError(f"{env_id}: {e}") from None
+        raise UserError(f"{env_id}: {e}") from None
+
+
+def recommended_gamma(env_id: str | None) -> float | None:
+    """The discount ``env_id``'s problem is usually posed with, if qlearn knows one.
+
+    Example:
+        >>> recommended_gamma("Taxi-v3"), recommended_gamma("CartPole-v1")
+        (0.6, None)
+    """
+    if env_id is None:
+        return None
+    return _GAMMA.get(_family(env_id))

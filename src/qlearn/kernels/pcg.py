@@ -40,7 +40,7 @@ def _mulhi(typingctx, a, b):  # type: ignore[no-untyped-def]
 
 
 @inline
-def _step(st):  # type: ignore[no-untyped-def]
+def step(st):  # type: ignore[no-untyped-def]
     """state <- state * MULT + inc (mod 2^128), on the (hi, lo) halves."""
     hi = st[0]
     lo = st[1]
@@ -53,7 +53,7 @@ def _step(st):  # type: ignore[no-untyped-def]
 
 
 @inline
-def _output(st):  # type: ignore[no-untyped-def]
+def output(st):  # type: ignore[no-untyped-def]
     """The double that the current state stands for (XSL-RR, top 53 bits)."""
     hi = st[0]
     xored = hi ^ st[1]
@@ -63,10 +63,10 @@ def _output(st):  # type: ignore[no-untyped-def]
 
 
 @inline
-def _random(st):  # type: ignore[no-untyped-def]
+def random(st):  # type: ignore[no-untyped-def]
     """The next ``Generator.random()`` of the stream whose state is ``st``."""
-    _step(st)
-    return _output(st)
+    step(st)
+    return output(st)
 
 
 def pcg_state(rng: np.random.Generator) -> NDArray[np.uint64]:

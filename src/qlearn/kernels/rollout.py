@@ -2,63 +2,47 @@
 
 from __future__ import annotations
 
+from qlearn.kernels.codes import Ending
+from qlearn.kernels.greedy import random_allowed
 from qlearn.kernels.jit import jit
-from qlearn.kernels.pcg import _random
-from qlearn.kernels.td import _U, _random_allowed, _sample, _sample_cdf
+from qlearn.kernels.model import U, sample, sample_cdf
+from qlearn.kernels.pcg import random
 
 
 @jit
-def _rollout(  # type: ignore[no-untyped-def]
-    prob,
-    next_state,
-    reward,
-    terminated,
-    allowed,
-    n_actions,
-    initial_cdf,
-    max_steps,
-    policy,
-    epsilon,
-    penalty_threshold,
-    success_reward,
-    env_st,
-    agent_st,
-    returns,
-    lengths,
-    penalties,
-    outcome,
+def rollout(  # type: ignore[no-untyped-def]
+    model, policy, epsilon, penalty_threshold, success_reward, env_st, agent_st, log
 ):
-    """Play ``len(returns)`` episodes: ``policy[s]``, or with probability epsilon a
-    uniformly random allowed action. ``outcome[i]``: 0 truncated, 1 terminated,
-    2 terminated on a success (reward >= success_reward). ``max_steps`` <= 0: no limit.
-    Model arrays flat as ``kernels.td.flat_model`` gives them; ``env_st`` and
-    ``agent_st`` are PCG64 states (``kernels.pcg``).
+    """Play ``len(log.returns)`` episodes of ``model`` (a FlatMDP): ``policy[s]``, or
+    with probability epsilon a uniformly random allowed action. ``log.endings``
+    records an Ending: a termination that pays ``success_reward`` or more is a
+    SUCCESS. ``env_st`` and ``agent_st`` are PCG64 states (``kernels.pcg``).
     """
-    A = _U(n_actions)
-    for i in range(returns.shape[0]):
-        s = _U(_sample_cdf(initial_cdf, _random(env_st)))
+    A = U(model.n_actions)
+    for i in range(log.returns.shape[0]):
+        s = U(sample_cdf(model.initial_cdf, random(env_st)))
         G = 0.0
-        n_pen = 0
+        n_penalties = 0
         t = 0
-        result = 0
+        ending = Ending.TRUNCATED
         while True:
-            a = _U(policy[s])
-            if epsilon > 0.0 and _random(agent_st) < epsilon:
-                a = _random_allowed(allowed, s * A, A, _random(agent_st))
+            a = U(policy[s])
+            if epsilon > 0.0 and random(agent_st) < epsilon:
+                a = random_allowed(model.allowed, s * A, A, random(agent_st))
             sa = s * A + a
-            k = _sample(prob, sa, _random(env_st))
-            r = reward[sa, k]
+            k = sample(model.prob, sa, random(env_st))
+            r = model.reward[sa, k]
             G += r
             if r <= penalty_threshold:
-                n_pen += 1
+                n_penalties += 1
             t += 1
-            if terminated[sa, k]:
-                result = 2 if r >= success_reward else 1
+            if model.terminated[sa, k]:
+                ending = Ending.SUCCESS if r >= success_reward else Ending.TERMINATED
                 break
-            s = _U(next_state[sa, k])
-            if max_steps > 0 and t >= max_steps:
+            s = U(model.next_state[sa, k])
+            if model.max_steps > 0 and t >= model.max_steps:
                 break
-        returns[i] = G
-        lengths[i] = t
-        penalties[i] = n_pen
-        outcome[i] = result
+        log.returns[i] = G
+        log.lengths[i] = t
+        log.penalties[i] = n_penalties
+        log.endings[i] = ending

@@ -2,8 +2,9 @@
 
 network.py the Q-network, replay.py the buffer, learner.py the training step,
 agent.py the DQN with fit/act/evaluate/save/load, checkpoint.py and logger.py
-what a long run needs. ``config.py`` needs no torch, so the CLI can read the
-hyperparameters' help without loading it; ``DQN`` itself loads on first use.
+what a long run needs. ``config.py`` and ``logger.py`` need no torch, so the CLI
+can read the hyperparameters' help without loading it: ``DQN`` and ``DQNResult``
+load on first use, here and nowhere else.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ __all__ = ["DQN", "DQNConfig", "DQNResult"]
 def __getattr__(name: str) -> Any:
     if name in ("DQN", "DQNResult"):
         try:
-            from qlearn.agents.dqn import agent
+            from qlearn.agents.dqn import agent  # the torch gate
         except ImportError as e:
             raise ImportError(f"DQN needs PyTorch: pip install 'qlearn[dqn]' ({e})") from None
         return getattr(agent, name)

@@ -9,17 +9,23 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from qlearn.agents.config import make_config
+from qlearn.agents.dqn.checkpoint import load_checkpoint, save_checkpoint
 from qlearn.agents.dqn.config import DQNConfig
 from qlearn.agents.dqn.learner import Learner
 from qlearn.agents.dqn.logger import RunLog
 from qlearn.agents.dqn.network import QNetwork, observation_shape
 from qlearn.agents.dqn.replay import ReplayBuffer
-from qlearn.io import ModelFileError, load_safetensors, save_safetensors
-from qlearn.seeding import streams
+from qlearn.envs.registry import make
+from qlearn.errors import ModelFileError, UserError, positive_int
+from qlearn.evaluate import EvalReport, evaluate
+from qlearn.io import load_safetensors, save_safetensors
+from qlearn.seeding import streams, uniform_pick
 
 
 @dataclass(frozen=True)
@@ -44,7 +50,7 @@ def _device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name.startswith("cuda") and not torch.cuda.is_available():
-        raise ValueError(f"device {name!r}: CUDA is not available here; use cpu or auto")
+        raise UserError(f"device {name!r}: CUDA is not available here; use cpu or auto")
     return torch.device(name)
 
 
@@ -59,12 +65,9 @@ class DQN:
     """
 
     algorithm = "dqn"
-    uses_action_mask = True
 
-    def __init__(self, config: DQNConfig | None = None, **kwargs: Any) -> None:
-        if config is not None and kwargs:
-            raise ValueError("give a DQNConfig or keyword arguments, not both")
-        self.config = config or DQNConfig(**kwargs)
+    def __init__(self, config: DQNConfig | None = None, **hyperparameters: Any) -> None:
+        self.config = make_config(DQNConfig, config, hyperparameters)
         self.online: QNetwork | None = None
         self.env_id: str | None = None
         self.env_kwargs: dict[str, Any] = {}
@@ -80,8 +83,13 @@ class DQN:
 
     # ------------------------------------------------------------- networks
     def _build(self, spec: dict[str, Any], generator: torch.Generator | None) -> QNetwork:
-        net = QNetwork(spec["n_inputs"], spec["n_actions"], self.config.hidden,
-                       one_hot=spec["one_hot"], generator=generator)  # fmt: skip
+        net = QNetwork(
+            spec["n_inputs"],
+            spec["n_actions"],
+            self.config.hidden,
+            one_hot=spec["one_hot"],
+            generator=generator,
+        )
         return net.to(self._device)
 
     @property
@@ -90,7 +98,7 @@ class DQN:
 
     def _net(self) -> QNetwork:
         if self.online is None:
-            raise ValueError("DQN has not been trained: call fit() first")
+            raise UserError("DQN has not been trained: call fit() first")
         return self.online
 
     # ----------------------------------------------------------------- acting
@@ -138,7 +146,7 @@ class DQN:
     def q(self) -> NDArray[np.float32]:
         """For a Discrete observation space: the (S, A) table the network stands for."""
         if not self.spec.get("one_hot"):
-            raise ValueError("q and policy() need a Discrete observation space")
+            raise UserError("q and policy() need a Discrete observation space")
         return self.q_values(np.arange(self.spec["n_inputs"]))
 
     def policy(self) -> NDArray[np.int64]:
@@ -149,10 +157,8 @@ class DQN:
             q = np.where(self.mask_table, q, -np.inf)
         return np.argmax(q, axis=1).astype(np.int64)
 
-    def evaluate(self, env: Any, *, episodes: int = 100, seed: int | None = 0) -> Any:
+    def evaluate(self, env: Any, *, episodes: int = 100, seed: int | None = 0) -> EvalReport:
         """``qlearn.evaluate`` of the greedy policy (with the certificate on a model)."""
-        from qlearn.evaluate import evaluate
-
         return evaluate(self, env, episodes=episodes, seed=seed)
 
     # --------------------------------------------------------------------- fit
@@ -177,13 +183,9 @@ class DQN:
         steps, and ``resume=True`` continues from it (the same numbers as a run
         never stopped). ``callback(step, partial_result)`` runs after each episode.
         """
-        from qlearn.agents.dqn.checkpoint import load_checkpoint, save_checkpoint
-        from qlearn.envs.registry import make
-
-        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps <= 0:
-            raise ValueError(f"steps must be a positive integer, got {steps!r}")
+        steps = positive_int("steps", steps)
         if resume and checkpoint is None:
-            raise ValueError("resume needs a checkpoint path")
+            raise UserError("resume needs a checkpoint path")
         made = isinstance(env, str)
         if isinstance(env, str):
             env, self.env_id = make(env)
@@ -192,28 +194,41 @@ class DQN:
             spec = getattr(env, "spec", None)
             self.env_id = spec.id if spec is not None else None
             self.env_kwargs = dict(spec.kwargs) if spec is not None else {}
-        import gymnasium as gym
-
         if not isinstance(env.action_space, gym.spaces.Discrete):
-            raise ValueError(
+            raise UserError(
                 f"DQN needs a Discrete action space, got {type(env.action_space).__name__}"
             )
         shape, dtype, n_inputs, one_hot = observation_shape(env.observation_space)
         A = int(env.action_space.n)
-        self.spec = {"shape": shape, "dtype": np.dtype(dtype).name, "n_inputs": n_inputs,
-                     "one_hot": one_hot, "n_actions": A}  # fmt: skip
+        self.spec = {
+            "shape": shape,
+            "dtype": np.dtype(dtype).name,
+            "n_inputs": n_inputs,
+            "one_hot": one_hot,
+            "n_actions": A,
+        }
         c = self.config
         rs = streams(seed)
         rng = rs.agent_rng
         gen = torch.Generator().manual_seed(int(rng.integers(2**63)))
         self.online = self._build(self.spec, gen)
-        learner = Learner(self.online, self._build(self.spec, None), lr=c.lr,
-                          double_dqn=c.double_dqn, max_grad_norm=c.max_grad_norm,
-                          target_update=c.target_update, device=self._device)  # fmt: skip
+        learner = Learner(
+            self.online,
+            self._build(self.spec, None),
+            lr=c.lr,
+            double_dqn=c.double_dqn,
+            max_grad_norm=c.max_grad_norm,
+            target_update=c.target_update,
+            device=self._device,
+        )
         buffer = ReplayBuffer(c.buffer_size, shape, dtype, A, gamma=c.gamma, n_step=c.n_step)
         self.mask_table = np.ones((n_inputs, A), bool) if one_hot else None
-        curves: dict[str, list[float]] = {"returns": [], "lengths": [], "end_steps": [],
-                                          "losses": []}  # fmt: skip
+        curves: dict[str, list[float]] = {
+            "returns": [],
+            "lengths": [],
+            "end_steps": [],
+            "losses": [],
+        }
         step, elapsed = 0, 0.0
         obs, info = env.reset(seed=rs.env_seed)
         if resume and checkpoint is not None and Path(checkpoint).is_file():
@@ -221,8 +236,13 @@ class DQN:
             obs, info = env.reset()
         self.seed = rs.seed
         show = progress if progress is not None else (steps - step) > 2_000
-        log = RunLog(total_steps=steps, start_step=step, csv_path=metrics,
-                     tensorboard=tensorboard, progress=show)  # fmt: skip
+        log = RunLog(
+            total_steps=steps,
+            start_step=step,
+            csv_path=metrics,
+            tensorboard=tensorboard,
+            progress=show,
+        )
         t0 = time.perf_counter() - elapsed
         G, length, losses = 0.0, 0, []
         last_checkpoint = step
@@ -238,15 +258,22 @@ class DQN:
                 u, v = rng.random(), rng.random()  # two draws every step, used or not
                 if step < c.learning_starts or u < epsilon:
                     allowed = np.flatnonzero(mask) if mask is not None else np.arange(A)
-                    a = int(allowed[int(v * len(allowed))])
+                    a = uniform_pick(allowed, v)
                 else:
                     a = self.act(obs, mask)
                 next_obs, r, terminated, truncated, info = env.step(a)
                 step += 1
                 G, length = G + float(r), length + 1
                 next_mask = info.get("action_mask") if c.use_action_mask else None
-                buffer.push(obs, a, float(r), next_obs, next_mask,
-                            terminated=bool(terminated), truncated=bool(truncated))  # fmt: skip
+                buffer.push(
+                    obs,
+                    a,
+                    float(r),
+                    next_obs,
+                    next_mask,
+                    terminated=bool(terminated),
+                    truncated=bool(truncated),
+                )
                 obs = next_obs
                 if step > c.learning_starts and step % c.train_freq == 0:
                     lr = c.lr_at(step, steps)
@@ -256,23 +283,46 @@ class DQN:
                     log.tick(step)
                 if terminated or truncated:
                     loss = float(np.mean(losses)) if losses else float("nan")
-                    for k, x in (("returns", G), ("lengths", length), ("end_steps", step),
-                                 ("losses", loss)):  # fmt: skip
+                    for k, x in (
+                        ("returns", G),
+                        ("lengths", length),
+                        ("end_steps", step),
+                        ("losses", loss),
+                    ):
                         curves[k].append(x)
-                    log.episode(step, len(curves["returns"]), G, length, epsilon,
-                                c.lr_at(step, steps), loss)  # fmt: skip
+                    log.episode(
+                        step, len(curves["returns"]), G, length, epsilon, c.lr_at(step, steps), loss
+                    )
                     G, length, losses = 0.0, 0, []
                     if checkpoint is not None and step - last_checkpoint >= checkpoint_every:
                         log.flush()
-                        save_checkpoint(checkpoint, self, learner, buffer, rng, env, step,
-                                        time.perf_counter() - t0, curves)  # fmt: skip
+                        save_checkpoint(
+                            checkpoint,
+                            self,
+                            learner,
+                            buffer,
+                            rng,
+                            env,
+                            step,
+                            time.perf_counter() - t0,
+                            curves,
+                        )
                         last_checkpoint = step
                     if callback is not None:
                         callback(step, self._result(step, t0, rs.seed, curves))
                     obs, info = env.reset()
             if checkpoint is not None:
-                save_checkpoint(checkpoint, self, learner, buffer, rng, env, step,
-                                time.perf_counter() - t0, curves)  # fmt: skip
+                save_checkpoint(
+                    checkpoint,
+                    self,
+                    learner,
+                    buffer,
+                    rng,
+                    env,
+                    step,
+                    time.perf_counter() - t0,
+                    curves,
+                )
         finally:
             log.close()
             torch.set_num_threads(threads)
@@ -282,20 +332,27 @@ class DQN:
 
     def _result(self, step: int, t0: float, seed: int, curves: dict[str, list[float]]) -> DQNResult:
         return DQNResult(
-            steps=step, episodes=len(curves["returns"]), seconds=time.perf_counter() - t0,
-            seed=seed, returns=np.array(curves["returns"], np.float64),
+            steps=step,
+            episodes=len(curves["returns"]),
+            seconds=time.perf_counter() - t0,
+            seed=seed,
+            returns=np.array(curves["returns"], np.float64),
             lengths=np.array(curves["lengths"], np.int64),
             end_steps=np.array(curves["end_steps"], np.int64),
             losses=np.array(curves["losses"], np.float64),
-        )  # fmt: skip
+        )
 
     # ------------------------------------------------------------- save, load
     def metadata(self) -> dict[str, Any]:
         return {
-            "kind": "dqn", "algorithm": self.algorithm, "config": self.config.to_json(),
-            "env_id": self.env_id, "env_kwargs": self.env_kwargs, "seed": self.seed,
+            "kind": "dqn",
+            "algorithm": self.algorithm,
+            "config": self.config.to_json(),
+            "env_id": self.env_id,
+            "env_kwargs": self.env_kwargs,
+            "seed": self.seed,
             "spec": {**self.spec, "shape": list(self.spec.get("shape", ()))},
-        }  # fmt: skip
+        }
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the network and metadata as one .safetensors file (atomic, no pickle)."""
@@ -317,8 +374,11 @@ class DQN:
             agent.env_id, agent.env_kwargs = meta.get("env_id"), dict(meta.get("env_kwargs") or {})
             agent.seed = meta.get("seed")
             net = agent._build(spec, None)
-            state = {k[len("online."):]: torch.from_numpy(np.array(v))
-                     for k, v in arrays.items() if k.startswith("online.")}  # fmt: skip
+            state = {
+                k[len("online.") :]: torch.from_numpy(np.array(v))
+                for k, v in arrays.items()
+                if k.startswith("online.")
+            }
             net.load_state_dict(state)
         except (KeyError, TypeError, ValueError, RuntimeError) as e:
             raise ModelFileError(f"{path}: corrupt qlearn DQN file ({e})") from None

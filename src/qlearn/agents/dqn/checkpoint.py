@@ -13,16 +13,23 @@ from typing import Any
 
 import numpy as np
 
-from qlearn.io import ModelFileError, load_safetensors, save_safetensors
+from qlearn.errors import ModelFileError
+from qlearn.io import load_safetensors, save_safetensors
 
 CURVES = ("returns", "lengths", "end_steps", "losses")
 
 
 def save_checkpoint(
-    path: str | os.PathLike[str], agent: Any, learner: Any, buffer: Any,
-    rng: np.random.Generator, env: Any, step: int, elapsed: float,
+    path: str | os.PathLike[str],
+    agent: Any,
+    learner: Any,
+    buffer: Any,
+    rng: np.random.Generator,
+    env: Any,
+    step: int,
+    elapsed: float,
     curves: dict[str, list[float]],
-) -> None:  # fmt: skip
+) -> None:
     arrays = dict(learner.state_arrays())
     arrays.update({f"buffer.{k}": v for k, v in buffer.arrays().items()})
     arrays.update({f"curve.{k}": np.asarray(curves[k], np.float64) for k in CURVES})
@@ -30,18 +37,27 @@ def save_checkpoint(
         arrays["mask_table"] = agent.mask_table.astype(np.uint8)
     env_rng = getattr(env.unwrapped, "np_random", None)
     meta = {
-        "kind": "dqn-checkpoint", "config": agent.config.to_json(), "env_id": agent.env_id,
-        "step": step, "elapsed": elapsed, "buffer_pos": buffer.pos,
-        "gradient_steps": learner.gradient_steps, "agent_rng": rng.bit_generator.state,
+        "kind": "dqn-checkpoint",
+        "config": agent.config.to_json(),
+        "env_id": agent.env_id,
+        "step": step,
+        "elapsed": elapsed,
+        "buffer_pos": buffer.pos,
+        "gradient_steps": learner.gradient_steps,
+        "agent_rng": rng.bit_generator.state,
         "env_rng": env_rng.bit_generator.state if env_rng is not None else None,
-    }  # fmt: skip
+    }
     save_safetensors(path, arrays, meta)
 
 
 def load_checkpoint(
-    path: str | os.PathLike[str], agent: Any, learner: Any, buffer: Any,
-    rng: np.random.Generator, env: Any,
-) -> tuple[int, float, dict[str, list[float]]]:  # fmt: skip
+    path: str | os.PathLike[str],
+    agent: Any,
+    learner: Any,
+    buffer: Any,
+    rng: np.random.Generator,
+    env: Any,
+) -> tuple[int, float, dict[str, list[float]]]:
     """Restore a run in place; returns (step, elapsed seconds, curves)."""
     arrays, meta = load_safetensors(path, kind="dqn-checkpoint")
     if meta.get("config") != agent.config.to_json():
@@ -53,8 +69,10 @@ def load_checkpoint(
     try:
         learner.load_state_arrays(arrays)
         learner.gradient_steps = int(meta["gradient_steps"])
-        buffer.restore({k[len("buffer."):]: v for k, v in arrays.items()
-                        if k.startswith("buffer.")}, int(meta["buffer_pos"]))  # fmt: skip
+        buffer.restore(
+            {k[len("buffer.") :]: v for k, v in arrays.items() if k.startswith("buffer.")},
+            int(meta["buffer_pos"]),
+        )
         rng.bit_generator.state = meta["agent_rng"]
         if meta.get("env_rng") is not None:
             env.unwrapped.np_random.bit_generator.state = meta["env_rng"]

@@ -6,6 +6,9 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from qlearn.agents.config import known_fields
+from qlearn.errors import UserError
+
 
 @dataclass(frozen=True)
 class DQNConfig:
@@ -58,28 +61,34 @@ class DQNConfig:
         hidden = tuple(int(h) for h in self.hidden)
         object.__setattr__(self, "hidden", hidden)
         if not hidden or any(h <= 0 for h in hidden):
-            raise ValueError(f"hidden must be positive layer sizes, got {self.hidden}")
+            raise UserError(f"hidden must be positive layer sizes, got {self.hidden}")
         for name in ("lr", "lr_final"):
             v = getattr(self, name)
             if v is not None and not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be positive, got {v}")
+                raise UserError(f"{name} must be positive, got {v}")
         if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
-        for name in ("batch_size", "buffer_size", "train_freq", "gradient_steps", "n_step",
-                     "threads"):  # fmt: skip
+            raise UserError(f"gamma must be in [0, 1], got {self.gamma}")
+        for name in (
+            "batch_size",
+            "buffer_size",
+            "train_freq",
+            "gradient_steps",
+            "n_step",
+            "threads",
+        ):
             if int(getattr(self, name)) <= 0:
-                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
+                raise UserError(f"{name} must be a positive integer, got {getattr(self, name)}")
         if self.learning_starts < 0:
-            raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts}")
+            raise UserError(f"learning_starts must be >= 0, got {self.learning_starts}")
         if not self.target_update > 0:
-            raise ValueError(f"target_update must be positive, got {self.target_update}")
+            raise UserError(f"target_update must be positive, got {self.target_update}")
         for name in ("epsilon_start", "epsilon_end", "exploration_fraction"):
             if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+                raise UserError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if not self.max_grad_norm > 0:
-            raise ValueError(f"max_grad_norm must be positive, got {self.max_grad_norm}")
+            raise UserError(f"max_grad_norm must be positive, got {self.max_grad_norm}")
         if self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:"):
-            raise ValueError(f"unknown device {self.device!r}; valid: auto, cpu, cuda, cuda:N")
+            raise UserError(f"unknown device {self.device!r}; valid: auto, cpu, cuda, cuda:N")
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
@@ -88,8 +97,6 @@ class DQNConfig:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> DQNConfig:
-        from qlearn.io import known_fields
-
         kw = known_fields(cls, d, "DQN hyperparameters")
         return cls(**{**kw, "hidden": tuple(kw.get("hidden", (64, 64)))})
 

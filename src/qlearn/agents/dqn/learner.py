@@ -121,7 +121,7 @@ class Learner:
                     k[len(prefix) :]: torch.from_numpy(np.array(v))
                     for k, v in arrays.items()
                     if k.startswith(prefix)
-                }  # fmt: skip
+                }
             )
         for i, p in enumerate(self.online.parameters()):
             if f"adam.{i}.step" in arrays:

@@ -3,10 +3,21 @@
 from __future__ import annotations
 
 import csv
+import importlib.util
 import os
 import time
 from pathlib import Path
 from typing import Any
+
+from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+from qlearn.errors import UserError
+
+
+def tensorboard_installed() -> bool:
+    """Whether the optional tensorboard package is there (nothing is imported)."""
+    return importlib.util.find_spec("tensorboard") is not None
+
 
 COLUMNS = ("step", "episode", "return", "length", "epsilon", "lr", "loss", "steps_per_second")
 
@@ -47,46 +58,67 @@ class RunLog:
             try:
                 from torch.utils.tensorboard import SummaryWriter
             except ImportError:
-                raise ValueError(
+                raise UserError(
                     "--tensorboard needs the tensorboard package: pip install tensorboard"
                 ) from None
             self._writer = SummaryWriter(str(tensorboard))
         self._bar: Any = None
         if progress:
-            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
             self._bar = Progress(
-                TextColumn(label), BarColumn(), TextColumn("{task.completed:,}/{task.total:,}"),
-                TextColumn("{task.fields[rate]} steps/s"), TextColumn("return {task.fields[ret]}"),
-                TimeRemainingColumn(), transient=True,
-            )  # fmt: skip
+                TextColumn(label),
+                BarColumn(),
+                TextColumn("{task.completed:,}/{task.total:,}"),
+                TextColumn("{task.fields[rate]} steps/s"),
+                TextColumn("return {task.fields[ret]}"),
+                TimeRemainingColumn(),
+                transient=True,
+            )
             self._bar.start()
-            self._task = self._bar.add_task("", total=total_steps, completed=start_step,
-                                            rate="-", ret="-")  # fmt: skip
+            self._task = self._bar.add_task(
+                "", total=total_steps, completed=start_step, rate="-", ret="-"
+            )
         self.recent: list[float] = []
 
     def steps_per_second(self, step: int) -> float:
         dt = time.perf_counter() - self.t0
         return (step - self.step0) / dt if dt > 0 else 0.0
 
-    def episode(self, step: int, episode: int, ret: float, length: int, epsilon: float,
-                lr: float, loss: float) -> None:  # fmt: skip
+    def episode(
+        self,
+        step: int,
+        episode: int,
+        ret: float,
+        length: int,
+        epsilon: float,
+        lr: float,
+        loss: float,
+    ) -> None:
         rate = self.steps_per_second(step)
         self.recent = (self.recent + [ret])[-20:]
         if self._csv_file is not None:
             shown = "" if loss != loss else round(loss, 6)  # NaN before learning starts
-            self._csv.writerow([step, episode, ret, length, round(epsilon, 6), lr, shown,
-                                round(rate, 1)])  # fmt: skip
+            self._csv.writerow(
+                [step, episode, ret, length, round(epsilon, 6), lr, shown, round(rate, 1)]
+            )
         if self._writer is not None:
-            for name, v in (("return", ret), ("length", length), ("epsilon", epsilon),
-                            ("loss", loss), ("steps_per_second", rate)):  # fmt: skip
+            for name, v in (
+                ("return", ret),
+                ("length", length),
+                ("epsilon", epsilon),
+                ("loss", loss),
+                ("steps_per_second", rate),
+            ):
                 self._writer.add_scalar(f"dqn/{name}", v, step)
 
     def tick(self, step: int) -> None:
         if self._bar is not None:
             mean = sum(self.recent) / len(self.recent) if self.recent else float("nan")
-            self._bar.update(self._task, completed=step, rate=f"{self.steps_per_second(step):,.0f}",
-                             ret=f"{mean:.1f}")  # fmt: skip
+            self._bar.update(
+                self._task,
+                completed=step,
+                rate=f"{self.steps_per_second(step):,.0f}",
+                ret=f"{mean:.1f}",
+            )
 
     def flush(self) -> None:
         if self._csv_file is not None:

@@ -5,9 +5,12 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 from torch import nn
+
+from qlearn.errors import UserError
 
 
 class QNetwork(nn.Module):
@@ -64,10 +67,8 @@ class QNetwork(nn.Module):
 
 def observation_shape(space: Any) -> tuple[tuple[int, ...], Any, int, bool]:
     """(shape stored per observation, its dtype, network inputs, one-hot?) of a space."""
-    import gymnasium as gym
-
     if isinstance(space, gym.spaces.Discrete):
         return (), np.int64, int(space.n), True
     if isinstance(space, gym.spaces.Box):
         return tuple(space.shape), np.float32, int(np.prod(space.shape)), False
-    raise ValueError(f"DQN takes Box or Discrete observations, got {type(space).__name__}")
+    raise UserError(f"DQN takes Box or Discrete observations, got {type(space).__name__}")

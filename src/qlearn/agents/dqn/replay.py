@@ -88,9 +88,14 @@ class ReplayBuffer:
     def arrays(self) -> dict[str, NDArray[Any]]:
         """The stored part, for a checkpoint (nothing is pending at an episode's end)."""
         n = self.size
-        return {"obs": self.obs[:n], "next_obs": self.next_obs[:n], "action": self.action[:n],
-                "reward": self.reward[:n], "discount": self.discount[:n],
-                "next_mask": self.next_mask[:n]}  # fmt: skip
+        return {
+            "obs": self.obs[:n],
+            "next_obs": self.next_obs[:n],
+            "action": self.action[:n],
+            "reward": self.reward[:n],
+            "discount": self.discount[:n],
+            "next_mask": self.next_mask[:n],
+        }
 
     def restore(self, arrays: dict[str, NDArray[Any]], pos: int) -> None:
         n = len(arrays["action"])

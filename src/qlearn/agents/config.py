@@ -1,0 +1,118 @@
+"""What a tabular agent is given (TabularConfig) and what a fit gives back (TrainResult),
+and the two helpers every config dataclass shares."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import asdict, dataclass, field
+from typing import Any, TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from qlearn.errors import UserError, unit_interval
+from qlearn.schedules import Schedule, as_schedule
+
+C = TypeVar("C")
+
+
+def known_fields(cls: Any, d: Any, what: str) -> dict[str, Any]:
+    """A copy of ``d``, a config dataclass's fields as a file or a caller gave them; a
+    UserError naming any key the dataclass does not have."""
+    if not isinstance(d, dict):
+        raise UserError(f"{what} must be a mapping of names to values, got {type(d).__name__}")
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(d) - set(names))
+    if unknown:
+        raise UserError(f"unknown {what} {unknown}; valid: {', '.join(names)}")
+    return dict(d)
+
+
+def make_config(cls: type[C], config: C | None, overrides: dict[str, Any]) -> C:
+    """``config`` as given, or ``cls(**overrides)``, never both: what an agent's
+    ``__init__(config=None, **hyperparameters)`` builds."""
+    if config is not None:
+        if overrides:
+            raise UserError(f"give a {cls.__name__} or keyword arguments, not both")
+        if not isinstance(config, cls):
+            raise UserError(f"config must be a {cls.__name__}, got {type(config).__name__}")
+        return config
+    return cls(**known_fields(cls, overrides, "hyperparameters"))
+
+
+def _show(v: float | Schedule) -> str:
+    return repr(v) if isinstance(v, Schedule) else str(v)
+
+
+@dataclass(frozen=True)
+class TabularConfig:
+    """Hyperparameters of a tabular TD agent (the field docs are the CLI's help)."""
+
+    alpha: float | Schedule = field(
+        default=0.1, metadata={"help": "step size alpha, in (0, 1] (or a schedule)"}
+    )
+    gamma: float = field(default=0.6, metadata={"help": "discount factor gamma, in [0, 1]"})
+    epsilon: float | Schedule = field(
+        default=0.1, metadata={"help": "exploration rate epsilon, in [0, 1] (or a schedule)"}
+    )
+    penalty_threshold: float = field(
+        default=-10.0, metadata={"help": "rewards at or below this count as penalties"}
+    )
+    zero_sum: bool = field(
+        default=False,
+        metadata={
+            "help": "self-play in a two-player zero-sum game of alternating moves: s' is "
+            "the opponent's turn, so its value counts against the mover "
+            "(target r - gamma max_a' Q(s', a'), negamax)"
+        },
+    )
+
+    def __post_init__(self) -> None:
+        for name, low_open in (("alpha", True), ("epsilon", False)):
+            value = getattr(self, name)
+            for bound in as_schedule(value).bounds():
+                try:
+                    unit_interval(name, bound, open_low=low_open)
+                except UserError:
+                    interval = "(0, 1]" if low_open else "[0, 1]"
+                    raise UserError(f"{name} must be in {interval}, got {_show(value)}") from None
+        unit_interval("gamma", self.gamma)
+        if not np.isfinite(self.penalty_threshold):
+            raise UserError(f"penalty_threshold must be finite, got {self.penalty_threshold}")
+
+    @property
+    def signed_gamma(self) -> float:
+        """The factor on the next state's value: gamma, or -gamma in zero-sum self-play."""
+        return -self.gamma if self.zero_sum else self.gamma
+
+    def to_json(self) -> dict[str, Any]:
+        d = asdict(self)
+        for k in ("alpha", "epsilon"):
+            v = getattr(self, k)
+            d[k] = v.to_json() if isinstance(v, Schedule) else v
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> TabularConfig:
+        kw = known_fields(cls, d, "hyperparameters")
+        for k in ("alpha", "epsilon"):
+            if isinstance(kw.get(k), dict):
+                kw[k] = as_schedule(kw[k])
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What one fit did: counts, time, and the per-episode curves."""
+
+    episodes: int
+    steps: int
+    seconds: float
+    seed: int
+    returns: NDArray[np.float64]
+    lengths: NDArray[np.int64]
+    penalties: NDArray[np.int64]
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.steps / self.seconds if self.seconds > 0 else float("inf")

@@ -1,0 +1,56 @@
+"""``qlearn route START END``: the factory robot's best route and its Q-table."""
+
+from __future__ import annotations
+
+import click
+
+from qlearn.apps.factory.routes import optimal_route
+from qlearn.console import json_option, option, positive_int_option, print_json, seed_option
+
+
+@click.command("route")
+@click.argument("start")
+@click.argument("end")
+@option(
+    "--layout",
+    type=click.Path(dir_okay=False),
+    help="CSV or JSON file of corridors or a reward matrix (default: the seminar's)",
+)
+@option(
+    "--gamma", type=float, default=0.75, show_default=True, help="discount factor gamma, in [0, 1]"
+)
+@option("--alpha", type=float, default=0.9, show_default=True, help="step size alpha, in (0, 1]")
+@positive_int_option(
+    "--iterations",
+    section="Options",
+    default=1000,
+    help="training iterations (one random move each)",
+)
+@seed_option(section="Options")
+@json_option(section="Options")
+def route(
+    start: str,
+    end: str,
+    layout: str | None,
+    gamma: float,
+    alpha: float,
+    iterations: int,
+    seed: int,
+    as_json: bool,
+) -> None:
+    """The factory robot: the best route from START to END (locations L1..L9)."""
+    result = optimal_route(
+        start, end, layout=layout, gamma=gamma, alpha=alpha, iterations=iterations, seed=seed
+    )
+    if as_json:
+        print_json(
+            {"route": result.route, "locations": list(result.locations), "q": result.q.tolist()}
+        )
+        return
+    click.echo("Optimal route: " + " -> ".join(result.route))
+    click.echo("Q-table (rows: from, columns: to):")
+    width = max(9, max(len(x) for x in result.locations) + 1)
+    click.echo(" " * 4 + "".join(f"{x:>{width}}" for x in result.locations))
+    for name, row in zip(result.locations, result.q, strict=True):
+        cells = "".join(f"{v:>{width}.2f}" if v else f"{'.':>{width}}" for v in row)
+        click.echo(f"{name:<4}{cells}")

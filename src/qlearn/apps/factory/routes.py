@@ -1,0 +1,55 @@
+"""The factory robot's route finding, trained as the seminar trains it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from qlearn.agents.config import TrainResult
+from qlearn.agents.tabular import QLearning
+from qlearn.apps.factory.layout import LOCATIONS, load_layout, reward_matrix
+from qlearn.apps.factory.model import check_reachable, factory_mdp, greedy_route
+
+
+@dataclass(frozen=True)
+class RouteResult:
+    """The route found, the Q-table it was read from, and the training run."""
+
+    route: list[str]
+    q: NDArray[np.float64]
+    locations: tuple[str, ...]
+    train: TrainResult
+
+
+def optimal_route(
+    start: str,
+    end: str,
+    *,
+    layout: str | Path | None = None,
+    gamma: float = 0.75,
+    alpha: float = 0.9,
+    iterations: int = 1000,
+    seed: int | None = 0,
+) -> RouteResult:
+    """Learn Q for reaching ``end`` and read the greedy route from ``start``.
+
+    Each iteration is one update from a random location with a random playable
+    move, as in the seminar.
+
+    Example:
+        >>> optimal_route("L1", "L9").route
+        ['L1', 'L2', 'L5', 'L8', 'L9']
+    """
+    if layout is None:
+        locations, R = LOCATIONS, reward_matrix()
+    else:
+        locations, R = load_layout(layout)
+    mdp = factory_mdp(end, R, locations)  # checks end is a location
+    check_reachable(start, end, R, locations)
+    agent = QLearning(alpha=alpha, gamma=gamma, epsilon=1.0)
+    train = agent.fit(mdp, episodes=iterations, seed=seed)
+    q = np.where(mdp.allowed, agent.q, 0.0)
+    return RouteResult(greedy_route(q, start, end, locations), q, tuple(locations), train)

@@ -1,0 +1,166 @@
+"""``qlearn dqn train ENV``: a Deep Q-Network run, its files and its report.
+
+A run keeps its files in one folder (``--run-dir``, by default
+runs/ENV-dqn-sSEED, as CleanRL does): metrics.csv, checkpoint.safetensors (the
+whole training state, for ``--resume``), model.safetensors, TensorBoard events
+when tensorboard is installed, and the learning curve with ``--plot``. torch is
+loaded only when a run starts, so ``--help`` is quick.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+
+from qlearn.agents import dqn as dqn_extra
+from qlearn.agents.dqn.config import DQNConfig
+from qlearn.agents.dqn.logger import tensorboard_installed
+from qlearn.console import (
+    SectionedCommand,
+    config_from,
+    config_options,
+    json_option,
+    option,
+    positive_int_option,
+    print_json,
+    seed_option,
+)
+from qlearn.envs.registry import make
+from qlearn.plots import learning_curve
+
+
+@click.group()
+def dqn() -> None:
+    """The Deep Q-Network, for states too many to list (the dqn extra: PyTorch)."""
+
+
+@dqn.command("train", cls=SectionedCommand)
+@click.argument("env")
+@config_options(DQNConfig, section="Agent (DQNConfig)")
+@positive_int_option("--steps", section="Run", default=50_000, help="environment steps")
+@positive_int_option(
+    "--eval-episodes",
+    section="Run",
+    default=100,
+    help="greedy episodes to evaluate the trained agent on",
+)
+@seed_option()
+@option(
+    "--run-dir",
+    type=click.Path(file_okay=False),
+    section="Run",
+    help="the run's folder [default: runs/ENV-dqn-sSEED]",
+)
+@positive_int_option(
+    "--checkpoint-every", section="Run", default=10_000, help="steps between checkpoints"
+)
+@option("--resume", is_flag=True, section="Run", help="continue from the run's checkpoint")
+@option(
+    "--out",
+    type=click.Path(dir_okay=False),
+    section="Output",
+    help="save the trained agent here [default: RUN_DIR/model.safetensors]",
+)
+@option(
+    "--plot",
+    type=click.Path(dir_okay=False),
+    section="Output",
+    help="write the learning curve to this PNG",
+)
+@option(
+    "--tensorboard/--no-tensorboard",
+    default=None,
+    section="Output",
+    help="TensorBoard events in the run folder [default: if tensorboard is installed]",
+)
+@json_option()
+def train(
+    env: str,
+    steps: int,
+    eval_episodes: int,
+    seed: int,
+    run_dir: str | None,
+    checkpoint_every: int,
+    resume: bool,
+    out: str | None,
+    plot: str | None,
+    tensorboard: bool | None,
+    as_json: bool,
+    **hyperparameters: Any,
+) -> None:
+    """Train a DQN on ENV (CartPole-v1, taxi, or any Gymnasium id with a Discrete
+    action space), save it, and report its greedy return (and, on a model, the
+    exact certificate)."""
+    config = config_from(DQNConfig, hyperparameters)
+    gym_env, env_id = make(env)
+    folder = Path(run_dir or Path("runs") / f"{env_id.replace('/', '_')}-dqn-s{seed}")
+    folder.mkdir(parents=True, exist_ok=True)
+    checkpoint = folder / "checkpoint.safetensors"
+    if resume and not checkpoint.is_file():
+        click.echo(f"No checkpoint at {checkpoint} yet: starting from the beginning", err=True)
+    if tensorboard is None:
+        tensorboard = tensorboard_installed()
+    agent = dqn_extra.DQN(config)
+    result = agent.fit(
+        gym_env,
+        steps=steps,
+        seed=seed,
+        metrics=folder / "metrics.csv",
+        tensorboard=folder if tensorboard else None,
+        checkpoint=checkpoint,
+        checkpoint_every=checkpoint_every,
+        resume=resume,
+    )
+    saved = Path(out) if out else folder / "model.safetensors"
+    agent.save(saved)
+    if plot:
+        learning_curve(result, plot, title=f"DQN on {env_id}, seed {seed}")
+    report = agent.evaluate(env_id, episodes=eval_episodes, seed=seed + 1)
+    data: dict[str, Any] = {
+        "env": env_id,
+        "algo": "dqn",
+        "steps": result.steps,
+        "episodes": result.episodes,
+        "train_seconds": result.seconds,
+        "steps_per_second": result.steps_per_second,
+        "final_returns": [float(x) for x in result.returns[-10:]],
+        "eval": report.to_dict(),
+        "run_dir": str(folder),
+        "saved": str(saved),
+        "metrics": str(folder / "metrics.csv"),
+        "checkpoint": str(checkpoint),
+    }
+    opt = report.optimality
+    if opt is not None:
+        data["policy_agreement"] = opt.agreement
+        data["optimality_gap"] = opt.gap
+    data["eval"].pop("optimality", None)
+    if plot:
+        data["plot"] = plot
+    if as_json:
+        print_json(data)
+    else:
+        _print_run(data)
+
+
+def _print_run(data: dict[str, Any]) -> None:
+    ev = data["eval"]
+    click.echo(
+        f"Training finished: {data['env']}, dqn, {data['steps']:,} steps, {data['episodes']:,} "
+        f"episodes in {data['train_seconds']:.1f} s ({data['steps_per_second']:,.0f} steps/s)"
+    )
+    click.echo(
+        f"Greedy policy, {ev['episodes']} episodes: mean return {ev['mean_return']:.2f} "
+        f"(std {ev['std_return']:.2f}), {ev['mean_steps']:.1f} steps"
+    )
+    if "policy_agreement" in data:
+        click.echo(
+            f"Exact: optimal action in {data['policy_agreement']:.2%} of reachable states, "
+            f"optimality gap {data['optimality_gap']:.4g}"
+        )
+    click.echo(
+        f"Run folder {data['run_dir']}: metrics.csv, checkpoint.safetensors; model saved to "
+        f"{data['saved']}"
+    )

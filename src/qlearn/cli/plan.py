@@ -1,0 +1,66 @@
+"""``qlearn plan ENV``: the exact optimum from the model (value or policy iteration)."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import click
+
+from qlearn.agents.config import TabularConfig
+from qlearn.console import json_option, option, print_json
+from qlearn.envs.adapters import from_gymnasium
+from qlearn.planning import evaluate_policy, policy_iteration, value_iteration
+
+_GAMMA = next(f for f in dataclasses.fields(TabularConfig) if f.name == "gamma")
+
+
+@click.command()
+@click.argument("env")
+@option(
+    "--gamma",
+    type=float,
+    default=_GAMMA.default,
+    show_default=True,
+    help=_GAMMA.metadata["help"] + " (the same default as qlearn train)",
+)
+@option(
+    "--method",
+    type=click.Choice(["value", "policy"]),
+    default="value",
+    show_default=True,
+    help="value iteration or policy iteration",
+)
+@json_option(section="Options")
+def plan(env: str, gamma: float, method: str, as_json: bool) -> None:
+    """Solve ENV exactly from its model (value or policy iteration)."""
+    mdp = from_gymnasium(env)
+    solve = value_iteration if method == "value" else policy_iteration
+    t0 = time.perf_counter()
+    result = solve(mdp, gamma)
+    seconds = time.perf_counter() - t0
+    exact = evaluate_policy(mdp, result.policy)
+    data = {
+        "env": mdp.env_id,
+        "method": method,
+        "gamma": gamma,
+        "iterations": result.iterations,
+        "seconds": seconds,
+        "states": mdp.n_states,
+        "actions": mdp.n_actions,
+        "mean_return": exact.expected_return,
+        "mean_steps": exact.expected_length,
+        "start_value": float(mdp.initial @ result.V),
+        "policy": result.policy.tolist(),
+    }
+    if as_json:
+        print_json(data)
+        return
+    click.echo(
+        f"{method} iteration on {mdp.env_id} ({mdp.n_states} states, {mdp.n_actions} actions), "
+        f"gamma {gamma}: {result.iterations} iterations in {seconds * 1000:.1f} ms"
+    )
+    click.echo(
+        f"Optimal policy: expected return {exact.expected_return:.4f}, expected episode "
+        f"length {exact.expected_length:.4f} steps"
+    )

@@ -1,0 +1,137 @@
+"""``qlearn train ENV``: a tabular agent, beside a random agent and the exact optimum."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import click
+
+from qlearn.agents.config import TabularConfig
+from qlearn.agents.tabular import ALGORITHMS
+from qlearn.console import (
+    SectionedCommand,
+    config_from,
+    config_options,
+    json_option,
+    option,
+    positive_int_option,
+    print_json,
+    seed_option,
+)
+from qlearn.envs.adapters import as_problem
+from qlearn.evaluate import evaluate
+from qlearn.mdp import FiniteMDP
+from qlearn.plots import learning_curve
+
+
+@click.command(cls=SectionedCommand)
+@click.argument("env")
+@option(
+    "--algo",
+    type=click.Choice(list(ALGORITHMS)),
+    default="q",
+    show_default=True,
+    section="Agent (TabularConfig)",
+    help="the TD rule",
+)
+@config_options(TabularConfig, section="Agent (TabularConfig)")
+@positive_int_option("--episodes", section="Run", default=100_000, help="training episodes")
+@positive_int_option(
+    "--eval-episodes", section="Run", default=100, help="episodes to evaluate the trained agent on"
+)
+@seed_option()
+@option(
+    "--out",
+    type=click.Path(dir_okay=False),
+    section="Output",
+    help="save the trained agent here (.npz)",
+)
+@option(
+    "--plot",
+    type=click.Path(dir_okay=False),
+    section="Output",
+    help="write the learning curve to this PNG",
+)
+@json_option()
+def train(
+    env: str,
+    algo: str,
+    episodes: int,
+    eval_episodes: int,
+    seed: int,
+    out: str | None,
+    plot: str | None,
+    as_json: bool,
+    **hyperparameters: Any,
+) -> None:
+    """Train a tabular agent on ENV (taxi, frozenlake, cliffwalking, slipgrid,
+    tictactoe, or a Gymnasium id with Discrete spaces) and report how it does,
+    beside a random agent and the exact optimum.
+
+    alpha and epsilon take a number or a schedule: linear:START:END:EPISODES,
+    exponential:START:END:DECAY. For a Deep Q-Network see `qlearn dqn train`."""
+    agent = ALGORITHMS[algo](config_from(TabularConfig, hyperparameters))
+    problem = as_problem(env)
+    result = agent.fit(problem, episodes=episodes, seed=seed)
+    if out:
+        agent.save(out)
+    if plot:
+        learning_curve(result, plot, title=f"{algo} on {env}, seed {seed}")
+    report = agent.evaluate(problem, episodes=eval_episodes, seed=seed + 1)
+    data: dict[str, Any] = {
+        "env": getattr(problem, "env_id", None) or env,
+        "algo": algo,
+        "episodes": result.episodes,
+        "steps": result.steps,
+        "train_seconds": result.seconds,
+        "steps_per_second": result.steps_per_second,
+        "eval": report.to_dict(),
+    }
+    threshold = agent.config.penalty_threshold
+    if isinstance(problem, FiniteMDP):
+        rnd = evaluate(
+            "random",
+            problem,
+            episodes=eval_episodes,
+            seed=seed + 2,
+            time_limit=False,
+            penalty_threshold=threshold,
+        )
+        data["random"] = rnd.to_dict()
+    opt = report.optimality
+    if opt is not None:
+        data["optimal"] = {"mean_steps": opt.optimal_mean_steps, "mean_return": opt.optimal_return}
+        data["optimality_gap"] = opt.gap
+        data["policy_agreement"] = opt.agreement
+    data["eval"].pop("optimality", None)
+    if out:
+        data["saved"] = out
+    if plot:
+        data["plot"] = plot
+    if as_json:
+        print_json(data)
+        return
+    ev = data["eval"]
+    click.echo(
+        f"Training finished: {data['env']}, {algo}, {episodes:,} episodes, {result.steps:,} "
+        f"steps in {result.seconds:.3f} s ({result.steps_per_second:,.0f} steps/s)"
+    )
+    if "random" in data:
+        r = data["random"]
+        click.echo(
+            f"Random agent:  {r['mean_steps']:.1f} timesteps and {r['mean_penalties']:.1f} "
+            "penalties per episode"
+        )
+    click.echo(
+        f"Trained agent, {eval_episodes} episodes: {ev['mean_steps']:.2f} timesteps and "
+        f"{ev['mean_penalties']:.2f} penalties per episode, success {ev['success_rate']:.0%}, "
+        f"mean return {ev['mean_return']:.2f}"
+    )
+    if opt is not None:
+        click.echo(
+            f"Exact: the greedy policy takes {opt.policy_mean_steps:.2f} steps on average "
+            f"(optimum {opt.optimal_mean_steps:.2f}), optimality gap {opt.gap:.4g}, optimal "
+            f"action in {opt.agreement:.2%} of {opt.states_checked} states"
+        )
+    if out:
+        click.echo(f"Saved to {out}")

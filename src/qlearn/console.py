@@ -1,0 +1,177 @@
+"""What every qlearn command shares (click): JSON output, the --seed and --json
+options, help grouped into sections, and options generated from a config dataclass
+whose field docs become their help (CleanRL's way). ``qlearn.cli`` and the
+applications' command groups both build on it."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import typing
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import click
+
+from qlearn.schedules import Schedule
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def json_safe(x: Any) -> Any:
+    """``x`` with inf and nan spelled as JSON can carry them ("inf", "-inf", null)."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_safe(v) for v in x]
+    return x
+
+
+def print_json(obj: dict[str, Any]) -> None:
+    """Print ``obj`` as one indented JSON object."""
+    click.echo(json.dumps(json_safe(obj), indent=2))
+
+
+class SectionOption(click.Option):
+    """An option that says which section of the help it belongs to."""
+
+    def __init__(self, *args: Any, section: str = "Options", **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.section = section
+
+
+class SectionedCommand(click.Command):
+    """A command whose --help lists its options section by section."""
+
+    def format_options(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        sections: dict[str, list[tuple[str, str]]] = {}
+        for param in self.get_params(ctx):
+            record = param.get_help_record(ctx)
+            if record is not None:
+                section = getattr(param, "section", "Options")
+                sections.setdefault(section, []).append(record)
+        for name, records in sections.items():
+            with formatter.section(name):
+                formatter.write_dl(records)
+
+
+def option(*names: str, section: str = "Options", **kwargs: Any) -> Callable[[F], F]:
+    """``click.option`` in a help section."""
+    return click.option(*names, cls=SectionOption, section=section, **kwargs)
+
+
+def seed_option(default: int | None = 0, section: str = "Run") -> Callable[[F], F]:
+    return option(
+        "--seed",
+        type=click.IntRange(min=0),
+        default=default,
+        section=section,
+        show_default=default is not None,
+        help="seed for every random stream",
+    )
+
+
+def json_option(section: str = "Output") -> Callable[[F], F]:
+    return option(
+        "--json",
+        "as_json",
+        is_flag=True,
+        section=section,
+        help="print the result as one JSON object",
+    )
+
+
+def positive_int_option(*names: str, section: str, default: int, help: str) -> Callable[[F], F]:
+    return option(
+        *names,
+        type=click.IntRange(min=1),
+        default=default,
+        show_default=True,
+        section=section,
+        help=help,
+    )
+
+
+class ScheduleType(click.ParamType):
+    """A number, or a schedule written kind:start:end:param."""
+
+    name = "NUMBER|SCHEDULE"
+
+    def convert(self, value: Any, param: Any, ctx: Any) -> float | Schedule:
+        if isinstance(value, (int, float, Schedule)):
+            return value
+        try:
+            return float(value)
+        except ValueError:
+            return Schedule.parse(str(value))
+
+
+class SizesType(click.ParamType):
+    """Layer sizes written 64,64."""
+
+    name = "N,N,..."
+
+    def convert(self, value: Any, param: Any, ctx: Any) -> tuple[int, ...]:
+        if isinstance(value, tuple):
+            return value
+        try:
+            return tuple(int(x) for x in str(value).split(",") if x.strip())
+        except ValueError:
+            self.fail(f"{value!r}: give sizes like 64,64", param, ctx)
+
+
+def _click_type(hint: Any) -> Any:
+    """The click type of a config field's annotation."""
+    args = set(typing.get_args(hint)) - {type(None)}
+    if Schedule in args:
+        return ScheduleType()
+    if typing.get_origin(hint) is tuple:
+        return SizesType()
+    base = args.pop() if len(args) == 1 else hint
+    return {float: click.FLOAT, int: click.INT, str: click.STRING}.get(base, click.STRING)
+
+
+def config_options(cls: type, *, section: str, skip: tuple[str, ...] = ()) -> Callable[[F], F]:
+    """One option per field of the config dataclass ``cls``: ``--field-name``, its
+    default the field's, its help the field's ``metadata["help"]``."""
+    hints = typing.get_type_hints(cls)
+
+    def decorate(command: F) -> F:
+        for f in reversed(dataclasses.fields(cls)):
+            if f.name in skip:
+                continue
+            name = "--" + f.name.replace("_", "-")
+            help_text = f.metadata.get("help", "")
+            default = f.default
+            if hints[f.name] is bool:
+                decl = option(
+                    f"{name}/--no-{name[2:]}",
+                    f.name,
+                    default=default,
+                    section=section,
+                    show_default=True,
+                    help=help_text,
+                )
+            else:
+                shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
+                decl = option(
+                    name,
+                    f.name,
+                    type=_click_type(hints[f.name]),
+                    default=default,
+                    show_default=str(shown),
+                    section=section,
+                    help=help_text,
+                )
+            command = decl(command)
+        return command
+
+    return decorate
+
+
+def config_from(cls: type[Any], params: dict[str, Any]) -> Any:
+    """The config dataclass ``cls`` of the options ``config_options`` made."""
+    return cls(**{f.name: params[f.name] for f in dataclasses.fields(cls) if f.name in params})

@@ -1,0 +1,137 @@
+"""Gymnasium to qlearn: an env's ``P`` table as a FiniteMDP, and an env's spaces."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from qlearn.envs.registry import make
+from qlearn.errors import UserError
+from qlearn.mdp import FiniteMDP
+
+
+def spaces_of(env: Any) -> tuple[int, int]:
+    """(S, A) of an env with Discrete observation and action spaces.
+
+    Example:
+        >>> spaces_of(gym.make("FrozenLake-v1"))
+        (16, 4)
+    """
+    obs, act = env.observation_space, env.action_space
+    if not isinstance(obs, gym.spaces.Discrete) or not isinstance(act, gym.spaces.Discrete):
+        raise UserError(
+            f"a Q-table needs Discrete observation and action spaces, got "
+            f"{type(obs).__name__} and {type(act).__name__} (use DQN for these)"
+        )
+    return int(obs.n), int(act.n)
+
+
+def _has_table(env: Any) -> bool:
+    return isinstance(getattr(env.unwrapped, "P", None), dict)
+
+
+def from_gymnasium(env_or_id: Any, **kwargs: Any) -> FiniteMDP:
+    """A FiniteMDP of a Gymnasium environment whose ``unwrapped.P`` holds its dynamics.
+
+    ``env_or_id`` is an environment or an id (``"taxi"``, ``"Taxi-v3"`` and the
+    like resolve to the installed Taxi); ``kwargs`` go to ``gymnasium.make``.
+    The start distribution and ``max_episode_steps`` come from the environment,
+    and the action mask from ``unwrapped.action_mask_table`` (S, A) where the
+    env has one (all actions allowed otherwise).
+
+    Example:
+        >>> mdp = from_gymnasium("FrozenLake-v1", is_slippery=False)
+        >>> mdp.n_states, mdp.n_actions, mdp.max_steps
+        (16, 4, 100)
+    """
+    if not isinstance(env_or_id, str):
+        spec = env_or_id.spec
+        return _table(env_or_id, spec.id if spec else None, dict(spec.kwargs) if spec else {})
+    env, env_id = make(env_or_id, **kwargs)
+    try:
+        return _table(env, env_id, kwargs)
+    finally:
+        env.close()
+
+
+def as_problem(x: Any, **kwargs: Any) -> Any:
+    """A FiniteMDP where the dynamics are known, else the Gymnasium env itself.
+
+    ``x`` is a FiniteMDP, a Gymnasium env, or an id (made with ``kwargs``).
+
+    Example:
+        >>> type(as_problem("taxi")).__name__
+        'FiniteMDP'
+    """
+    if isinstance(x, FiniteMDP):
+        return x
+    if isinstance(x, str):
+        env, env_id = make(x, **kwargs)
+        if not _has_table(env):
+            return env
+        try:
+            return _table(env, env_id, kwargs)
+        finally:
+            env.close()
+    if isinstance(x, gym.Env):
+        return from_gymnasium(x) if _has_table(x) else x
+    raise UserError(
+        f"expected a FiniteMDP, a Gymnasium env or an environment id, got {type(x).__name__}"
+    )
+
+
+def _table(env: Any, env_id: str | None, kwargs: dict[str, Any]) -> FiniteMDP:
+    u = env.unwrapped
+    name = env_id or type(u).__name__
+    if getattr(u, "fickle_passenger", False):
+        raise UserError(
+            f"{name} with fickle_passenger=True is refused: the passenger's change of "
+            "destination happens in step(), outside the P table, so a FiniteMDP "
+            "would model it wrong"
+        )
+    P = getattr(u, "P", None)
+    if not isinstance(P, dict):
+        raise UserError(f"{name} has no P table (unwrapped.P); its dynamics are not known")
+    if not isinstance(env.observation_space, gym.spaces.Discrete) or not isinstance(
+        env.action_space, gym.spaces.Discrete
+    ):
+        raise UserError(f"{name} needs Discrete observation and action spaces")
+    S, A = int(env.observation_space.n), int(env.action_space.n)
+    init = getattr(u, "initial_state_distrib", None)
+    if init is None:
+        init = getattr(u, "isd", None)
+    if init is None:
+        raise UserError(f"{name} has no initial_state_distrib; its start distribution is unknown")
+    K = max(len(P[s][a]) for s in range(S) for a in range(A))
+    prob = np.zeros((S, A, K))
+    nxt = np.zeros((S, A, K), np.int64)
+    rew = np.zeros((S, A, K))
+    term = np.zeros((S, A, K), bool)
+    for s in range(S):
+        for a in range(A):
+            outcomes = P[s][a]
+            if not outcomes:
+                raise UserError(f"{name}: P[{s}][{a}] lists no outcome")
+            for k, (p, s_next, r, terminated) in enumerate(outcomes):
+                prob[s, a, k] = p
+                nxt[s, a, k] = s_next
+                rew[s, a, k] = r
+                term[s, a, k] = terminated
+            nxt[s, a, len(outcomes) :] = nxt[s, a, 0]
+    max_steps = env.spec.max_episode_steps if env.spec is not None else None
+    # An env whose legal actions depend on the state may list them (ours do).
+    mask = getattr(u, "action_mask_table", None)
+    allowed = np.ones((S, A), bool) if mask is None else np.asarray(mask, dtype=bool)
+    return FiniteMDP(
+        prob=prob,
+        next_state=nxt,
+        reward=rew,
+        terminated=term,
+        allowed=allowed,
+        initial=np.asarray(init, dtype=np.float64),
+        max_steps=max_steps,
+        env_id=env_id,
+        env_kwargs=dict(kwargs),
+    )

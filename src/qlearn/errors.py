@@ -1,0 +1,54 @@
+"""One exception for a user's mistake, and the checks every validator shares.
+
+``UserError`` is what a person can fix: a bad value, an unknown name, a file
+that is not a qlearn model. The command line prints it as one line and exits
+with code 2; anything else that escapes is a bug and stays a traceback.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+
+class UserError(ValueError):
+    """A mistake in what the user gave: the message names the bad value and what is valid.
+
+    Example:
+        >>> try:
+        ...     positive_int("episodes", 0)
+        ... except UserError as e:
+        ...     print(e)
+        episodes must be a positive integer, got 0
+    """
+
+
+class ModelFileError(UserError):
+    """A file that is missing, corrupt, foreign or from a newer format."""
+
+
+def positive_int(name: str, value: Any) -> int:
+    """``value`` as an int if it is a positive integer (not a bool), else a UserError."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
+        raise UserError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def unit_interval(name: str, value: Any, *, open_low: bool = False) -> float:
+    """``value`` as a float in [0, 1] (or (0, 1] with ``open_low``), else a UserError.
+
+    Example:
+        >>> unit_interval("gamma", 0.9)
+        0.9
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    low_ok = v > 0.0 if open_low else v >= 0.0
+    if not (low_ok and v <= 1.0):
+        bounds = "(0, 1]" if open_low else "[0, 1]"
+        raise UserError(f"{name} must be in {bounds}, got {value}")
+    return v

@@ -1,0 +1,115 @@
+"""What the kernels take: the model as one value, and the records they fill.
+
+The model arrays come flat: row ``sa = s * A + a`` of ``prob``, ``next_state``,
+``reward`` and ``terminated`` (shape (S*A, K)) is what a FiniteMDP holds at
+[s, a]; ``allowed`` has shape (S*A,). Kernels index them with unsigned integers,
+so numba emits no negative-index fix-up on each access.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from qlearn.kernels.jit import inline, jit
+
+U = np.uint64  # the kernels' index type: unsigned, so no wrap-around code on each access
+
+
+class FlatMDP(NamedTuple):
+    """A FiniteMDP as the kernels read it (``FiniteMDP.flat`` builds it once)."""
+
+    prob: NDArray[np.float64]  # (S*A, K)
+    next_state: NDArray[np.int64]  # (S*A, K)
+    reward: NDArray[np.float64]  # (S*A, K)
+    terminated: NDArray[np.bool_]  # (S*A, K)
+    allowed: NDArray[np.bool_]  # (S*A,)
+    n_actions: int
+    initial_cdf: NDArray[np.float64]  # (S,): np.cumsum of the start distribution
+    max_steps: int  # 0: no time limit
+
+
+def flat_mdp(
+    prob: NDArray[np.float64],
+    next_state: NDArray[np.int64],
+    reward: NDArray[np.float64],
+    terminated: NDArray[np.bool_],
+    allowed: NDArray[np.bool_],
+    initial: NDArray[np.float64],
+    max_steps: int | None,
+) -> FlatMDP:
+    """Views of (S, A, K) arrays with one row per (s, a), and the start's cumulative sum.
+
+    Example:
+        >>> p = np.ones((2, 3, 1))
+        >>> m = flat_mdp(p, np.zeros(p.shape, np.int64), p, p > 0, np.ones((2, 3), bool),
+        ...              np.array([0.5, 0.5]), None)
+        >>> m.prob.shape, m.allowed.shape, m.n_actions, m.max_steps
+        ((6, 1), (6,), 3, 0)
+    """
+    S, A = prob.shape[:2]
+
+    def rows(a: NDArray[Any]) -> NDArray[Any]:
+        return np.ascontiguousarray(a).reshape(S * A, -1)
+
+    return FlatMDP(
+        rows(prob),
+        rows(next_state),
+        rows(reward),
+        rows(terminated),
+        np.ascontiguousarray(allowed).reshape(S * A),
+        int(A),
+        np.cumsum(initial),
+        int(max_steps or 0),
+    )
+
+
+class EpisodeLog(NamedTuple):
+    """What a kernel records per episode, into arrays the wrapper allocates."""
+
+    returns: NDArray[np.float64]
+    lengths: NDArray[np.int64]
+    penalties: NDArray[np.int64]  # rewards at or below the penalty threshold
+    endings: NDArray[np.int64]  # a codes.Ending
+
+
+def episode_log(n: int) -> EpisodeLog:
+    """An empty log of ``n`` episodes."""
+    counts = [np.zeros(n, np.int64) for _ in range(3)]
+    return EpisodeLog(np.zeros(n), *counts)
+
+
+def log_slice(log: EpisodeLog, lo: int, hi: int) -> EpisodeLog:
+    """Episodes lo..hi of ``log``, as views: a kernel writes them in place."""
+    return EpisodeLog(
+        log.returns[lo:hi], log.lengths[lo:hi], log.penalties[lo:hi], log.endings[lo:hi]
+    )
+
+
+@inline
+def sample(prob, sa, u):  # type: ignore[no-untyped-def]
+    """First k whose cumulative prob[sa, :k+1] exceeds ``u`` (Gymnasium's categorical_sample)."""
+    c = 0.0
+    for k in range(prob.shape[1]):
+        c += prob[sa, U(k)]
+        if c > u:
+            return U(k)
+    return U(0)
+
+
+@jit
+def sample_cdf(cdf, u):  # type: ignore[no-untyped-def]
+    """``sample`` on a precomputed ``np.cumsum(p)``: binary search, same answer."""
+    if not u < cdf[-1]:
+        return 0
+    lo = 0
+    hi = cdf.shape[0] - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if cdf[mid] > u:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo

@@ -1,0 +1,189 @@
+"""Learning checked against planning: the learned greedy policy against value iteration's;
+the agent contract; evaluation's report against exact answers."""
+
+import numpy as np
+import pytest
+
+import qlearn
+from qlearn import UserError, evaluate, evaluate_policy, optimality, value_iteration
+from qlearn.apps.factory import factory_mdp
+
+
+def test_taxi_q_learning_reaches_the_optimum(taxi):
+    agent = qlearn.QLearning(alpha=0.1, gamma=0.6, epsilon=0.1)
+    result = agent.fit(taxi, episodes=100_000, seed=0)
+    assert result.episodes == 100_000 and result.steps == result.lengths.sum()
+    cert = optimality(taxi, agent.policy(), gamma=0.6)
+    assert cert.optimal_mean_steps == pytest.approx(13.07, abs=1e-9)
+    assert abs(cert.policy_mean_steps - 13.07) <= 0.1
+    assert cert.agreement >= 0.99 and cert.states_checked == 400
+    report = evaluate(agent, taxi, episodes=100, seed=1)
+    assert report.mean_penalties == 0.0 and report.success_rate == 1.0
+    assert report.truncation_rate == 0.0
+
+
+@pytest.mark.parametrize("cls", [qlearn.Sarsa, qlearn.ExpectedSarsa, qlearn.DoubleQLearning])
+def test_other_rules_learn_taxi(cls, taxi):
+    # Epsilon decays so that the on-policy rules converge to the greedy optimum too.
+    agent = cls(alpha=0.2, gamma=0.9, epsilon=qlearn.linear(0.3, 0.01, episodes=30_000))
+    agent.fit(taxi, episodes=40_000, seed=0)
+    cert = optimality(taxi, agent.policy(), gamma=0.9)
+    assert cert.policy_mean_steps < 13.07 + 0.5
+    assert cert.agreement > 0.9
+
+
+def test_frozenlake_deterministic_policy_is_optimal():
+    mdp = qlearn.from_gymnasium("FrozenLake-v1", is_slippery=False)
+    agent = qlearn.QLearning(alpha=0.5, gamma=0.9, epsilon=0.3)
+    agent.fit(mdp, episodes=3_000, seed=0)
+    plan = value_iteration(mdp, 0.9)
+    assert evaluate_policy(mdp, agent.policy()).expected_return == pytest.approx(1.0)
+    cert = optimality(mdp, agent.policy(), gamma=0.9)
+    assert cert.gap == pytest.approx(0.0, abs=1e-12)
+    start = int(np.argmax(mdp.initial))
+    assert agent.q[start].max() == pytest.approx(plan.V[start], rel=1e-3)
+
+
+def test_frozenlake_slippery_success_near_optimum():
+    mdp = qlearn.from_gymnasium("FrozenLake-v1")
+    agent = qlearn.QLearning(alpha=qlearn.linear(0.5, 0.01, episodes=60_000), gamma=0.99,
+                             epsilon=qlearn.linear(1.0, 0.05, episodes=30_000))  # fmt: skip
+    agent.fit(mdp, episodes=80_000, seed=0)
+    cert = optimality(mdp, agent.policy(), gamma=0.99)
+    # Success probability of the optimal slippery policy within the 100-step limit ~0.74.
+    assert cert.optimal_return > 0.7
+    assert cert.gap < 0.05
+
+
+def test_slip_grid_q_learning_matches_value_iteration():
+    mdp = qlearn.from_gymnasium("slipgrid")
+    plan = value_iteration(mdp, 0.95)
+    # Off-policy: a uniformly random behaviour still learns the greedy optimum.
+    agent = qlearn.QLearning(alpha=qlearn.linear(0.5, 0.005, episodes=48_000), gamma=0.95,
+                             epsilon=1.0)  # fmt: skip
+    agent.fit(mdp, episodes=60_000, seed=1)
+    cert = optimality(mdp, agent.policy(), gamma=0.95)
+    assert cert.agreement == 1.0
+    live = mdp.reachable()
+    np.testing.assert_allclose(agent.q.max(axis=1)[live], plan.V[live], atol=0.05)
+
+
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        ({"alpha": 0.0}, r"alpha must be in \(0, 1\], got 0.0"),
+        ({"alpha": 1.5}, "alpha must be in"),
+        ({"gamma": -0.1}, r"gamma must be in \[0, 1\], got -0.1"),
+        ({"epsilon": 2}, "epsilon must be in"),
+        ({"alpha": qlearn.linear(1.0, 0.0, episodes=10)}, "alpha must be in"),
+        ({"beta": 0.1}, r"unknown hyperparameters \['beta'\]; valid: alpha, gamma"),
+    ],
+)
+def test_hyperparameters_are_checked(kwargs, message):
+    with pytest.raises(UserError, match=message):
+        qlearn.QLearning(**kwargs)
+
+
+def test_config_or_keywords_not_both():
+    config = qlearn.TabularConfig(alpha=0.5)
+    assert qlearn.Sarsa(config).config is config
+    with pytest.raises(UserError, match="give a TabularConfig or keyword arguments, not both"):
+        qlearn.Sarsa(config, alpha=0.1)
+
+
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        ({"episodes": 0}, "episodes must be a positive integer, got 0"),
+        ({"episodes": True}, "episodes must be a positive integer, got True"),
+        ({"episodes": 1, "seed": -1}, "seed must be a non-negative integer"),
+    ],
+)
+def test_fit_arguments_are_checked(kwargs, message):
+    with pytest.raises(UserError, match=message):
+        qlearn.QLearning().fit("taxi", **kwargs)
+
+
+def test_untrained_agent_says_so():
+    with pytest.raises(UserError, match="call fit"):
+        qlearn.QLearning().act(0)
+
+
+def test_non_discrete_env_is_refused_with_a_hint():
+    with pytest.raises(UserError, match="needs Discrete .*use DQN"):
+        qlearn.QLearning().fit("CartPole-v1", episodes=1)
+
+
+def test_evaluate_random_agent_on_taxi_has_many_penalties(taxi):
+    report = evaluate("random", taxi, episodes=50, seed=0, time_limit=False)
+    assert report.mean_steps > 500 and report.mean_penalties > 100
+    assert report.success_rate == 1.0 and report.optimality is None
+    limited = evaluate("random", taxi, episodes=50, seed=0)
+    assert limited.truncation_rate > 0.9
+
+
+def test_evaluate_same_seed_same_report(taxi):
+    a = evaluate("random", taxi, episodes=20, seed=3)
+    b = evaluate("random", taxi, episodes=20, seed=3)
+    assert a == b
+
+
+def test_act_agrees_with_policy_and_respects_the_mask():
+    mdp = factory_mdp("L9")
+    agent = qlearn.QLearning(alpha=0.9, gamma=0.75, epsilon=1.0)
+    agent.fit(mdp, episodes=1000, seed=0)
+    policy = agent.policy()
+    for s in range(mdp.n_states):
+        assert agent.act(s) == policy[s] and mdp.allowed[s, agent.act(s)]
+    with pytest.raises(UserError, match="state 9 is out of range 0..8"):
+        agent.act(9)
+    # A mask narrows the choice: L2 may go to L1, L3 or L5; allow only L3.
+    only_l3 = np.zeros(9, bool)
+    only_l3[2] = True
+    assert agent.act(1, only_l3) == 2
+
+
+def test_evaluate_refuses_a_policy_with_disallowed_moves():
+    mdp = factory_mdp("L9")
+    with pytest.raises(UserError, match="disallowed action in state L1"):
+        evaluate(np.zeros(9, np.int64), mdp, episodes=5, gamma=0.75)
+
+
+def test_success_rate_of_a_policy_that_walks_into_a_hole():
+    """FrozenLake 4x4, not slippery: from the start, 'down' twice reaches the hole at
+    row 2, column 0 (state 8 is safe, 12 is a hole): every episode fails."""
+    mdp = qlearn.from_gymnasium("FrozenLake-v1", is_slippery=False)
+    down = np.full(16, 1)  # 0 left, 1 down, 2 right, 3 up
+    report = evaluate(down, mdp, episodes=50, seed=0)
+    assert report.success_rate == 0.0 and report.mean_steps == 3.0
+    assert report.mean_return == 0.0 and report.truncation_rate == 0.0
+    assert report.optimality.gap == pytest.approx(1.0)  # the optimum always succeeds
+    plan = value_iteration(mdp, 0.99)
+    best = evaluate(plan.policy, mdp, episodes=50, seed=0)
+    assert best.success_rate == 1.0 and best.mean_steps == 6.0
+
+
+def test_a_bare_policy_takes_the_problems_discount_or_asks_for_one():
+    mdp = qlearn.from_gymnasium("taxi")
+    plan = value_iteration(mdp, 0.6)
+    assert evaluate(plan.policy, mdp, episodes=5).optimality.gamma == 0.6  # Taxi's own
+    assert evaluate(plan.policy, mdp, episodes=5, gamma=0.9).optimality.gamma == 0.9
+    anonymous = qlearn.FiniteMDP.from_arrays(np.ones((1, 1, 1)), [[1.0]], max_steps=3)
+    with pytest.raises(UserError, match="a bare policy has no discount .* give gamma"):
+        evaluate(np.zeros(1, np.int64), anonymous, episodes=2)
+    assert evaluate(np.zeros(1, np.int64), anonymous, episodes=2, gamma=0.5).mean_return == 3.0
+
+
+def test_tabular_agents_satisfy_the_agent_contract(taxi):
+    agent = qlearn.DoubleQLearning()
+    assert isinstance(agent, qlearn.Agent) and isinstance(agent, qlearn.TableAgent)
+    assert not isinstance(np.zeros(3), qlearn.Agent)
+    agent.fit(taxi, episodes=3_000, seed=0)
+    # evaluate() through the contract and the agent's own verb agree, certificate included
+    assert agent.evaluate(taxi, episodes=20, seed=4) == evaluate(agent, taxi, episodes=20, seed=4)
+    assert agent.evaluate(taxi, episodes=20, seed=4).optimality.gamma == agent.config.gamma
+
+
+def test_unknown_policy_name_is_refused(taxi):
+    with pytest.raises(UserError, match="unknown policy 'greedy'; valid: .*'random'"):
+        evaluate("greedy", taxi)
