@@ -13,7 +13,6 @@ from qlearn.apps.tictactoe.game import O, X
 from qlearn.apps.tictactoe.opponents import parse_opponent
 from qlearn.apps.tictactoe.play import play as play_game
 from qlearn.apps.tictactoe.training import (
-    MODELS,
     SHIPPED,
     TicTacToeTraining,
     load_model,
@@ -51,17 +50,19 @@ def group() -> None:
 @option(
     "--out",
     type=click.Path(file_okay=False),
+    default=".",
+    show_default=True,
     section="Output",
-    help="folder for x.npz and o.npz [default: the shipped models' folder]",
+    help="folder for x.npz and o.npz (self-play: self.npz); the shipped ones stay as they are",
 )
 @json_option()
-def train(side: str, out: str | None, as_json: bool, **params: Any) -> None:
+def train(side: str, out: str, as_json: bool, **params: Any) -> None:
     """Remake the shipped tic-tac-toe agents (Q-learning against the perfect
     opponent from every position), save them and verify them."""
     config = config_from(TicTacToeTraining, params)
     if config.opponent != "self":
         parse_opponent(config.opponent)  # a bad spec fails before any work
-    folder = Path(out) if out else MODELS
+    folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     sides = ["self"] if config.opponent == "self" else ["x", "o"] if side == "both" else [side]
     data: dict[str, Any] = {"opponent": config.opponent, "episodes": config.episodes, "runs": []}
