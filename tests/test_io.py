@@ -12,8 +12,9 @@ from qlearn import UserError
 from qlearn.io import ModelFileError, load_npz, save_npz
 
 
-@pytest.mark.parametrize("cls", [qlearn.QLearning, qlearn.Sarsa, qlearn.ExpectedSarsa,
-                                 qlearn.DoubleQLearning])  # fmt: skip
+@pytest.mark.parametrize(
+    "cls", [qlearn.QLearning, qlearn.Sarsa, qlearn.ExpectedSarsa, qlearn.DoubleQLearning]
+)
 def test_round_trip(tmp_path, cls, taxi):
     agent = cls(alpha=qlearn.linear(0.5, 0.1, episodes=500), gamma=0.7, epsilon=0.2)
     agent.fit(taxi, episodes=1_000, seed=4)
@@ -52,26 +53,46 @@ def test_save_is_atomic_and_leaves_no_temporary(tmp_path, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["m.npz"]
 
 
-def test_refusals(tmp_path):
-    missing = tmp_path / "missing.npz"
-    with pytest.raises(ModelFileError, match="no such file"):
-        load_npz(missing)
-    junk = tmp_path / "junk.npz"
-    junk.write_bytes(b"not a zip at all")
-    with pytest.raises(ModelFileError, match="not a qlearn model file"):
-        load_npz(junk)
-    foreign = tmp_path / "foreign.npz"
-    np.savez(foreign, q=np.zeros(3))
-    with pytest.raises(ModelFileError, match="no qlearn metadata"):
-        load_npz(foreign)
-    pickled = tmp_path / "pickled.npz"
-    np.savez(pickled, q=np.array([{"a": 1}], dtype=object))
-    with pytest.raises(ModelFileError, match="not a qlearn model file"):
-        load_npz(pickled)
-    raw_pickle = tmp_path / "raw.npz"
-    raw_pickle.write_bytes(pickle.dumps({"q": 1}))
-    with pytest.raises(ModelFileError):
-        load_npz(raw_pickle)
+def _write_missing(path):
+    pass
+
+
+def _write_junk(path):
+    path.write_bytes(b"not a zip at all")
+
+
+def _write_foreign(path):
+    np.savez(path, q=np.zeros(3))
+
+
+def _write_pickled_array(path):
+    np.savez(path, q=np.array([{"a": 1}], dtype=object))
+
+
+def _write_raw_pickle(path):
+    path.write_bytes(pickle.dumps({"q": 1}))
+
+
+def _write_empty_metadata(path):
+    np.savez(path, __metadata__=np.frombuffer(b"{}", np.uint8))
+
+
+@pytest.mark.parametrize(
+    "write,message",
+    [
+        (_write_missing, "no such file"),
+        (_write_junk, "not a qlearn model file"),
+        (_write_foreign, "no qlearn metadata"),
+        (_write_pickled_array, "not a qlearn model file"),
+        (_write_raw_pickle, "not a qlearn model file"),
+        (_write_empty_metadata, "foreign metadata"),
+    ],
+)
+def test_refusals(tmp_path, write, message):
+    path = tmp_path / "m.npz"
+    write(path)
+    with pytest.raises(ModelFileError, match=message):
+        load_npz(path)
 
 
 def test_newer_format_is_refused(tmp_path):

@@ -76,8 +76,14 @@ def test_from_arrays_refuses_shapes_ranges_and_masks(kwargs, message):
 def test_constructor_refuses_next_states_out_of_range():
     mdp = FiniteMDP.from_arrays(_two_state_P(), np.zeros((2, 1)))
     with pytest.raises(UserError, match=r"next state 9 at state 0, action 0 is out of range"):
-        FiniteMDP(mdp.prob, np.full_like(mdp.next_state, 9), mdp.reward, mdp.terminated,
-                  mdp.allowed, mdp.initial)  # fmt: skip
+        FiniteMDP(
+            mdp.prob,
+            np.full_like(mdp.next_state, 9),
+            mdp.reward,
+            mdp.terminated,
+            mdp.allowed,
+            mdp.initial,
+        )
 
 
 def test_flat_view_is_the_kernels_layout(taxi):

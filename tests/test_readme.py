@@ -34,6 +34,13 @@ def test_bash_block_runs(index, tmp_path):
     for line in BASH[index].splitlines():
         if not line.strip() or line.lstrip().startswith("#"):
             continue
-        r = subprocess.run(["bash", "-c", line], cwd=tmp_path, env=env, capture_output=True,
-                           text=True, stdin=subprocess.DEVNULL, timeout=600)  # fmt: skip
+        r = subprocess.run(
+            ["bash", "-c", line],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            stdin=subprocess.DEVNULL,
+            timeout=600,
+        )
         assert r.returncode == 0, f"{line}\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}"

@@ -14,6 +14,7 @@ from typing import Any, TypeVar
 
 import click
 
+from qlearn.evaluate import EvalReport
 from qlearn.schedules import Schedule
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -93,6 +94,28 @@ def positive_int_option(*names: str, section: str, default: int, help: str) -> C
         section=section,
         help=help,
     )
+
+
+def plot_option() -> Callable[[F], F]:
+    return option(
+        "--plot",
+        type=click.Path(dir_okay=False),
+        section="Output",
+        help="write the learning curve to this PNG",
+    )
+
+
+def report_fields(report: EvalReport) -> dict[str, Any]:
+    """A trained agent's evaluation as a command prints it in JSON: ``eval`` (without
+    the certificate) and, on a model, the certificate's figures at the top level."""
+    data: dict[str, Any] = {"eval": report.to_dict()}
+    data["eval"].pop("optimality")
+    opt = report.optimality
+    if opt is not None:
+        data["optimal"] = {"mean_steps": opt.optimal_mean_steps, "mean_return": opt.optimal_return}
+        data["optimality_gap"] = opt.gap
+        data["policy_agreement"] = opt.agreement
+    return data
 
 
 class ScheduleType(click.ParamType):

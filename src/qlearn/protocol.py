@@ -34,10 +34,18 @@ class Agent(Protocol):
         (True, False)
     """
 
-    algorithm: str
-    config: AgentConfig
-    env_id: str | None
+    env_id: str | None  # the Gymnasium id it was trained on, if any
     env_kwargs: dict[str, Any]
+
+    @property
+    def algorithm(self) -> str:
+        """Its name in files and reports ("q", "dqn", ...)."""
+        ...
+
+    @property
+    def config(self) -> AgentConfig:
+        """Its hyperparameters (a frozen dataclass)."""
+        ...
 
     def fit(self, env: Any, *args: Any, **kwargs: Any) -> Any:
         """Learn on ``env``; the budget (episodes or steps) is the agent's own keyword."""

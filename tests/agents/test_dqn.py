@@ -65,12 +65,28 @@ def test_resume_after_a_crash_gives_the_uninterrupted_run(tmp_path):
     ck, csv = tmp_path / "ck.safetensors", tmp_path / "m.csv"
     first = DQN(**cfg)
     with pytest.raises(Crash):
-        first.fit("CartPole-v1", steps=4000, seed=3, progress=False, checkpoint=ck,
-                  checkpoint_every=1000, metrics=csv, callback=crash)  # fmt: skip
+        first.fit(
+            "CartPole-v1",
+            steps=4000,
+            seed=3,
+            progress=False,
+            checkpoint=ck,
+            checkpoint_every=1000,
+            metrics=csv,
+            callback=crash,
+        )
     assert ck.is_file()
     second = DQN(**cfg)
-    res = second.fit("CartPole-v1", steps=4000, seed=3, progress=False, checkpoint=ck,
-                     checkpoint_every=1000, metrics=csv, resume=True)  # fmt: skip
+    res = second.fit(
+        "CartPole-v1",
+        steps=4000,
+        seed=3,
+        progress=False,
+        checkpoint=ck,
+        checkpoint_every=1000,
+        metrics=csv,
+        resume=True,
+    )
     assert np.array_equal(res.returns, ref.returns)
     for k, v in whole.online.state_dict().items():
         assert torch.equal(v, second.online.state_dict()[k])
@@ -83,8 +99,9 @@ def test_checkpoint_of_other_hyperparameters_is_refused(tmp_path):
     ck = tmp_path / "ck.safetensors"
     DQN(learning_starts=100).fit("CartPole-v1", steps=600, seed=0, progress=False, checkpoint=ck)
     with pytest.raises(ModelFileError, match="other hyperparameters"):
-        DQN(learning_starts=100, lr=1e-4).fit("CartPole-v1", steps=600, seed=0, progress=False,
-                                              checkpoint=ck, resume=True)  # fmt: skip
+        DQN(learning_starts=100, lr=1e-4).fit(
+            "CartPole-v1", steps=600, seed=0, progress=False, checkpoint=ck, resume=True
+        )
 
 
 def test_save_load_round_trip_and_refusals(tmp_path):

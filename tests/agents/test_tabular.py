@@ -46,8 +46,11 @@ def test_frozenlake_deterministic_policy_is_optimal():
 
 def test_frozenlake_slippery_success_near_optimum():
     mdp = qlearn.from_gymnasium("FrozenLake-v1")
-    agent = qlearn.QLearning(alpha=qlearn.linear(0.5, 0.01, episodes=60_000), gamma=0.99,
-                             epsilon=qlearn.linear(1.0, 0.05, episodes=30_000))  # fmt: skip
+    agent = qlearn.QLearning(
+        alpha=qlearn.linear(0.5, 0.01, episodes=60_000),
+        gamma=0.99,
+        epsilon=qlearn.linear(1.0, 0.05, episodes=30_000),
+    )
     agent.fit(mdp, episodes=80_000, seed=0)
     cert = optimality(mdp, agent.policy(), gamma=0.99)
     # Success probability of the optimal slippery policy within the 100-step limit ~0.74.
@@ -59,8 +62,9 @@ def test_slip_grid_q_learning_matches_value_iteration():
     mdp = qlearn.from_gymnasium("slipgrid")
     plan = value_iteration(mdp, 0.95)
     # Off-policy: a uniformly random behaviour still learns the greedy optimum.
-    agent = qlearn.QLearning(alpha=qlearn.linear(0.5, 0.005, episodes=48_000), gamma=0.95,
-                             epsilon=1.0)  # fmt: skip
+    agent = qlearn.QLearning(
+        alpha=qlearn.linear(0.5, 0.005, episodes=48_000), gamma=0.95, epsilon=1.0
+    )
     agent.fit(mdp, episodes=60_000, seed=1)
     cert = optimality(mdp, agent.policy(), gamma=0.95)
     assert cert.agreement == 1.0

@@ -8,8 +8,13 @@ import pytest
 
 
 def qlearn(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "qlearn", *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=300)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "qlearn", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
 
 
 def test_train_taxi_json_and_eval_round_trip(tmp_path):
@@ -136,9 +141,17 @@ def test_corrupt_model_file(tmp_path):
 
 @pytest.mark.parametrize(
     "command",
-    [["train"], ["eval"], ["plan"], ["route"], ["bench"], ["dqn", "train"],
-     ["tictactoe", "train"], ["tictactoe", "verify"]],
-)  # fmt: skip
+    [
+        ["train"],
+        ["eval"],
+        ["plan"],
+        ["route"],
+        ["bench"],
+        ["dqn", "train"],
+        ["tictactoe", "train"],
+        ["tictactoe", "verify"],
+    ],
+)
 def test_every_command_has_help_with_json(command):
     r = qlearn(*command, "--help")
     assert r.returncode == 0 and "--json" in r.stdout
@@ -146,8 +159,9 @@ def test_every_command_has_help_with_json(command):
 
 
 def test_bench_small():
-    r = qlearn("bench", "taxi", "--episodes", "5000", "--python-episodes", "20", "--seeds", "4",
-               "--json")  # fmt: skip
+    r = qlearn(
+        "bench", "taxi", "--episodes", "5000", "--python-episodes", "20", "--seeds", "4", "--json"
+    )
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert data["speedup"] > 1 and data["many_seeds"]["runs"] == 4
@@ -205,9 +219,21 @@ def test_tictactoe_bad_input_exits_2(args, message):
 def test_train_dqn_run_folder_resume_and_plot(tmp_path):
     pytest.importorskip("torch")
     run = tmp_path / "run"
-    args = ["dqn", "train", "CartPole-v1", "--steps", "2500", "--learning-starts",
-            "300", "--run-dir", str(run), "--checkpoint-every", "1000",
-            "--eval-episodes", "5"]  # fmt: skip
+    args = [
+        "dqn",
+        "train",
+        "CartPole-v1",
+        "--steps",
+        "2500",
+        "--learning-starts",
+        "300",
+        "--run-dir",
+        str(run),
+        "--checkpoint-every",
+        "1000",
+        "--eval-episodes",
+        "5",
+    ]
     r = qlearn(*args, "--json", "--plot", str(tmp_path / "curve.png"))
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)

@@ -16,9 +16,13 @@ def test_taxi_aliases_resolve_to_installed_taxi():
 
 @pytest.mark.parametrize(
     "name,env_id",
-    [("slipgrid", "qlearn/SlipGrid-v0"), ("SlipGrid", "qlearn/SlipGrid-v0"),
-     ("tictactoe", "qlearn/TicTacToe-v0"), ("frozenlake", "FrozenLake-v1")],
-)  # fmt: skip
+    [
+        ("slipgrid", "qlearn/SlipGrid-v0"),
+        ("SlipGrid", "qlearn/SlipGrid-v0"),
+        ("tictactoe", "qlearn/TicTacToe-v0"),
+        ("frozenlake", "FrozenLake-v1"),
+    ],
+)
 def test_own_environments_have_short_names(name, env_id):
     assert resolve(name) == env_id
     assert env_id in gym.registry
@@ -36,8 +40,13 @@ def test_unknown_keyword_is_a_user_error():
 
 @pytest.mark.parametrize(
     "env_id,gamma",
-    [("Taxi-v3", 0.6), ("qlearn/SlipGrid-v0", 0.95), ("qlearn/TicTacToe-v0", 0.9),
-     ("CartPole-v1", None), (None, None)],
-)  # fmt: skip
+    [
+        ("Taxi-v3", 0.6),
+        ("qlearn/SlipGrid-v0", 0.95),
+        ("qlearn/TicTacToe-v0", 0.9),
+        ("CartPole-v1", None),
+        (None, None),
+    ],
+)
 def test_recommended_discounts(env_id, gamma):
     assert recommended_gamma(env_id) == gamma

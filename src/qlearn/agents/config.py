@@ -1,5 +1,5 @@
-"""What a tabular agent is given (TabularConfig) and what a fit gives back (TrainResult),
-and the two helpers every config dataclass shares."""
+"""What a tabular agent is given (TabularConfig) and what a fit gives back (TrainResult,
+a RunResult), and the two helpers every config dataclass shares."""
 
 from __future__ import annotations
 
@@ -102,8 +102,8 @@ class TabularConfig:
 
 
 @dataclass(frozen=True)
-class TrainResult:
-    """What one fit did: counts, time, and the per-episode curves."""
+class RunResult:
+    """What one fit of any agent did: counts, time, and the per-episode curves."""
 
     episodes: int
     steps: int
@@ -111,8 +111,14 @@ class TrainResult:
     seed: int
     returns: NDArray[np.float64]
     lengths: NDArray[np.int64]
-    penalties: NDArray[np.int64]
 
     @property
     def steps_per_second(self) -> float:
         return self.steps / self.seconds if self.seconds > 0 else float("inf")
+
+
+@dataclass(frozen=True)
+class TrainResult(RunResult):
+    """What one fit of a tabular agent did; also each episode's penalties."""
+
+    penalties: NDArray[np.int64]

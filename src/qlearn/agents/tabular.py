@@ -11,7 +11,7 @@ import os
 import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, ClassVar, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,6 +29,7 @@ from qlearn.kernels.pcg import pcg_state, set_pcg_state
 from qlearn.kernels.td import TRAIN, TDParams
 from qlearn.mdp import FiniteMDP
 from qlearn.progress import run_in_chunks
+from qlearn.protocol import TableAgent
 from qlearn.schedules import as_schedule
 from qlearn.seeding import Streams, streams
 
@@ -322,3 +323,9 @@ class DoubleQLearning(TabularAgent):
 ALGORITHMS: dict[str, type[TabularAgent]] = {
     k.algorithm: k for k in (QLearning, Sarsa, ExpectedSarsa, DoubleQLearning)
 }
+
+
+if TYPE_CHECKING:  # mypy checks the contract: every tabular agent is a TableAgent
+
+    def _contract(agent: TabularAgent) -> TableAgent:
+        return agent

@@ -23,8 +23,10 @@ from qlearn.console import (
     config_options,
     json_option,
     option,
+    plot_option,
     positive_int_option,
     print_json,
+    report_fields,
     seed_option,
 )
 from qlearn.envs.registry import make
@@ -63,12 +65,7 @@ def dqn() -> None:
     section="Output",
     help="save the trained agent here [default: RUN_DIR/model.safetensors]",
 )
-@option(
-    "--plot",
-    type=click.Path(dir_okay=False),
-    section="Output",
-    help="write the learning curve to this PNG",
-)
+@plot_option()
 @option(
     "--tensorboard/--no-tensorboard",
     default=None,
@@ -126,17 +123,12 @@ def train(
         "train_seconds": result.seconds,
         "steps_per_second": result.steps_per_second,
         "final_returns": [float(x) for x in result.returns[-10:]],
-        "eval": report.to_dict(),
+        **report_fields(report),
         "run_dir": str(folder),
         "saved": str(saved),
         "metrics": str(folder / "metrics.csv"),
         "checkpoint": str(checkpoint),
     }
-    opt = report.optimality
-    if opt is not None:
-        data["policy_agreement"] = opt.agreement
-        data["optimality_gap"] = opt.gap
-    data["eval"].pop("optimality", None)
     if plot:
         data["plot"] = plot
     if as_json:

@@ -14,8 +14,10 @@ from qlearn.console import (
     config_options,
     json_option,
     option,
+    plot_option,
     positive_int_option,
     print_json,
+    report_fields,
     seed_option,
 )
 from qlearn.envs.adapters import as_problem
@@ -46,12 +48,7 @@ from qlearn.plots import learning_curve
     section="Output",
     help="save the trained agent here (.npz)",
 )
-@option(
-    "--plot",
-    type=click.Path(dir_okay=False),
-    section="Output",
-    help="write the learning curve to this PNG",
-)
+@plot_option()
 @json_option()
 def train(
     env: str,
@@ -85,7 +82,7 @@ def train(
         "steps": result.steps,
         "train_seconds": result.seconds,
         "steps_per_second": result.steps_per_second,
-        "eval": report.to_dict(),
+        **report_fields(report),
     }
     threshold = agent.config.penalty_threshold
     if isinstance(problem, FiniteMDP):
@@ -99,11 +96,6 @@ def train(
         )
         data["random"] = rnd.to_dict()
     opt = report.optimality
-    if opt is not None:
-        data["optimal"] = {"mean_steps": opt.optimal_mean_steps, "mean_return": opt.optimal_return}
-        data["optimality_gap"] = opt.gap
-        data["policy_agreement"] = opt.agreement
-    data["eval"].pop("optimality", None)
     if out:
         data["saved"] = out
     if plot:

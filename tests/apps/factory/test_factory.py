@@ -39,11 +39,16 @@ def test_other_routes():
     assert optimal_route("L4", "L6").route == ["L4", "L7", "L8", "L5", "L2", "L3", "L6"]
 
 
-def test_unknown_location_lists_the_valid_ones():
-    with pytest.raises(UserError, match="unknown location 'L10'; valid: L1, L2, .*L9"):
-        optimal_route("L10", "L9")
-    with pytest.raises(UserError, match="unknown location 'X'"):
-        optimal_route("L1", "X")
+@pytest.mark.parametrize(
+    "start,end,message",
+    [
+        ("L10", "L9", "unknown location 'L10'; valid: L1, L2, .*L9"),
+        ("L1", "X", "unknown location 'X'"),
+    ],
+)
+def test_unknown_location_lists_the_valid_ones(start, end, message):
+    with pytest.raises(UserError, match=message):
+        optimal_route(start, end)
 
 
 def test_unreachable_end_is_an_error(tmp_path):
@@ -58,22 +63,52 @@ def test_too_few_iterations_is_an_error_not_a_hang():
         optimal_route("L1", "L9", iterations=3)
 
 
-def test_layout_files(tmp_path):
-    corridors = tmp_path / "c.json"
-    corridors.write_text(json.dumps({"corridors": [["A", "B"], ["B", "C"], ["A", "C"]]}))
-    assert optimal_route("A", "C", layout=corridors).route == ["A", "C"]
-    matrix = tmp_path / "m.csv"
-    R = reward_matrix()
-    matrix.write_text(",".join(LOCATIONS) + "\n" + "\n".join(",".join(map(str, map(int, r)))
-                                                             for r in R))  # fmt: skip
-    locs, R2 = load_layout(matrix)
-    assert locs == LOCATIONS and np.array_equal(R, R2)
-    rewards = tmp_path / "r.json"
-    rewards.write_text(json.dumps({"locations": list(LOCATIONS), "rewards": R.tolist()}))
-    assert optimal_route("L1", "L9", layout=rewards).route == ["L1", "L2", "L5", "L8", "L9"]
-    bad = tmp_path / "bad.json"
-    bad.write_text("{")
-    with pytest.raises(UserError, match="not valid JSON"):
-        load_layout(bad)
-    with pytest.raises(UserError, match="cannot read layout"):
-        load_layout(tmp_path / "none.csv")
+def _matrix_csv():
+    rows = [",".join(str(int(v)) for v in r) for r in reward_matrix()]
+    return ",".join(LOCATIONS) + "\n" + "\n".join(rows)
+
+
+@pytest.mark.parametrize(
+    "name,text,start,end,route",
+    [
+        (
+            "c.json",
+            json.dumps({"corridors": [["A", "B"], ["B", "C"], ["A", "C"]]}),
+            "A",
+            "C",
+            ["A", "C"],
+        ),
+        (
+            "r.json",
+            json.dumps({"locations": list(LOCATIONS), "rewards": reward_matrix().tolist()}),
+            "L1",
+            "L9",
+            ["L1", "L2", "L5", "L8", "L9"],
+        ),
+        ("m.csv", _matrix_csv(), "L1", "L9", ["L1", "L2", "L5", "L8", "L9"]),
+        ("c.csv", "A,B\nB,C\nC,D\nB,D\n", "A", "D", ["A", "B", "D"]),
+    ],
+)
+def test_layout_files(tmp_path, name, text, start, end, route):
+    path = tmp_path / name
+    path.write_text(text)
+    assert optimal_route(start, end, layout=path).route == route
+
+
+def test_a_matrix_file_reads_back_the_matrix(tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text(_matrix_csv())
+    locs, R = load_layout(path)
+    assert locs == LOCATIONS and np.array_equal(R, reward_matrix())
+
+
+@pytest.mark.parametrize(
+    "name,text,message",
+    [("bad.json", "{", "not valid JSON"), ("none.csv", None, "cannot read layout")],
+)
+def test_bad_layout_files(tmp_path, name, text, message):
+    path = tmp_path / name
+    if text is not None:
+        path.write_text(text)
+    with pytest.raises(UserError, match=message):
+        load_layout(path)

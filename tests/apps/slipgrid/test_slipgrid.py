@@ -43,11 +43,19 @@ def test_value_iteration_goes_around_the_pit():
     assert plan.V[start] == pytest.approx(1.0 - 4 * 0.04)
 
 
-def test_bad_layout_is_refused():
-    with pytest.raises(UserError, match="unknown cells"):
-        SlipGridEnv(layout=("S.X",))
-    with pytest.raises(UserError, match="success_prob"):
-        SlipGridEnv(success_prob=1.5)
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        ({"layout": ("S.X",)}, "unknown cells"),
+        ({"layout": ("S..", "G")}, "equally long rows"),
+        ({"layout": ("..G",)}, "exactly one start cell"),
+        ({"success_prob": 1.5}, "success_prob"),
+        ({"render_mode": "rgb_array"}, "render_mode"),
+    ],
+)
+def test_bad_settings_are_refused(kwargs, message):
+    with pytest.raises(UserError, match=message):
+        SlipGridEnv(**kwargs)
 
 
 def test_ansi_render():

@@ -38,7 +38,7 @@ def test_minimax_values():
     # X to move completes the top row at 2; nothing else wins.
     s = g.position((X, X, 0, O, O, 0, 0, 0, 0))
     assert g.value[s] == WIN
-    assert list(g.best_moves(s)) == [2]
+    assert np.flatnonzero(g.move_value[s] == WIN).tolist() == [2]
 
 
 def test_minimax_is_consistent_with_the_negamax_recursion():

@@ -14,9 +14,12 @@ BOARD_ROW = re.compile(r"^ ([0-2])   (.*)$", re.M)
 
 def spawn(*args):
     child = pexpect.spawn(
-        sys.executable, ["-m", "qlearn", "play", "tictactoe", *args],
-        encoding="utf-8", timeout=60, dimensions=(50, 120),
-    )  # fmt: skip
+        sys.executable,
+        ["-m", "qlearn", "play", "tictactoe", *args],
+        encoding="utf-8",
+        timeout=60,
+        dimensions=(50, 120),
+    )
     child.transcript = ""
     return child
 
@@ -84,8 +87,11 @@ def test_every_kind_of_bad_answer_then_a_full_game():
         expect(child, [re.escape(message)])
         expect(child, [ROW])  # the same question again
     child.sendline("1")
-    for answer, message in [("3", "There is no column 3"), ("x", "'x' is not a number"),
-                            ("", "Please type a column")]:  # fmt: skip
+    for answer, message in [
+        ("3", "There is no column 3"),
+        ("x", "'x' is not a number"),
+        ("", "Please type a column"),
+    ]:
         expect(child, [COL])
         child.sendline(answer)
         expect(child, [re.escape(message)])
@@ -122,13 +128,13 @@ def test_cell_numbers_at_the_row_question():
     assert finish(child) == 0
 
 
-def test_end_of_input_and_ctrl_c_say_goodbye():
-    for stop in ("eof", "intr"):
-        child = spawn("--side", "o", "--seed", "2")
-        expect(child, [ROW])  # the agent (X) has already moved
-        child.sendeof() if stop == "eof" else child.sendintr()
-        expect(child, ["Goodbye."])
-        assert finish(child) == 0
+@pytest.mark.parametrize("stop", ["eof", "intr"])
+def test_end_of_input_and_ctrl_c_say_goodbye(stop):
+    child = spawn("--side", "o", "--seed", "2")
+    expect(child, [ROW])  # the agent (X) has already moved
+    child.sendeof() if stop == "eof" else child.sendintr()
+    expect(child, ["Goodbye."])
+    assert finish(child) == 0
 
 
 def test_side_question_cells_mode_q_values_and_a_second_game():
@@ -141,8 +147,11 @@ def test_side_question_cells_mode_q_values_and_a_second_game():
     expect(child, [re.escape("The agent's Q-values here")])
     expect(child, [r"The agent plays"])
     expect(child, [CELL])
-    for answer, message in [("0", "There is no cell 0"), ("10", "There is no cell 10"),
-                            ("five", "is not a number")]:  # fmt: skip
+    for answer, message in [
+        ("0", "There is no cell 0"),
+        ("10", "There is no cell 10"),
+        ("five", "is not a number"),
+    ]:
         child.sendline(answer)
         expect(child, [re.escape(message)])
         expect(child, [CELL])
@@ -202,7 +211,16 @@ def test_bad_options_are_one_line_and_exit_2(args, message):
 def test_a_one_side_model_gives_the_person_the_other_side():
     from qlearn.apps.tictactoe import SHIPPED
 
-    cmd = [sys.executable, "-m", "qlearn", "play", "tictactoe", "--model", str(SHIPPED["x"]),
-           "--side", "x"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "qlearn",
+        "play",
+        "tictactoe",
+        "--model",
+        str(SHIPPED["x"]),
+        "--side",
+        "x",
+    ]
     p = subprocess.run(cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL)
     assert p.returncode == 2 and "plays only X" in p.stderr

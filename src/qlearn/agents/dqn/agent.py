@@ -7,15 +7,15 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from qlearn.agents.config import make_config
-from qlearn.agents.dqn.checkpoint import load_checkpoint, save_checkpoint
+from qlearn.agents.config import RunResult, make_config
+from qlearn.agents.dqn.checkpoint import RunParts, load_checkpoint, save_checkpoint
 from qlearn.agents.dqn.config import DQNConfig
 from qlearn.agents.dqn.learner import Learner
 from qlearn.agents.dqn.logger import RunLog
@@ -25,25 +25,16 @@ from qlearn.envs.registry import make
 from qlearn.errors import ModelFileError, UserError, positive_int
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_safetensors, save_safetensors
+from qlearn.protocol import TableAgent
 from qlearn.seeding import streams, uniform_pick
 
 
 @dataclass(frozen=True)
-class DQNResult:
-    """What one fit did: steps, episodes, time, and the per-episode curves."""
+class DQNResult(RunResult):
+    """What one DQN fit did; also when each episode ended and its mean loss."""
 
-    steps: int
-    episodes: int
-    seconds: float
-    seed: int
-    returns: NDArray[np.float64]
-    lengths: NDArray[np.int64]
     end_steps: NDArray[np.int64]  # the step at which each episode ended
     losses: NDArray[np.float64]  # mean loss of each episode (NaN before learning starts)
-
-    @property
-    def steps_per_second(self) -> float:
-        return self.steps / self.seconds if self.seconds > 0 else float("inf")
 
 
 def _device(name: str) -> torch.device:
@@ -230,9 +221,10 @@ class DQN:
             "losses": [],
         }
         step, elapsed = 0, 0.0
+        parts = RunParts(self, learner, buffer, rng, env)
         obs, info = env.reset(seed=rs.env_seed)
         if resume and checkpoint is not None and Path(checkpoint).is_file():
-            step, elapsed, curves = load_checkpoint(checkpoint, self, learner, buffer, rng, env)
+            step, elapsed, curves = load_checkpoint(checkpoint, parts)
             obs, info = env.reset()
         self.seed = rs.seed
         show = progress if progress is not None else (steps - step) > 2_000
@@ -296,33 +288,13 @@ class DQN:
                     G, length, losses = 0.0, 0, []
                     if checkpoint is not None and step - last_checkpoint >= checkpoint_every:
                         log.flush()
-                        save_checkpoint(
-                            checkpoint,
-                            self,
-                            learner,
-                            buffer,
-                            rng,
-                            env,
-                            step,
-                            time.perf_counter() - t0,
-                            curves,
-                        )
+                        save_checkpoint(checkpoint, parts, step, time.perf_counter() - t0, curves)
                         last_checkpoint = step
                     if callback is not None:
                         callback(step, self._result(step, t0, rs.seed, curves))
                     obs, info = env.reset()
             if checkpoint is not None:
-                save_checkpoint(
-                    checkpoint,
-                    self,
-                    learner,
-                    buffer,
-                    rng,
-                    env,
-                    step,
-                    time.perf_counter() - t0,
-                    curves,
-                )
+                save_checkpoint(checkpoint, parts, step, time.perf_counter() - t0, curves)
         finally:
             log.close()
             torch.set_num_threads(threads)
@@ -385,4 +357,10 @@ class DQN:
         agent.online = net
         if "mask_table" in arrays:
             agent.mask_table = arrays["mask_table"].astype(bool)
+        return agent
+
+
+if TYPE_CHECKING:  # mypy checks the contract: DQN is a TableAgent (policy() on Discrete obs)
+
+    def _contract(agent: DQN) -> TableAgent:
         return agent

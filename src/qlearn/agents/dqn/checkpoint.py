@@ -9,7 +9,7 @@ the same numbers as one never stopped.
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -19,17 +19,26 @@ from qlearn.io import load_safetensors, save_safetensors
 CURVES = ("returns", "lengths", "end_steps", "losses")
 
 
+class RunParts(NamedTuple):
+    """What a checkpoint saves and restores: the agent (its config and mask table),
+    the learner (networks and Adam), the replay buffer, the agent's stream, the env."""
+
+    agent: Any
+    learner: Any
+    buffer: Any
+    rng: np.random.Generator
+    env: Any
+
+
 def save_checkpoint(
     path: str | os.PathLike[str],
-    agent: Any,
-    learner: Any,
-    buffer: Any,
-    rng: np.random.Generator,
-    env: Any,
+    parts: RunParts,
     step: int,
     elapsed: float,
     curves: dict[str, list[float]],
 ) -> None:
+    """Write the whole state of a run at an episode's end, atomically."""
+    agent, learner, buffer, rng, env = parts
     arrays = dict(learner.state_arrays())
     arrays.update({f"buffer.{k}": v for k, v in buffer.arrays().items()})
     arrays.update({f"curve.{k}": np.asarray(curves[k], np.float64) for k in CURVES})
@@ -51,14 +60,10 @@ def save_checkpoint(
 
 
 def load_checkpoint(
-    path: str | os.PathLike[str],
-    agent: Any,
-    learner: Any,
-    buffer: Any,
-    rng: np.random.Generator,
-    env: Any,
+    path: str | os.PathLike[str], parts: RunParts
 ) -> tuple[int, float, dict[str, list[float]]]:
     """Restore a run in place; returns (step, elapsed seconds, curves)."""
+    agent, learner, buffer, rng, env = parts
     arrays, meta = load_safetensors(path, kind="dqn-checkpoint")
     if meta.get("config") != agent.config.to_json():
         raise ModelFileError(f"{path}: the checkpoint was written with other hyperparameters")

@@ -87,15 +87,6 @@ class Game:
     def n_positions(self) -> int:
         return len(self.boards)
 
-    def legal(self, s: int) -> NDArray[np.int64]:
-        """The cells the player to move may mark in position s."""
-        return np.flatnonzero(self.child[s] >= 0)
-
-    def best_moves(self, s: int) -> NDArray[np.int64]:
-        """The legal cells that keep the minimax value of position s."""
-        mv = self.move_value[s]
-        return np.flatnonzero(mv == mv.max()) if not self.over[s] else np.array([], np.int64)
-
     def position(self, board: Board) -> int:
         """The index of a board; a ValueError if it cannot arise from the empty board."""
         key = tuple(int(v) for v in board)
