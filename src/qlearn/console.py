@@ -50,6 +50,8 @@ class SectionedCommand(click.Command):
     def format_options(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
         sections: dict[str, list[tuple[str, str]]] = {}
         for param in self.get_params(ctx):
+            if not isinstance(param, click.Option):  # arguments are in the usage line
+                continue
             record = param.get_help_record(ctx)
             if record is not None:
                 section = getattr(param, "section", "Options")
@@ -179,13 +181,12 @@ def config_options(cls: type, *, section: str, skip: tuple[str, ...] = ()) -> Ca
                     help=help_text,
                 )
             else:
-                shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
                 decl = option(
                     name,
                     f.name,
                     type=_click_type(hints[f.name]),
                     default=default,
-                    show_default=str(shown),
+                    show_default=True,
                     section=section,
                     help=help_text,
                 )
