@@ -57,7 +57,10 @@ def train(mdp, rule, episodes, alpha, gamma, epsilon, env_rng, agent_rng):
                     total += x
                 target = r + gamma * (epsilon * (total / len(vals)) + (1 - epsilon) * max(vals))
             else:
-                best_b = max((b for b in range(A) if ok[b]), key=lambda b: (Q[i, s2, b], -b))
+                # argmax_b Q_i(s', b), ties broken uniformly at random (one draw)
+                top = max(Q[i, s2, b] for b in range(A) if ok[b])
+                ties = [b for b in range(A) if ok[b] and Q[i, s2, b] == top]
+                best_b = ties[int(agent_rng.random() * len(ties))]
                 target = r + gamma * Q[1 - i, s2, best_b]
             Q[i, s, a] += alpha * (target - Q[i, s, a])
             G += r

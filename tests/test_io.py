@@ -1,5 +1,6 @@
 """Saving: round trip, atomic writes, and refusal of corrupt, foreign, newer and pickled files."""
 
+import errno
 import json
 import pickle
 import zipfile
@@ -43,11 +44,12 @@ def test_save_is_atomic_and_leaves_no_temporary(tmp_path, monkeypatch):
     import os
 
     def boom(*a, **k):
-        raise OSError("disk full")
+        raise OSError(errno.ENOSPC, "No space left on device", a[0])
 
     monkeypatch.setattr(os, "replace", boom)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(OSError, match="No space left") as raised:
         save_npz(path, {"x": np.zeros(3)}, {"kind": "demo"})
+    assert raised.value.filename == str(path)  # the user's file, not the temporary
     arrays, _ = load_npz(path)
     assert np.array_equal(arrays["x"], np.ones(3))  # the old file is intact
     assert [p.name for p in tmp_path.iterdir()] == ["m.npz"]

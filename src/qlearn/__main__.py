@@ -1,5 +1,5 @@
 """`python -m qlearn` is the `qlearn` command."""
 
-from qlearn.cli import main
+from qlearn_launcher import main
 
 main()

@@ -8,12 +8,15 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import typing
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 import click
 
+from qlearn.errors import UserError
 from qlearn.evaluate import EvalReport
 from qlearn.schedules import Schedule
 
@@ -96,6 +99,25 @@ def positive_int_option(*names: str, section: str, default: int, help: str) -> C
         section=section,
         help=help,
     )
+
+
+def writable_file(path: str | None, what: str) -> None:
+    """A UserError now, before any work, if ``path`` cannot be written later: its
+    folder must exist and it must not be a folder itself."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise UserError(f"{what} {path} is a folder; give a file name")
+    if not p.parent.is_dir():
+        raise UserError(f"{what} {path}: the folder {p.parent} does not exist")
+    if not os.access(p.parent, os.W_OK):
+        raise UserError(f"{what} {path}: the folder {p.parent} is not writable")
+
+
+def success_text(rate: float | None) -> str:
+    """The words "success 100%, " where the env defines success, else nothing."""
+    return "" if rate is None else f"success {rate:.0%}, "
 
 
 def plot_option() -> Callable[[F], F]:

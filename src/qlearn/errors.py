@@ -8,6 +8,7 @@ with code 2; anything else that escapes is a bug and stays a traceback.
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import numpy as np
@@ -52,3 +53,43 @@ def unit_interval(name: str, value: Any, *, open_low: bool = False) -> float:
         bounds = "(0, 1]" if open_low else "[0, 1]"
         raise UserError(f"{name} must be in {bounds}, got {value}")
     return v
+
+
+def whole_number(name: str, value: Any, *, minimum: int = 1) -> int:
+    """``value`` as an int if it is a whole number (not a bool) of at least ``minimum``.
+
+    Example:
+        >>> whole_number("learning_starts", 0, minimum=0)
+        0
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
+        raise UserError(f"{name} must be {kind}, got {value!r}")
+    return int(value)
+
+
+def available_memory() -> int | None:
+    """Bytes of memory this machine can still hand out (None where it cannot say)."""
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def affordable(nbytes: float, what: str) -> None:
+    """A UserError, before anything is allocated, when ``what`` needs more memory
+    than the machine has free.
+
+    Example:
+        >>> affordable(1e3, "a small table")
+        >>> affordable(1e20, "a huge table")
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: a huge table needs 9.31e+10 GiB of memory; this machine has ...
+    """
+    free = available_memory()
+    if free is not None and nbytes > free:
+        raise UserError(
+            f"{what} needs {nbytes / 2**30:.3g} GiB of memory; this machine has "
+            f"{free / 2**30:.3g} GiB free"
+        )

@@ -62,7 +62,7 @@ class EvalReport:
     std_return: float
     mean_steps: float
     mean_penalties: float
-    success_rate: float
+    success_rate: float | None  # None where the env has no notion of success (a live env)
     truncation_rate: float
     optimality: Optimality | None = None
     # Every episode's return, for those who want more than the mean (not in to_dict).
@@ -169,14 +169,15 @@ def evaluate(
     return report
 
 
-def _summary(log: EpisodeLog) -> EvalReport:
+def _summary(log: EpisodeLog, *, success_known: bool) -> EvalReport:
+    success = float((log.endings == Ending.SUCCESS).mean()) if success_known else None
     return EvalReport(
         episodes=len(log.returns),
         mean_return=float(log.returns.mean()),
         std_return=float(log.returns.std()),
         mean_steps=float(log.lengths.mean()),
         mean_penalties=float(log.penalties.mean()),
-        success_rate=float((log.endings == Ending.SUCCESS).mean()),
+        success_rate=success,
         truncation_rate=float((log.endings == Ending.TRUNCATED).mean()),
         returns=log.returns,
     )
@@ -210,7 +211,7 @@ def _evaluate_mdp(
         pcg_state(rs.agent_rng),
         log,
     )
-    return _summary(log)
+    return _summary(log, success_known=True)
 
 
 def evaluate_live(
@@ -226,8 +227,8 @@ def evaluate_live(
     """Play ``act(observation, info) -> action`` on a live Gymnasium env.
 
     With probability epsilon a uniformly random action is played instead (among
-    ``info["action_mask"]``'s where the env gives one). Without a model, success
-    means a terminal step that pays more than it costs.
+    ``info["action_mask"]``'s where the env gives one). Without a model qlearn cannot
+    tell a good ending from a bad one, so ``success_rate`` is None.
 
     Example:
         >>> import gymnasium as gym
@@ -254,17 +255,10 @@ def evaluate_live(
             G, t = G + float(r), t + 1
             n_pen += float(r) <= penalty_threshold
             if terminated or truncated:
-                success = terminated and float(r) > 0
-                log.endings[i] = (
-                    Ending.SUCCESS
-                    if success
-                    else Ending.TERMINATED
-                    if terminated
-                    else Ending.TRUNCATED
-                )
+                log.endings[i] = Ending.TERMINATED if terminated else Ending.TRUNCATED
                 break
         log.returns[i], log.lengths[i], log.penalties[i] = G, t, n_pen
-    return _summary(log)
+    return _summary(log, success_known=False)
 
 
 def optimality(mdp: FiniteMDP, policy: Any, *, gamma: float) -> Optimality:

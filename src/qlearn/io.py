@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import io
 import json
 import os
+import re
 import tempfile
 import zipfile
+import zlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +22,7 @@ from safetensors.numpy import load as load_safetensors_bytes
 from safetensors.numpy import save as save_safetensors_bytes
 
 from qlearn._version import __version__
-from qlearn.errors import ModelFileError
+from qlearn.errors import ModelFileError, UserError
 
 FORMAT = "qlearn"
 FORMAT_VERSION = 1
@@ -29,25 +34,57 @@ _UMASK = os.umask(0o022)  # read once (reading it means setting it), then put ba
 os.umask(_UMASK)
 
 
+_TEMP = re.compile(r"^\..+\.qlearn-(?P<pid>\d+)\.[^.]*\.tmp$")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
+def _remove_stale_temporaries(folder: Path) -> None:
+    """Remove the temporary files of qlearn writers in ``folder`` that are gone (killed
+    mid-write): each temporary's name carries its writer's process id."""
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return
+    for name in names:
+        m = _TEMP.match(name)
+        if m and int(m["pid"]) != os.getpid() and not _alive(int(m["pid"])):
+            (folder / name).unlink(missing_ok=True)
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """Write to a temporary file in the same folder, then rename over ``path``.
 
-    A crash leaves either the old file or the new one, never half of one.
+    A crash leaves either the old file or the new one, never half of one; the
+    temporary a killed writer leaves is removed by the next save or load there.
+    An OSError names ``path``, never the temporary.
     """
     path = Path(path)
+    _remove_stale_temporaries(path.parent)
+    tmp: str | None = None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as e:  # name the file the caller asked for, not our temporary one
-        raise type(e)(e.errno, e.strerror, str(path)) from None
-    try:
+        fd, tmp = tempfile.mkstemp(
+            prefix=f".{path.name}.qlearn-{os.getpid()}.", suffix=".tmp", dir=path.parent
+        )
         os.fchmod(fd, 0o666 & ~_UMASK)  # as open() would make it, not mkstemp's 0600
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+    except BaseException as e:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+        if isinstance(e, OSError) and e.errno is not None:  # name the caller's file
+            raise type(e)(e.errno, e.strerror, str(path)) from None
         raise
 
 
@@ -80,15 +117,21 @@ def load_npz(
 ) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     """Load what ``save_npz`` wrote; never unpickles. Refuses other files with a reason."""
     p = Path(path)
+    _remove_stale_temporaries(p.parent)
     if not p.is_file():
         raise ModelFileError(f"{p}: no such file")
+    if not zipfile.is_zipfile(p):
+        raise ModelFileError(f"{p}: not a qlearn model file ({_what_it_is(p)})")
     try:
         with np.load(p, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
-    except (zipfile.BadZipFile, OSError, EOFError, KeyError) as e:
-        raise ModelFileError(f"{p}: not a qlearn model file (corrupt or not .npz: {e})") from None
-    except ValueError as e:
-        raise ModelFileError(f"{p}: not a qlearn model file ({e})") from None
+    except (zipfile.BadZipFile, OSError, EOFError, KeyError, zlib.error) as e:
+        raise ModelFileError(f"{p}: not a qlearn model file (corrupt .npz: {e})") from None
+    except ValueError:  # numpy's words would invite an unsafe load: say what it is instead
+        raise ModelFileError(
+            f"{p}: not a qlearn model file (it holds object arrays, which only pickle can "
+            "read; qlearn never writes them and never unpickles)"
+        ) from None
     raw = arrays.pop(_META_KEY, None)
     if raw is None or raw.dtype != np.uint8:
         raise ModelFileError(f"{p}: not a qlearn model file (no qlearn metadata)")
@@ -97,6 +140,18 @@ def load_npz(
     except (UnicodeDecodeError, json.JSONDecodeError):
         raise ModelFileError(f"{p}: corrupt qlearn model file (metadata is not JSON)") from None
     return arrays, _checked(p, meta, kind)
+
+
+def _what_it_is(p: Path) -> str:
+    """A guess at what a file that is not an .npz is, for the refusal."""
+    head = p.read_bytes()[:16]
+    if len(head) >= 9 and head[8:9] == b"{":
+        return "a safetensors file: a DQN model, read with qlearn.DQN.load or qlearn eval"
+    if head[:1] == b"\x80":
+        return "a pickle, which qlearn never loads"
+    if head[:6] == b"\x93NUMPY":
+        return "a single .npy array, not an .npz archive"
+    return "not an .npz archive"
 
 
 def _with_format(metadata: dict[str, Any]) -> dict[str, Any]:
@@ -119,6 +174,14 @@ def _checked(p: Path, meta: Any, kind: str | None) -> dict[str, Any]:
         )
     if kind is not None and meta.get("kind") != kind:
         raise ModelFileError(f"{p}: holds a {meta.get('kind')!r} model, not a {kind!r} one")
+    for key, types in (
+        ("env_id", (str, type(None))),
+        ("env_kwargs", (dict, type(None))),
+        ("seed", (int, type(None))),
+        ("config", (dict, type(None))),
+    ):
+        if not isinstance(meta.get(key), types) or isinstance(meta.get(key), bool):
+            raise ModelFileError(f"{p}: corrupt qlearn model file ({key} is {meta.get(key)!r})")
     return meta
 
 
@@ -149,8 +212,14 @@ def load_safetensors(
 ) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     """Load what ``save_safetensors`` wrote (no pickle is involved in the format)."""
     p = Path(path)
+    _remove_stale_temporaries(p.parent)
     if not p.is_file():
         raise ModelFileError(f"{p}: no such file")
+    if zipfile.is_zipfile(p):
+        raise ModelFileError(
+            f"{p}: not a DQN model file (an .npz archive: a tabular model, read with "
+            "qlearn.TabularAgent.load or qlearn eval)"
+        )
     data = p.read_bytes()
     try:
         n = int.from_bytes(data[:8], "little")
@@ -160,15 +229,38 @@ def load_safetensors(
         raise ModelFileError(
             f"{p}: not a qlearn model file (corrupt or not safetensors: {e})"
         ) from None
-    raw = (
-        (header or {}).get("__metadata__", {}).get(_SAFETENSORS_KEY)
-        if isinstance(header, dict)
-        else None
-    )
-    if raw is None:
+    extra = header.get("__metadata__") if isinstance(header, dict) else None
+    raw = extra.get(_SAFETENSORS_KEY) if isinstance(extra, dict) else None
+    if not isinstance(raw, str):
         raise ModelFileError(f"{p}: not a qlearn model file (no qlearn metadata)")
     try:
         meta = json.loads(raw)
     except json.JSONDecodeError:
         raise ModelFileError(f"{p}: corrupt qlearn model file (metadata is not JSON)") from None
     return arrays, _checked(p, meta, kind)
+
+
+@contextlib.contextmanager
+def folder_lock(folder: str | os.PathLike[str], what: str = "run folder") -> Iterator[None]:
+    """Hold ``folder`` for one writer: a second holder gets a UserError naming it.
+
+    The lock is the operating system's (``flock`` on ``folder/.lock``), so it goes
+    with the process that held it, however that process ends.
+    """
+    path = Path(folder) / ".lock"
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as e:
+        raise type(e)(e.errno, e.strerror, str(folder)) from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise UserError(
+                f"{what} {folder} is in use by another run; wait for it or give another folder"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        os.close(fd)

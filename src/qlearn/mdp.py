@@ -248,6 +248,11 @@ class FiniteMDP:
                     raise UserError(f"terminal mask must have shape {(S,)}, got {t.shape}")
                 term = t.copy()
             else:
+                if not (np.issubdtype(t.dtype, np.integer) or (t.size == 0)):
+                    raise UserError(
+                        f"terminal must list state indices (integers) or be a boolean mask, "
+                        f"got {t.tolist()!r}"
+                    )
                 idx = t.astype(np.int64).ravel()
                 out = idx[(idx < 0) | (idx >= S)]
                 if len(out):

@@ -148,7 +148,7 @@ def test_nstep_returns_and_truncation_in_the_buffer():
 @pytest.mark.parametrize(
     "kwargs,message",
     [
-        ({"lr": -1}, "lr must be positive"),
+        ({"lr": -1}, "lr must be a positive number"),
         ({"gamma": 2}, "gamma"),
         ({"hidden": (0,)}, "hidden"),
         ({"device": "tpu"}, "unknown device 'tpu'"),

@@ -255,7 +255,7 @@ def test_train_dqn_run_folder_resume_and_plot(tmp_path):
 @pytest.mark.parametrize(
     "args,message",
     [
-        (["--lr", "-1"], "lr must be positive"),
+        (["--lr", "-1"], "lr must be a positive number"),
         (["--hidden", "a,b"], "give sizes like 64,64"),
         (["--device", "tpu"], "unknown device 'tpu'"),
         (["--alpha", "0.1"], "No such option '--alpha'"),

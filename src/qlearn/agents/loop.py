@@ -46,8 +46,10 @@ def value_next(
     a_next: int,
     epsilon: float,
     allowed: NDArray[np.bool_],
+    u: float,
 ) -> float:
-    """v_next, the value of s' that each rule bootstraps from (s' not terminal)."""
+    """v_next, the value of s' that each rule bootstraps from (s' not terminal); ``u``
+    breaks Double Q's ties in argmax_a' Q_A(s', a')."""
     q_next = Q[table, s_next]
     mask = allowed[s_next]
     if rule == Rule.Q_LEARNING:
@@ -60,7 +62,8 @@ def value_next(
             n += 1
             total += q_next[a]
         return epsilon * (total / n) + (1.0 - epsilon) * float(np.max(q_next[mask]))
-    a_star = int(np.flatnonzero(mask)[np.argmax(q_next[mask])])
+    best = np.max(q_next[mask])
+    a_star = uniform_pick(np.flatnonzero(mask & (q_next == best)), u)
     return float(Q[1 - table, s_next, a_star])
 
 
@@ -106,7 +109,8 @@ def fit_env(
                     table = 0 if agent_rng.random() < 0.5 else 1
                 v_next = 0.0
                 if not terminated:
-                    v_next = value_next(rule, Q, table, s_next, a_next, epsilon, allowed)
+                    u = agent_rng.random() if rule == Rule.DOUBLE_Q else 0.0
+                    v_next = value_next(rule, Q, table, s_next, a_next, epsilon, allowed, u)
                 target = r + gamma * v_next
                 Q[table, s, a] += alpha * (target - Q[table, s, a])
                 G += r

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from qlearn.agents.config import TabularConfig, TrainResult, make_config
 from qlearn.agents.loop import fit_env
 from qlearn.envs.adapters import as_problem, spaces_of
-from qlearn.errors import ModelFileError, UserError, positive_int
+from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_npz, save_npz
 from qlearn.kernels.codes import Rule
@@ -126,6 +126,7 @@ class TabularAgent:
         ``warm_start`` continues from the current table instead of zeros.
         """
         episodes = positive_int("episodes", episodes)
+        affordable(32.0 * episodes, f"a log of {episodes:,} episodes")
         problem = as_problem(env)
         rs = streams(seed)
         if isinstance(problem, FiniteMDP):
@@ -161,6 +162,7 @@ class TabularAgent:
                     f"warm_start: the table is {self.tables.shape[1:]}, the problem is {(S, A)}"
                 )
         else:
+            affordable(8.0 * self.n_tables * S * A, f"a Q-table of {S:,} states x {A} actions")
             self.tables = np.zeros((self.n_tables, S, A))
         self.allowed = np.array(allowed, dtype=bool)
 
@@ -169,6 +171,7 @@ class TabularAgent:
     ) -> TrainResult:
         if mdp.max_steps is None and not mdp.episodes_end():
             raise UserError("episodes of this MDP never end: give it max_steps")
+        _check_value_range(mdp, self.config.gamma)
         assert self.tables is not None and self.allowed is not None
         c = self.config
         params = TDParams(
@@ -242,11 +245,28 @@ class TabularAgent:
             or allowed.shape != tables.shape[1:]
         ):
             raise ModelFileError(f"{path}: corrupt qlearn model file (table shapes)")
+        if not np.isfinite(tables).all():
+            raise ModelFileError(f"{path}: corrupt qlearn model file (the tables hold NaN or inf)")
         agent = klass(config)
         agent.tables, agent.allowed = tables, allowed
         agent.env_id, agent.env_kwargs = meta.get("env_id"), dict(meta.get("env_kwargs") or {})
         agent.seed = meta.get("seed")
         return agent  # type: ignore[return-value]
+
+
+def _check_value_range(mdp: FiniteMDP, gamma: float) -> None:
+    """A UserError when rewards this large would carry Q past the range of a float:
+    |Q| <= max |r| / (1 - gamma), or max |r| * max_steps when gamma is 1."""
+    live = mdp.allowed[:, :, None] & (mdp.prob > 0)
+    r_max = float(np.abs(mdp.reward[live]).max()) if live.any() else 0.0
+    horizon = 1.0 / (1.0 - gamma) if gamma < 1.0 else float(mdp.max_steps or 1)
+    with np.errstate(over="ignore"):
+        bound = r_max * horizon
+    if not bound < 1e300:
+        raise UserError(
+            f"rewards up to {r_max:g} with gamma {gamma} give values past the range of a "
+            "float: scale the rewards down"
+        )
 
 
 def fit_many(

@@ -7,6 +7,7 @@ algorithm code lives here.
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import Any
 
@@ -44,11 +45,25 @@ class _Root(click.Group):
         except UserError as e:
             click.echo(f"qlearn: error: {e}", err=True)
             sys.exit(2)
+        except MemoryError:
+            click.echo(
+                "qlearn: error: out of memory: ask for less (fewer episodes, smaller "
+                "tables or networks)",
+                err=True,
+            )
+            sys.exit(2)
         except OSError as e:
             if e.filename is None:  # not about a path the user gave: a bug, or worse
                 raise
             click.echo(f"qlearn: error: {e.filename}: {e.strerror}", err=True)
             sys.exit(2)
+
+    def invoke(self, ctx: click.Context) -> Any:  # noqa: D102
+        try:
+            return super().invoke(ctx)
+        except BrokenPipeError:  # the reader went away (`qlearn ... | head`): stop quietly
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            raise click.exceptions.Exit(0) from None
 
 
 @click.group(cls=_Root, context_settings={"help_option_names": ["-h", "--help"]})

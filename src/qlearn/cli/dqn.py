@@ -28,8 +28,10 @@ from qlearn.console import (
     print_json,
     report_fields,
     seed_option,
+    writable_file,
 )
 from qlearn.envs.registry import make
+from qlearn.io import folder_lock
 from qlearn.plots import learning_curve
 
 
@@ -91,9 +93,49 @@ def train(
     action space), save it, and report its greedy return (and, on a model, the
     exact certificate)."""
     config = config_from(DQNConfig, hyperparameters)
+    writable_file(out, "--out")
+    writable_file(plot, "--plot")
     gym_env, env_id = make(env)
     folder = Path(run_dir or Path("runs") / f"{env_id.replace('/', '_')}-dqn-s{seed}")
     folder.mkdir(parents=True, exist_ok=True)
+    with folder_lock(folder):
+        data = _run(
+            agent_config=config,
+            gym_env=gym_env,
+            env_id=env_id,
+            folder=folder,
+            steps=steps,
+            eval_episodes=eval_episodes,
+            seed=seed,
+            resume=resume,
+            checkpoint_every=checkpoint_every,
+            out=out,
+            plot=plot,
+            tensorboard=tensorboard,
+        )
+    if as_json:
+        print_json(data)
+    else:
+        _print_run(data)
+
+
+def _run(
+    *,
+    agent_config: DQNConfig,
+    gym_env: Any,
+    env_id: str,
+    folder: Path,
+    steps: int,
+    eval_episodes: int,
+    seed: int,
+    resume: bool,
+    checkpoint_every: int,
+    out: str | None,
+    plot: str | None,
+    tensorboard: bool | None,
+) -> dict[str, Any]:
+    """Train, save and evaluate in the locked run folder; the report."""
+    config = agent_config
     checkpoint = folder / "checkpoint.safetensors"
     if resume and not checkpoint.is_file():
         click.echo(f"No checkpoint at {checkpoint} yet: starting from the beginning", err=True)
@@ -131,10 +173,7 @@ def train(
     }
     if plot:
         data["plot"] = plot
-    if as_json:
-        print_json(data)
-    else:
-        _print_run(data)
+    return data
 
 
 def _print_run(data: dict[str, Any]) -> None:

@@ -8,7 +8,13 @@ import click
 
 from qlearn.agents import dqn as dqn_extra
 from qlearn.agents.tabular import TabularAgent
-from qlearn.console import json_option, positive_int_option, print_json, seed_option
+from qlearn.console import (
+    json_option,
+    positive_int_option,
+    print_json,
+    seed_option,
+    success_text,
+)
 from qlearn.envs.adapters import as_problem
 from qlearn.errors import UserError
 
@@ -36,8 +42,8 @@ def eval_(model: str, env_name: str | None, episodes: int, seed: int, as_json: b
     click.echo(f"{model}: {agent!r} on {name}")
     click.echo(
         f"{episodes} episodes: mean return {report.mean_return:.2f} (std {report.std_return:.2f}), "
-        f"{report.mean_steps:.2f} steps, {report.mean_penalties:.2f} penalties, success "
-        f"{report.success_rate:.0%}, truncated {report.truncation_rate:.0%}"
+        f"{report.mean_steps:.2f} steps, {report.mean_penalties:.2f} penalties, "
+        f"{success_text(report.success_rate)}truncated {report.truncation_rate:.0%}"
     )
     opt = report.optimality
     if opt is not None:

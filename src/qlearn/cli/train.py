@@ -19,6 +19,8 @@ from qlearn.console import (
     print_json,
     report_fields,
     seed_option,
+    success_text,
+    writable_file,
 )
 from qlearn.envs.adapters import as_problem
 from qlearn.evaluate import evaluate
@@ -67,6 +69,8 @@ def train(
 
     alpha and epsilon take a number or a schedule: linear:START:END:EPISODES,
     exponential:START:END:DECAY. For a Deep Q-Network see `qlearn dqn train`."""
+    writable_file(out, "--out")
+    writable_file(plot, "--plot")
     agent = ALGORITHMS[algo](config_from(TabularConfig, hyperparameters))
     problem = as_problem(env)
     result = agent.fit(problem, episodes=episodes, seed=seed)
@@ -116,7 +120,7 @@ def train(
         )
     click.echo(
         f"Trained agent, {eval_episodes} episodes: {ev['mean_steps']:.2f} timesteps and "
-        f"{ev['mean_penalties']:.2f} penalties per episode, success {ev['success_rate']:.0%}, "
+        f"{ev['mean_penalties']:.2f} penalties per episode, {success_text(ev['success_rate'])}"
         f"mean return {ev['mean_return']:.2f}"
     )
     if opt is not None:

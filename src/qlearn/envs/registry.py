@@ -100,6 +100,10 @@ def make(name: str, **kwargs: Any) -> tuple[Any, str]:
         return gym.make(env_id, **kwargs), env_id
     except TypeError as e:  # an unknown keyword argument
         raise UserError(f"{env_id}: {e}") from None
+    except gym.error.DependencyNotInstalled as e:
+        raise UserError(f"{env_id} needs a package that is not installed: {e}") from None
+    except gym.error.Error as e:  # Gymnasium's own refusals: a bad id, version, mode
+        raise UserError(f"{env_id}: {e}") from None
 
 
 def recommended_gamma(env_id: str | None) -> float | None:

@@ -17,7 +17,7 @@ from qlearn.kernels.codes import Ending, Rule
 from qlearn.kernels.greedy import action_value, choose, recache, refresh
 from qlearn.kernels.jit import inline, jit
 from qlearn.kernels.model import U, sample, sample_cdf
-from qlearn.kernels.pcg import random, step
+from qlearn.kernels.pcg import output, random, step
 from qlearn.kernels.schedule import ScheduleArgs, value_at
 
 
@@ -31,16 +31,33 @@ class TDParams(NamedTuple):
 
 
 @inline
-def first_argmax(Q, t, base, A, allowed):  # type: ignore[no-untyped-def]
-    """The first allowed action with the highest Q[t, base + a] (Double Q's a*)."""
+def random_argmax(Q, t, base, A, allowed, st):  # type: ignore[no-untyped-def]
+    """An allowed action with the highest Q[t, base + a], ties broken uniformly at
+    random (Double Q's a*): one draw from ``st``, turned into a number only on a tie."""
     best = -np.inf
-    arg = U(0)
+    ties = 0
+    first = U(0)
     for b in range(A):
         i = base + U(b)
-        if allowed[i] and Q[t, i] > best:
-            best = Q[t, i]
-            arg = U(b)
-    return arg
+        if allowed[i]:
+            q = Q[t, i]
+            if q > best:
+                best = q
+                ties = 1
+                first = U(b)
+            elif q == best:
+                ties += 1
+    step(st)
+    if ties == 1:
+        return first
+    n = int(output(st) * ties)
+    for b in range(A):
+        i = base + U(b)
+        if allowed[i] and Q[t, i] == best:
+            if n == 0:
+                return U(b)
+            n -= 1
+    return first
 
 
 @inline
@@ -75,13 +92,15 @@ def _make_train(rule: Rule) -> Any:
             Q-learning      v_next = max_a' Q(s', a')
             SARSA           v_next = Q(s', a'), a' the next action taken
             Expected SARSA  v_next = sum_a' pi(a'|s') Q(s', a') under epsilon-greedy
-            Double Q        v_next = Q_B(s', argmax_a' Q_A(s', a')), A a coin flip
+            Double Q        v_next = Q_B(s', argmax_a' Q_A(s', a')), A a coin flip,
+                            ties in the argmax broken at random
             (v_next = 0 when s' terminates; truncation bootstraps)
             target = r + gamma * v_next
             Q(s, a) <- Q(s, a) + alpha [target - Q(s, a)]
-        Agent draws per step: two for the epsilon-greedy choice, one more for
-        Double Q's coin; the environment draws one per reset and one per step (a
-        deterministic step only advances its stream).
+        Agent draws per step: two for the epsilon-greedy choice; Double Q draws
+        one more for its coin and, unless s' terminates, one for its argmax. The
+        environment draws one per reset and one per step (a deterministic step
+        only advances its stream).
         """
         A = U(model.n_actions)
         allowed = model.allowed
@@ -128,7 +147,7 @@ def _make_train(rule: Rule) -> Any:
                         mean = allowed_mean(Q, base_next, A, allowed, c.n_allowed)
                         v_next = epsilon * mean + (1.0 - epsilon) * c.best
                     else:
-                        a_star = first_argmax(Q, table, base_next, A, allowed)
+                        a_star = random_argmax(Q, table, base_next, A, allowed, agent_st)
                         v_next = Q[1 - table, base_next + a_star]
                 target = r + gamma * v_next
                 old = action_value(Q, sa, double)

@@ -22,7 +22,7 @@ from qlearn.agents.dqn.logger import RunLog
 from qlearn.agents.dqn.network import QNetwork, observation_shape
 from qlearn.agents.dqn.replay import ReplayBuffer
 from qlearn.envs.registry import make
-from qlearn.errors import ModelFileError, UserError, positive_int
+from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_safetensors, save_safetensors
 from qlearn.protocol import TableAgent
@@ -74,6 +74,10 @@ class DQN:
 
     # ------------------------------------------------------------- networks
     def _build(self, spec: dict[str, Any], generator: torch.Generator | None) -> QNetwork:
+        sizes = (int(spec["n_inputs"]), *self.config.hidden, int(spec["n_actions"]))
+        params = sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
+        # weights, gradients, Adam's two moments, and the target network: 5 copies
+        affordable(5 * 4 * params, f"a Q-network of layers {sizes}")
         net = QNetwork(
             spec["n_inputs"],
             spec["n_actions"],
@@ -126,6 +130,12 @@ class DQN:
 
     def act(self, obs: Any, action_mask: Any = None) -> int:
         """The greedy action for ``obs`` (among ``action_mask``'s, if given)."""
+        self._net()  # trained?
+        if np.shape(obs) != self.spec.get("shape"):
+            raise UserError(
+                f"this DQN was trained on {self.env_id or 'an env'} with observations of shape "
+                f"{self.spec.get('shape')}; it got one of shape {np.shape(obs)}"
+            )
         if self._q1 is None or self._q1_net is not self.online:
             self._q1, self._q1_net = self._fast_q(), self.online
         q = self._q1(obs) if self._q1 is not None else self.q_values(obs)
@@ -212,6 +222,8 @@ class DQN:
             target_update=c.target_update,
             device=self._device,
         )
+        per_step = 2 * int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize + 16 + A
+        affordable(c.buffer_size * per_step, f"a replay buffer of {c.buffer_size:,} transitions")
         buffer = ReplayBuffer(c.buffer_size, shape, dtype, A, gamma=c.gamma, n_step=c.n_step)
         self.mask_table = np.ones((n_inputs, A), bool) if one_hot else None
         curves: dict[str, list[float]] = {
@@ -337,6 +349,7 @@ class DQN:
     @classmethod
     def load(cls, path: str | os.PathLike[str], *, device: str = "auto") -> DQN:
         """Read an agent written by ``save``; corrupt or foreign files are refused."""
+        _device(DQNConfig(device=device).device)  # a bad device is the caller's, not the file's
         arrays, meta = load_safetensors(path, kind="dqn")
         try:
             agent = cls(replace(DQNConfig.from_json(meta["config"]), device=device))
@@ -354,6 +367,8 @@ class DQN:
             net.load_state_dict(state)
         except (KeyError, TypeError, ValueError, RuntimeError) as e:
             raise ModelFileError(f"{path}: corrupt qlearn DQN file ({e})") from None
+        if not all(bool(torch.isfinite(v).all()) for v in net.state_dict().values()):
+            raise ModelFileError(f"{path}: corrupt qlearn DQN file (weights hold NaN or inf)")
         agent.online = net
         if "mask_table" in arrays:
             agent.mask_table = arrays["mask_table"].astype(bool)

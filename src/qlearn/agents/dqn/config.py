@@ -7,7 +7,11 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from qlearn.agents.config import known_fields
-from qlearn.errors import UserError
+from qlearn.errors import UserError, unit_interval, whole_number
+
+
+def _is_real(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 @dataclass(frozen=True)
@@ -58,16 +62,17 @@ class DQNConfig:
     )
 
     def __post_init__(self) -> None:
-        hidden = tuple(int(h) for h in self.hidden)
-        object.__setattr__(self, "hidden", hidden)
-        if not hidden or any(h <= 0 for h in hidden):
+        if isinstance(self.hidden, (str, bytes)) or not hasattr(self.hidden, "__iter__"):
+            raise UserError(f"hidden must be layer sizes such as (64, 64), got {self.hidden!r}")
+        hidden = tuple(self.hidden)
+        if not hidden or not all(whole_number("hidden", h) for h in hidden):
             raise UserError(f"hidden must be positive layer sizes, got {self.hidden}")
+        object.__setattr__(self, "hidden", tuple(int(h) for h in hidden))
         for name in ("lr", "lr_final"):
             v = getattr(self, name)
-            if v is not None and not (math.isfinite(v) and v > 0):
-                raise UserError(f"{name} must be positive, got {v}")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise UserError(f"gamma must be in [0, 1], got {self.gamma}")
+            if v is not None and not (_is_real(v) and math.isfinite(v) and v > 0):
+                raise UserError(f"{name} must be a positive number, got {v}")
+        unit_interval("gamma", self.gamma)
         for name in (
             "batch_size",
             "buffer_size",
@@ -76,19 +81,30 @@ class DQNConfig:
             "n_step",
             "threads",
         ):
-            if int(getattr(self, name)) <= 0:
-                raise UserError(f"{name} must be a positive integer, got {getattr(self, name)}")
-        if self.learning_starts < 0:
-            raise UserError(f"learning_starts must be >= 0, got {self.learning_starts}")
-        if not self.target_update > 0:
-            raise UserError(f"target_update must be positive, got {self.target_update}")
+            whole_number(name, getattr(self, name))
+        whole_number("learning_starts", self.learning_starts, minimum=0)
+        if self.batch_size > self.buffer_size:
+            raise UserError(
+                f"batch_size {self.batch_size} is larger than buffer_size {self.buffer_size}: "
+                "a minibatch is drawn from the buffer"
+            )
+        if not (_is_real(self.target_update) and math.isfinite(self.target_update)):
+            raise UserError(f"target_update must be a finite number, got {self.target_update}")
+        if self.target_update <= 0 or (self.target_update >= 1 and self.target_update % 1):
+            raise UserError(
+                f"target_update must be a rate in (0, 1) or a whole number of gradient steps, "
+                f"got {self.target_update}"
+            )
         for name in ("epsilon_start", "epsilon_end", "exploration_fraction"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise UserError(f"{name} must be in [0, 1], got {getattr(self, name)}")
-        if not self.max_grad_norm > 0:
+            unit_interval(name, getattr(self, name))
+        if not (_is_real(self.max_grad_norm) and self.max_grad_norm > 0):
             raise UserError(f"max_grad_norm must be positive, got {self.max_grad_norm}")
-        if self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:"):
+        if not isinstance(self.device, str) or (
+            self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:")
+        ):
             raise UserError(f"unknown device {self.device!r}; valid: auto, cpu, cuda, cuda:N")
+        if not isinstance(self.double_dqn, bool) or not isinstance(self.use_action_mask, bool):
+            raise UserError("double_dqn and use_action_mask must be True or False")
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)

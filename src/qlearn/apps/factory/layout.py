@@ -60,49 +60,121 @@ def lookup(index: dict[str, int], name: str) -> int:
     return index[name]
 
 
+# The most locations a layout may have: the route-finding model holds a row of
+# every location for every location (n * n actions).
+MAX_LOCATIONS = 5_000
+
+
+def _names(value: object, p: Path, what: str) -> tuple[str, ...]:
+    if not isinstance(value, list) or not all(isinstance(x, str) and x.strip() for x in value):
+        raise UserError(f"layout {p}: {what} must be a list of location names (strings)")
+    return tuple(x.strip() for x in value)
+
+
+def _matrix(value: object, p: Path, n: int | None = None) -> NDArray[np.float64]:
+    """A square matrix of finite, non-negative rewards, or a UserError saying what is wrong."""
+    try:
+        R = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        R = np.zeros(0)
+    if R.ndim != 2 or R.shape[0] != R.shape[1] or R.shape[0] == 0:
+        raise UserError(f"layout {p}: rewards must be a square matrix of numbers")
+    if n is not None and R.shape[0] != n:
+        raise UserError(f"layout {p}: {n} locations need a {n}x{n} reward matrix")
+    bad = np.argwhere(~np.isfinite(R) | (R < 0))
+    if len(bad):
+        i, j = bad[0]
+        raise UserError(
+            f"layout {p}: the reward from location {i + 1} to {j + 1} is {R[i, j]}; "
+            "rewards are finite and >= 0 (0: no corridor)"
+        )
+    return R
+
+
+def _checked_size(n: int, p: Path) -> None:
+    if n > MAX_LOCATIONS:
+        raise UserError(f"layout {p} has {n:,} locations; qlearn routes at most {MAX_LOCATIONS:,}")
+
+
 def load_layout(path: str | Path) -> tuple[tuple[str, ...], NDArray[np.float64]]:
     """Read a layout: JSON ``{"locations": [...], "corridors": [[a, b], ...]}`` or
     ``{"locations": [...], "rewards": [[...], ...]}``; CSV of corridors (``a,b`` per
-    line) or a reward matrix with a header row of location names.
+    line) or a header row of location names followed by a square reward matrix.
 
-    Returns the location names and the reward matrix.
+    Returns the location names and the reward matrix. Anything else is a UserError
+    that says what a layout file holds.
     """
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark is not part of a name
     except OSError as e:
         raise UserError(f"cannot read layout {p}: {e.strerror}") from None
+    except UnicodeDecodeError:
+        raise UserError(f"layout {p} is not UTF-8 text") from None
     if p.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise UserError(f"layout {p} is not valid JSON: {e}") from None
-        if not isinstance(data, dict):
-            raise UserError(f"layout {p}: expected an object with 'corridors' or 'rewards'")
-        if "rewards" in data:
-            R = np.asarray(data["rewards"], dtype=np.float64)
-            locs = tuple(data.get("locations") or (f"L{i + 1}" for i in range(len(R))))
-            return locs, R
-        if "corridors" in data:
-            pairs = [tuple(c) for c in data["corridors"]]
-            if any(len(c) != 2 for c in pairs):
-                raise UserError(f"layout {p}: each corridor is a pair of locations")
-            locs = tuple(data.get("locations") or sorted({x for c in pairs for x in c}))
-            return locs, reward_matrix(locs, pairs)
-        raise UserError(f"layout {p}: expected a 'corridors' or a 'rewards' key")
-    rows = [r for r in csv.reader(text.splitlines()) if r and any(x.strip() for x in r)]
-    rows = [[x.strip() for x in r] for r in rows]
-    if rows and all(len(r) == 2 for r in rows):
-        locs = tuple(dict.fromkeys(x for r in rows for x in r))
-        return locs, reward_matrix(locs, [(a, b) for a, b in rows])
-    header = tuple(x for x in rows[0] if x) if rows else ()
+        return _json_layout(text, p)
+    return _csv_layout(text, p)
+
+
+def _json_layout(text: str, p: Path) -> tuple[tuple[str, ...], NDArray[np.float64]]:
+    try:
+        data = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as e:
+        raise UserError(f"layout {p} is not valid JSON: {e}") from None
+    if not isinstance(data, dict) or not ({"rewards", "corridors"} & set(data)):
+        raise UserError(f"layout {p}: expected an object with 'corridors' or 'rewards'")
+    locations = data.get("locations")
+    if "rewards" in data:
+        R = _matrix(data["rewards"], p, None if locations is None else len(locations))
+        _checked_size(len(R), p)
+        if locations is None:
+            return tuple(f"L{i + 1}" for i in range(len(R))), R
+        return _names(locations, p, "'locations'"), R
+    corridors = data["corridors"]
+    if not isinstance(corridors, list) or not all(
+        isinstance(c, list) and len(c) == 2 for c in corridors
+    ):
+        raise UserError(f"layout {p}: 'corridors' must be a list of pairs of location names")
+    pairs = [_names(c, p, "each corridor") for c in corridors]
+    locs = (
+        _names(locations, p, "'locations'")
+        if locations is not None
+        else tuple(sorted({x for c in pairs for x in c}))
+    )
+    _checked_size(len(locs), p)
+    return locs, reward_matrix(locs, [(a, b) for a, b in pairs])
+
+
+def _is_number(x: str) -> bool:
+    try:
+        float(x)
+    except ValueError:
+        return False
+    return True
+
+
+def _csv_layout(text: str, p: Path) -> tuple[tuple[str, ...], NDArray[np.float64]]:
+    rows = [[x.strip() for x in r] for r in csv.reader(text.splitlines())]
+    rows = [r for r in rows if any(r)]
+    if not rows:
+        raise UserError(f"layout {p} is empty")
+    header = tuple(x for x in rows[0] if x)
+    body = rows[1:]
     n = len(header)
-    if n and len(rows) == n + 1 and all(len(r) in (n, n + 1) for r in rows[1:]):
-        try:
-            R = np.array([[float(x) for x in r[-n:]] for r in rows[1:]])
-        except ValueError as e:
-            raise UserError(f"layout {p}: {e}") from None
-        return header, R
+    # A header of names above n rows of n numbers (or n + 1, led by a name) is a matrix,
+    # even when n is 2 and every row also looks like a corridor.
+    if (
+        n
+        and len(body) == n
+        and not all(_is_number(x) for x in header)
+        and all(len(r) in (n, n + 1) and all(_is_number(x) for x in r[-n:]) for r in body)
+    ):
+        _checked_size(n, p)
+        return header, _matrix([[float(x) for x in r[-n:]] for r in body], p)
+    if all(len(r) == 2 and all(r) for r in rows):
+        locs = tuple(dict.fromkeys(x for r in rows for x in r))
+        _checked_size(len(locs), p)
+        return locs, reward_matrix(locs, [(a, b) for a, b in rows])
     raise UserError(
         f"layout {p}: expected corridor pairs (a,b per line) or a header row of "
         "locations followed by a square reward matrix"

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.apps.factory.layout import LOCATIONS, index_of, lookup, reward_matrix
-from qlearn.errors import UserError
+from qlearn.errors import UserError, affordable
 from qlearn.mdp import FiniteMDP
 
 GOAL_REWARD = 999.0
@@ -42,21 +42,25 @@ def factory_mdp(
     n = len(locations)
     if R.shape != (n, n):
         raise UserError(f"the reward matrix must be {n}x{n} for {n} locations, got {R.shape}")
+    if not np.isfinite(R).all():
+        raise UserError("the reward matrix holds NaN or inf: rewards are finite numbers")
+    affordable(40.0 * n * n, f"the route model of {n:,} locations")
     goal = lookup(index_of(locations), end)
     R = R.copy()
     R[goal, goal] = goal_reward
     allowed = R > 0  # the seminar's "playable actions"
-    P = np.zeros((n, n, n))
-    P[:, np.arange(n), np.arange(n)] = 1.0  # action j leads to location j
-    P[~allowed] = 0.0
-    return FiniteMDP.from_arrays(
-        P,
-        R,
+    # Action j leads to location j, for sure: one outcome per (s, a).
+    next_state = np.broadcast_to(np.arange(n)[None, :, None], (n, n, 1))
+    return FiniteMDP(
+        prob=np.ones((n, n, 1)),
+        next_state=next_state,
+        reward=np.where(allowed, R, 0.0)[:, :, None],
+        terminated=np.zeros((n, n, 1), bool),
         allowed=allowed,
         initial=np.full(n, 1.0 / n),
         max_steps=1,
-        state_names=locations,
-        action_names=locations,
+        state_names=tuple(locations),
+        action_names=tuple(locations),
     )
 
 

@@ -3,6 +3,9 @@
 
 from __future__ import annotations
 
+import io
+import signal
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -188,6 +191,11 @@ def play(side: str | None, model: str | None, show_q: bool, cells: bool, seed: i
     row question a cell number 3-9 also works; --cells asks for one cell 1-9).
     End of input or Ctrl-C ends the session.
     """
+    # The game leaves on Ctrl-C with a goodbye (exit 0), as on end of input: Python's
+    # own handler raises KeyboardInterrupt, which every question catches.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    if isinstance(sys.stdin, io.TextIOWrapper):  # a byte that is not UTF-8 is a bad answer
+        sys.stdin.reconfigure(errors="replace")
     human = {"x": X, "o": O}.get(side.lower()) if side else None
     agents: dict[int, Any] = {}
     if model:
@@ -203,6 +211,7 @@ def play(side: str | None, model: str | None, show_q: bool, cells: bool, seed: i
             human = O if X in agents else X
     else:
         agents = {X: load_model(side="x"), O: load_model(side="o")}
+    click.echo(f"The agent's model: {model or ', '.join(str(p) for p in SHIPPED.values())}")
     play_game(agents, side=human, show_q=show_q, cells=cells, rng=streams(seed).agent_rng)
 
 

@@ -84,8 +84,8 @@ class PettingZooSelfPlay(gym.Env):
     ``Discrete(5478)``: the position index in ``game()``.
 
     ## Rewards
-    The mover's: +1 for the winning move, 0 otherwise (PettingZoo's reward to
-    the player who moved).
+    The mover's: +1 for the winning move, 0 otherwise, -1 for a move onto a taken
+    cell, which ends the game (PettingZoo's reward to the player who moved).
 
     ## Episode End
     Terminated when PettingZoo ends the game.
@@ -134,6 +134,7 @@ class PettingZooSelfPlay(gym.Env):
         else:  # the final board, for whoever looks
             g = game()
             board = list(g.boards[self.s])
-            board[int(action)] = g.mover[self.s]
-            self.s = g.position(board)
+            if board[int(action)] == EMPTY:  # a move onto a taken cell forfeits, board as it was
+                board[int(action)] = g.mover[self.s]
+                self.s = g.position(board)
         return self.s, r, terminated, truncated, self._info()
