@@ -181,9 +181,12 @@ def _click_type(hint: Any) -> Any:
     return {float: click.FLOAT, int: click.INT, str: click.STRING}.get(base, click.STRING)
 
 
-def config_options(cls: type, *, section: str, skip: tuple[str, ...] = ()) -> Callable[[F], F]:
+def config_options(
+    cls: type, *, section: str, skip: tuple[str, ...] = (), per_env: tuple[str, ...] = ()
+) -> Callable[[F], F]:
     """One option per field of the config dataclass ``cls``: ``--field-name``, its
-    default the field's, its help the field's ``metadata["help"]``."""
+    default the field's, its help the field's ``metadata["help"]``. The fields in
+    ``per_env`` default to None: the command fills in the env's recommended value."""
     hints = typing.get_type_hints(cls)
 
     def decorate(command: F) -> F:
@@ -203,12 +206,15 @@ def config_options(cls: type, *, section: str, skip: tuple[str, ...] = ()) -> Ca
                     help=help_text,
                 )
             else:
+                shown: bool | str = True
+                if f.name in per_env:
+                    shown, default = f"the env's, else {default}", None
                 decl = option(
                     name,
                     f.name,
                     type=_click_type(hints[f.name]),
                     default=default,
-                    show_default=True,
+                    show_default=shown,
                     section=section,
                     help=help_text,
                 )

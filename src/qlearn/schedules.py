@@ -55,6 +55,17 @@ class Schedule:
     def to_json(self) -> dict[str, Any]:
         return {"kind": self.kind, "start": self.start, "end": self.end, "param": self.param}
 
+    def spec(self) -> str:
+        """The schedule as ``parse`` reads it.
+
+        Example:
+            >>> linear(1.0, 0.05, episodes=50_000).spec()
+            'linear:1:0.05:50000'
+        """
+        if self.kind == "constant":
+            return f"constant:{self.start:g}"
+        return f"{self.kind}:{self.start:g}:{self.end:g}:{self.param:g}"
+
     @classmethod
     def parse(cls, text: str) -> Schedule:
         """A number or ``kind:start:end:param``, as a command line gives it.

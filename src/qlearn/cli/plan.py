@@ -10,6 +10,7 @@ import click
 from qlearn.agents.config import TabularConfig
 from qlearn.console import json_option, option, print_json
 from qlearn.envs.adapters import from_gymnasium
+from qlearn.envs.registry import recommended_gamma
 from qlearn.planning import evaluate_policy, policy_iteration, value_iteration
 
 _GAMMA = next(f for f in dataclasses.fields(TabularConfig) if f.name == "gamma")
@@ -20,9 +21,9 @@ _GAMMA = next(f for f in dataclasses.fields(TabularConfig) if f.name == "gamma")
 @option(
     "--gamma",
     type=float,
-    default=_GAMMA.default,
-    show_default=True,
-    help=_GAMMA.metadata["help"] + " (the same default as qlearn train)",
+    default=None,
+    show_default=f"the env's, else {_GAMMA.default}",
+    help=_GAMMA.metadata["help"] + " (as qlearn train: the env's recommended discount)",
 )
 @option(
     "--method",
@@ -32,9 +33,12 @@ _GAMMA = next(f for f in dataclasses.fields(TabularConfig) if f.name == "gamma")
     help="value iteration or policy iteration",
 )
 @json_option(section="Options")
-def plan(env: str, gamma: float, method: str, as_json: bool) -> None:
+def plan(env: str, gamma: float | None, method: str, as_json: bool) -> None:
     """Solve ENV exactly from its model (value or policy iteration)."""
     mdp = from_gymnasium(env)
+    if gamma is None:
+        known = recommended_gamma(mdp.env_id)
+        gamma = TabularConfig().gamma if known is None else known
     solve = value_iteration if method == "value" else policy_iteration
     t0 = time.perf_counter()
     result = solve(mdp, gamma)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import click
@@ -23,12 +24,18 @@ from qlearn.console import (
     writable_file,
 )
 from qlearn.envs.adapters import as_problem
+from qlearn.envs.registry import recommended, recommended_table
 from qlearn.evaluate import evaluate
 from qlearn.mdp import FiniteMDP
 from qlearn.plots import learning_curve
 
+PER_ENV = ("alpha", "gamma", "epsilon")
 
-@click.command(cls=SectionedCommand)
+
+@click.command(
+    cls=SectionedCommand,
+    epilog="\b\nRecommended hyperparameters, used where none are given:\n" + recommended_table(),
+)
 @click.argument("env")
 @option(
     "--algo",
@@ -38,7 +45,7 @@ from qlearn.plots import learning_curve
     section="Agent (TabularConfig)",
     help="the TD rule",
 )
-@config_options(TabularConfig, section="Agent (TabularConfig)")
+@config_options(TabularConfig, section="Agent (TabularConfig)", per_env=PER_ENV)
 @positive_int_option("--episodes", section="Run", default=100_000, help="training episodes")
 @positive_int_option(
     "--eval-episodes", section="Run", default=100, help="episodes to evaluate the trained agent on"
@@ -65,14 +72,23 @@ def train(
 ) -> None:
     """Train a tabular agent on ENV (taxi, frozenlake, cliffwalking, slipgrid,
     tictactoe, or a Gymnasium id with Discrete spaces) and report how it does,
-    beside a random agent and the exact optimum.
+    beside a random agent and the exact optimum. alpha, gamma and epsilon default
+    to the env's recommended values (below).
 
     alpha and epsilon take a number or a schedule: linear:START:END:EPISODES,
     exponential:START:END:DECAY. For a Deep Q-Network see `qlearn dqn train`."""
     writable_file(out, "--out")
     writable_file(plot, "--plot")
-    agent = ALGORITHMS[algo](config_from(TabularConfig, hyperparameters))
     problem = as_problem(env)
+    env_id = problem.env_id if isinstance(problem, FiniteMDP) else getattr(problem.spec, "id", None)
+    for name, value in recommended(env_id).items():
+        if hyperparameters.get(name) is None:
+            hyperparameters[name] = value
+    defaults = {f.name: f.default for f in dataclasses.fields(TabularConfig)}
+    for name in PER_ENV:
+        if hyperparameters[name] is None:
+            hyperparameters[name] = defaults[name]
+    agent = ALGORITHMS[algo](config_from(TabularConfig, hyperparameters))
     result = agent.fit(problem, episodes=episodes, seed=seed)
     if out:
         agent.save(out)

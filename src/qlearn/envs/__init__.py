@@ -1,14 +1,15 @@
-"""Environments: the registry of names (and the discount each is posed with), and the
+"""Environments: the registry of names (and the hyperparameters recommended for each), and the
 Gymnasium adapters (P -> FiniteMDP). qlearn's own environments live with their
 applications under ``qlearn.apps`` and register here by name."""
 
 from qlearn.envs.adapters import as_problem, from_gymnasium, spaces_of
-from qlearn.envs.registry import make, recommended_gamma, register, resolve
+from qlearn.envs.registry import make, recommended, recommended_gamma, register, resolve
 
 __all__ = [
     "as_problem",
     "from_gymnasium",
     "make",
+    "recommended",
     "recommended_gamma",
     "register",
     "resolve",

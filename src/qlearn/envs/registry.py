@@ -9,6 +9,7 @@ from typing import Any
 import gymnasium as gym
 
 from qlearn.errors import UserError
+from qlearn.schedules import Schedule, linear
 
 ALIASES: dict[str, str] = {
     "taxi": "Taxi",
@@ -18,27 +19,38 @@ ALIASES: dict[str, str] = {
 }
 NAMESPACE = "qlearn"  # our own environments: qlearn/Name-vN, also known as "name"
 
-# The discount a problem is usually posed with, by family: what a bare policy is
-# certified with when no gamma is given (the seminar's 0.6 for Taxi).
-_GAMMA: dict[str, float] = {
-    "Taxi": 0.6,
-    "FrozenLake": 0.99,
-    "FrozenLake8x8": 0.99,
-    "CliffWalking": 0.99,
+# Recommended tabular hyperparameters per environment family (rl-baselines3-zoo keeps
+# its own per env the same way): what `qlearn train ENV` uses where the user gives
+# none, and the discount a bare policy is certified with. Taxi keeps the seminar's.
+_RECOMMENDED: dict[str, dict[str, Any]] = {
+    "Taxi": {"alpha": 0.1, "gamma": 0.6, "epsilon": 0.1},
+    "FrozenLake": {
+        "alpha": linear(0.5, 0.01, episodes=80_000),
+        "gamma": 0.99,
+        "epsilon": linear(1.0, 0.05, episodes=50_000),
+    },
+    "FrozenLake8x8": {
+        "alpha": linear(0.5, 0.01, episodes=80_000),
+        "gamma": 0.99,
+        "epsilon": linear(1.0, 0.05, episodes=50_000),
+    },
+    "CliffWalking": {"alpha": 0.5, "gamma": 0.99, "epsilon": 0.1},
 }
 
 _VERSIONED = re.compile(r"^(?P<family>.+)-v(?P<version>\d+)$")
 
 
-def register(env_id: str, entry_point: str, *, gamma: float | None = None, **kwargs: Any) -> None:
-    """Register one of qlearn's environments with Gymnasium (once), and its discount.
+def register(
+    env_id: str, entry_point: str, *, hyperparameters: dict[str, Any], **kwargs: Any
+) -> None:
+    """Register one of qlearn's environments with Gymnasium (once), with the tabular
+    hyperparameters recommended for it.
 
     ``env_id`` is ``qlearn/Name-vN``; ``kwargs`` go to ``gymnasium.register``.
     """
     if env_id not in gym.registry:
         gym.register(env_id, entry_point=entry_point, **kwargs)
-    if gamma is not None:
-        _GAMMA[_family(env_id)] = gamma
+    _RECOMMENDED[_family(env_id)] = dict(hyperparameters)
 
 
 def _family(env_id: str) -> str:
@@ -106,6 +118,16 @@ def make(name: str, **kwargs: Any) -> tuple[Any, str]:
         raise UserError(f"{env_id}: {e}") from None
 
 
+def recommended(env_id: str | None) -> dict[str, Any]:
+    """The tabular hyperparameters recommended for ``env_id`` (empty if qlearn knows none).
+
+    Example:
+        >>> recommended("Taxi-v3")
+        {'alpha': 0.1, 'gamma': 0.6, 'epsilon': 0.1}
+    """
+    return dict(_RECOMMENDED.get(_family(env_id), {})) if env_id else {}
+
+
 def recommended_gamma(env_id: str | None) -> float | None:
     """The discount ``env_id``'s problem is usually posed with, if qlearn knows one.
 
@@ -113,6 +135,18 @@ def recommended_gamma(env_id: str | None) -> float | None:
         >>> recommended_gamma("Taxi-v3"), recommended_gamma("CartPole-v1")
         (0.6, None)
     """
-    if env_id is None:
-        return None
-    return _GAMMA.get(_family(env_id))
+    gamma = recommended(env_id).get("gamma")
+    return None if gamma is None else float(gamma)
+
+
+def recommended_table() -> str:
+    """The recommended hyperparameters as lines of text, for --help."""
+    lines = []
+    for family, hp in sorted(_RECOMMENDED.items()):
+        shown = ", ".join(f"{k} {_spell(v)}" for k, v in hp.items())
+        lines.append(f"{family}: {shown}")
+    return "\n".join(lines)
+
+
+def _spell(v: Any) -> str:
+    return v.spec() if isinstance(v, Schedule) else str(v)

@@ -22,7 +22,11 @@ from qlearn.apps.tictactoe.training import (
 from qlearn.apps.tictactoe.verify import greedy_moves, verify
 from qlearn.envs.registry import register
 
-register("qlearn/TicTacToe-v0", "qlearn.apps.tictactoe.env:TicTacToeEnv", gamma=0.9)
+register(
+    "qlearn/TicTacToe-v0",
+    "qlearn.apps.tictactoe.env:TicTacToeEnv",
+    hyperparameters={"alpha": 0.5, "gamma": 0.9, "epsilon": 0.2},
+)
 
 __all__ = [
     "SHIPPED",
