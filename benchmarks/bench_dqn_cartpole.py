@@ -13,7 +13,9 @@ stable-baselines3 is needed for this script only: pip install stable-baselines3.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
+import sys
 import time
 
 import gymnasium as gym
@@ -61,6 +63,13 @@ def main() -> None:
     p.add_argument("--json", help="write the results here too")
     p.add_argument("--no-sb3", action="store_true", help="run qlearn's DQN only")
     args = p.parse_args()
+    if not args.no_sb3 and importlib.util.find_spec("stable_baselines3") is None:
+        print(
+            "bench_dqn_cartpole: Stable-Baselines3 is not installed: pip install "
+            "'qlearn[bench]' (or make bench-dqn), or run with --no-sb3",
+            file=sys.stderr,
+        )
+        sys.exit(2)
     torch.set_num_threads(1)
     rows = []
     for seed in range(args.seeds):

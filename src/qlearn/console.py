@@ -90,10 +90,12 @@ def json_option(section: str = "Output") -> Callable[[F], F]:
     )
 
 
-def positive_int_option(*names: str, section: str, default: int, help: str) -> Callable[[F], F]:
+def positive_int_option(
+    *names: str, section: str, default: int, help: str, maximum: int | None = None
+) -> Callable[[F], F]:
     return option(
         *names,
-        type=click.IntRange(min=1),
+        type=click.IntRange(min=1, max=maximum),
         default=default,
         show_default=True,
         section=section,

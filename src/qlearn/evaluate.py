@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from qlearn.envs.adapters import as_problem, spaces_of
 from qlearn.envs.registry import recommended_gamma
-from qlearn.errors import UserError, positive_int, unit_interval
+from qlearn.errors import UserError, affordable, positive_int, unit_interval
 from qlearn.kernels.codes import Ending
 from qlearn.kernels.model import EpisodeLog, episode_log
 from qlearn.kernels.pcg import pcg_state
@@ -130,6 +130,7 @@ def evaluate(
         (1.0, True)
     """
     episodes = positive_int("episodes", episodes)
+    affordable(32.0 * episodes, f"a log of {episodes:,} episodes")
     epsilon = unit_interval("epsilon", epsilon)
     problem = as_problem(env)
     who = agent_or_policy

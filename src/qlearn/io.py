@@ -132,6 +132,11 @@ def load_npz(
             f"{p}: not a qlearn model file (it holds object arrays, which only pickle can "
             "read; qlearn never writes them and never unpickles)"
         ) from None
+    strays = sorted(k for k, v in arrays.items() if not isinstance(v, np.ndarray))
+    if strays:
+        raise ModelFileError(
+            f"{p}: not a qlearn model file (members that are not arrays: {strays})"
+        )
     raw = arrays.pop(_META_KEY, None)
     if raw is None or raw.dtype != np.uint8:
         raise ModelFileError(f"{p}: not a qlearn model file (no qlearn metadata)")
@@ -242,12 +247,28 @@ def load_safetensors(
 
 @contextlib.contextmanager
 def folder_lock(folder: str | os.PathLike[str], what: str = "run folder") -> Iterator[None]:
-    """Hold ``folder`` for one writer: a second holder gets a UserError naming it.
+    """Make ``folder`` if needed and hold it for one writer: a second holder gets a
+    UserError naming it. A folder this call made is removed again if the work
+    fails before putting anything in it.
 
     The lock is the operating system's (``flock`` on ``folder/.lock``), so it goes
     with the process that held it, however that process ends.
     """
-    path = Path(folder) / ".lock"
+    made = not Path(folder).exists()
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    try:
+        with _flock(Path(folder), what):
+            yield
+    except BaseException:
+        if made and [p.name for p in Path(folder).iterdir()] == [".lock"]:
+            (Path(folder) / ".lock").unlink()
+            Path(folder).rmdir()
+        raise
+
+
+@contextlib.contextmanager
+def _flock(folder: Path, what: str) -> Iterator[None]:
+    path = folder / ".lock"
     try:
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     except OSError as e:

@@ -35,9 +35,14 @@ class _Root(click.Group):
         except (click.exceptions.Abort, KeyboardInterrupt):
             click.echo("qlearn: interrupted", err=True)
             sys.exit(130)
+        except click.exceptions.NoArgsIsHelpError as e:  # a group without its command
+            click.echo(e.ctx.get_help() if e.ctx else "")
+            click.echo("qlearn: error: give a command (listed above)", err=True)
+            sys.exit(2)
         except click.UsageError as e:
             hint = f" (try '{e.ctx.command_path} --help')" if e.ctx else ""
-            click.echo(f"qlearn: error: {e.format_message()}{hint}", err=True)
+            message = " ".join(e.format_message().split())  # one line, always
+            click.echo(f"qlearn: error: {message}{hint}", err=True)
             sys.exit(2)
         except click.ClickException as e:
             click.echo(f"qlearn: error: {e.format_message()}", err=True)

@@ -18,10 +18,15 @@ from qlearn.console import json_option, positive_int_option, print_json, seed_op
     "--python-episodes",
     section="Options",
     default=2_000,
+    maximum=1_000_000,
     help="episodes for the slow plain-Python loop",
 )
 @positive_int_option(
-    "--seeds", section="Options", default=64, help="independent runs for serial versus parallel"
+    "--seeds",
+    section="Options",
+    default=64,
+    maximum=10_000,
+    help="independent runs for serial versus parallel",
 )
 @seed_option(section="Options")
 @json_option(section="Options")

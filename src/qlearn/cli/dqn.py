@@ -97,7 +97,6 @@ def train(
     writable_file(plot, "--plot")
     gym_env, env_id = make(env)
     folder = Path(run_dir or Path("runs") / f"{env_id.replace('/', '_')}-dqn-s{seed}")
-    folder.mkdir(parents=True, exist_ok=True)
     with folder_lock(folder):
         data = _run(
             agent_config=config,

@@ -163,12 +163,17 @@ def _csv_layout(text: str, p: Path) -> tuple[tuple[str, ...], NDArray[np.float64
     n = len(header)
     # A header of names above n rows of n numbers (or n + 1, led by a name) is a matrix,
     # even when n is 2 and every row also looks like a corridor.
-    if (
-        n
-        and len(body) == n
+    names_over_numbers = (
+        n > 0
+        and len(body) > 0
         and not all(_is_number(x) for x in header)
-        and all(len(r) in (n, n + 1) and all(_is_number(x) for x in r[-n:]) for r in body)
-    ):
+        and all(all(_is_number(x) for x in r[-n:]) for r in body)
+    )
+    if names_over_numbers:
+        if len(body) != n or not all(len(r) in (n, n + 1) for r in body):
+            raise UserError(
+                f"layout {p}: a header of {n} locations needs {n} rows of {n} rewards below it"
+            )
         _checked_size(n, p)
         return header, _matrix([[float(x) for x in r[-n:]] for r in body], p)
     if all(len(r) == 2 and all(r) for r in rows):
