@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from qlearn.errors import UserError
 from qlearn.kernels.codes import ScheduleKind
 from qlearn.kernels.schedule import ScheduleArgs, value_at
@@ -118,8 +120,13 @@ def exponential(start: float, end: float, *, decay: float) -> Schedule:
     return Schedule("exponential", float(start), float(end), float(decay))
 
 
-def as_schedule(value: float | Schedule | dict[str, Any]) -> Schedule:
-    """A number, a Schedule, or a Schedule's JSON dict, as a Schedule."""
+def as_schedule(value: float | str | Schedule | dict[str, Any]) -> Schedule:
+    """A number, a Schedule, its text (``Schedule.parse``) or its JSON dict, as a Schedule.
+
+    Example:
+        >>> as_schedule("linear:1:0.1:100").at(50)
+        0.55
+    """
     if isinstance(value, Schedule):
         return value
     if isinstance(value, dict):
@@ -127,4 +134,8 @@ def as_schedule(value: float | Schedule | dict[str, Any]) -> Schedule:
             return Schedule(**value)
         except TypeError:
             raise UserError(f"{value!r} is not a schedule; keys: kind, start, end, param") from None
+    if isinstance(value, str):
+        return Schedule.parse(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise UserError(f"{value!r} is not a number or a schedule")
     return constant(float(value))

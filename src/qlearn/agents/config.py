@@ -70,6 +70,9 @@ class TabularConfig:
     def __post_init__(self) -> None:
         for name, low_open in (("alpha", True), ("epsilon", False)):
             value = getattr(self, name)
+            if isinstance(value, str):  # "linear:1:0.05:50000", as the command line writes it
+                value = as_schedule(value)
+                object.__setattr__(self, name, value)
             for bound in as_schedule(value).bounds():
                 try:
                     unit_interval(name, bound, open_low=low_open)

@@ -66,9 +66,9 @@ MAX_LOCATIONS = 5_000
 
 
 def _names(value: object, p: Path, what: str) -> tuple[str, ...]:
-    if not isinstance(value, list) or not all(isinstance(x, str) and x.strip() for x in value):
+    if not isinstance(value, list) or not all(isinstance(x, str) and _clean(x) for x in value):
         raise UserError(f"layout {p}: {what} must be a list of location names (strings)")
-    return tuple(x.strip() for x in value)
+    return tuple(_clean(x) for x in value)
 
 
 def _matrix(value: object, p: Path, n: int | None = None) -> NDArray[np.float64]:
@@ -123,26 +123,29 @@ def _json_layout(text: str, p: Path) -> tuple[tuple[str, ...], NDArray[np.float6
         raise UserError(f"layout {p} is not valid JSON: {e}") from None
     if not isinstance(data, dict) or not ({"rewards", "corridors"} & set(data)):
         raise UserError(f"layout {p}: expected an object with 'corridors' or 'rewards'")
-    locations = data.get("locations")
+    given = data.get("locations")
+    locations = None if given is None else _names(given, p, "'locations'")
     if "rewards" in data:
         R = _matrix(data["rewards"], p, None if locations is None else len(locations))
         _checked_size(len(R), p)
         if locations is None:
             return tuple(f"L{i + 1}" for i in range(len(R))), R
-        return _names(locations, p, "'locations'"), R
+        index_of(locations)  # no repeats
+        return locations, R
     corridors = data["corridors"]
     if not isinstance(corridors, list) or not all(
         isinstance(c, list) and len(c) == 2 for c in corridors
     ):
         raise UserError(f"layout {p}: 'corridors' must be a list of pairs of location names")
     pairs = [_names(c, p, "each corridor") for c in corridors]
-    locs = (
-        _names(locations, p, "'locations'")
-        if locations is not None
-        else tuple(sorted({x for c in pairs for x in c}))
-    )
+    locs = locations if locations is not None else tuple(sorted({x for c in pairs for x in c}))
     _checked_size(len(locs), p)
     return locs, reward_matrix(locs, [(a, b) for a, b in pairs])
+
+
+def _clean(cell: str) -> str:
+    """A cell without surrounding white space or stray byte-order marks."""
+    return cell.strip().strip("\ufeff").strip()
 
 
 def _is_number(x: str) -> bool:
@@ -154,7 +157,7 @@ def _is_number(x: str) -> bool:
 
 
 def _csv_layout(text: str, p: Path) -> tuple[tuple[str, ...], NDArray[np.float64]]:
-    rows = [[x.strip() for x in r] for r in csv.reader(text.splitlines())]
+    rows = [[_clean(x) for x in r] for r in csv.reader(text.splitlines())]
     rows = [r for r in rows if any(r)]
     if not rows:
         raise UserError(f"layout {p} is empty")

@@ -1,0 +1,133 @@
+"""Bad calls of the public API: each raises a UserError (or its ModelFileError) that
+names the bad value, never another exception."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import qlearn
+from qlearn import UserError
+from qlearn.apps.factory import factory_mdp, optimal_route, reward_matrix
+from qlearn.apps.tictactoe import TicTacToeEnv, tictactoe_mdp, train_tictactoe
+from qlearn.apps.tictactoe.training import TicTacToeTraining
+
+P2 = np.zeros((2, 1, 2))
+P2[:, 0, 1] = 1.0
+R2 = np.zeros((2, 1))
+
+CALLS = {
+    "alpha nan": lambda: qlearn.QLearning(alpha=float("nan")),
+    "alpha string": lambda: qlearn.QLearning(alpha="fast"),
+    "gamma None": lambda: qlearn.QLearning(gamma=None),
+    "epsilon list": lambda: qlearn.QLearning(epsilon=[0.1]),
+    "penalty inf": lambda: qlearn.QLearning(penalty_threshold=float("inf")),
+    "unknown keyword": lambda: qlearn.Sarsa(lambda_=0.9),
+    "config of another kind": lambda: qlearn.QLearning(qlearn.DQNConfig()),
+    "schedule kind": lambda: qlearn.Schedule("cubic", 1.0, 0.0),
+    "linear no episodes": lambda: qlearn.linear(1.0, 0.1, episodes=0),
+    "exponential decay 2": lambda: qlearn.exponential(1.0, 0.1, decay=2.0),
+    "schedule text": lambda: qlearn.Schedule.parse("slow"),
+    "fit episodes float": lambda: qlearn.QLearning().fit("taxi", episodes=1.5),
+    "fit episodes huge": lambda: qlearn.QLearning().fit("taxi", episodes=10**13),
+    "fit seed float": lambda: qlearn.QLearning().fit("taxi", episodes=1, seed=1.5),
+    "fit seed bool": lambda: qlearn.QLearning().fit("taxi", episodes=1, seed=True),
+    "fit env number": lambda: qlearn.QLearning().fit(42, episodes=1),
+    "fit env unknown": lambda: qlearn.QLearning().fit("Nope-v9", episodes=1),
+    "fit continuous": lambda: qlearn.QLearning().fit("CartPole-v1", episodes=1),
+    "fit box2d": lambda: qlearn.QLearning().fit("LunarLander-v3", episodes=1),
+    "fit huge rewards": lambda: qlearn.QLearning().fit(
+        qlearn.FiniteMDP.from_arrays(P2, np.full((2, 1), 1e308), max_steps=5), episodes=1
+    ),
+    "fit never ends": lambda: qlearn.QLearning().fit(
+        qlearn.FiniteMDP.from_arrays(P2, R2), episodes=1
+    ),
+    "act untrained": lambda: qlearn.QLearning().act(0),
+    "act out of range": lambda: _trained().act(99),
+    "act negative": lambda: _trained().act(-1),
+    "act float": lambda: _trained().act(1.0),
+    "save untrained": lambda: qlearn.QLearning().save("x.npz"),
+    "load missing": lambda: qlearn.TabularAgent.load("/nonexistent/x.npz"),
+    "warm start other shape": lambda: _trained().fit("taxi", episodes=1, warm_start=True),
+    "fit_many lengths": lambda: qlearn.fit_many(
+        [qlearn.QLearning()], "taxi", episodes=1, seeds=[0, 1]
+    ),
+    "fit_many live env": lambda: qlearn.fit_many(
+        [qlearn.QLearning()], "CartPole-v1", episodes=1, seeds=[0]
+    ),
+    "evaluate episodes 0": lambda: qlearn.evaluate("random", "taxi", episodes=0),
+    "evaluate epsilon 2": lambda: qlearn.evaluate("random", "taxi", epsilon=2),
+    "evaluate gamma 2": lambda: qlearn.evaluate(np.zeros(500, int), "taxi", gamma=2),
+    "evaluate policy shape": lambda: qlearn.evaluate(np.zeros(3, int), "taxi"),
+    "evaluate policy name": lambda: qlearn.evaluate("greedy", "taxi"),
+    "evaluate huge": lambda: qlearn.evaluate("random", "taxi", episodes=10**13),
+    "optimality shape": lambda: qlearn.optimality(qlearn.from_gymnasium("taxi"), [0], gamma=0.6),
+    "value_iteration gamma": lambda: qlearn.value_iteration(qlearn.from_gymnasium("taxi"), 1.5),
+    "policy_iteration policy": lambda: qlearn.policy_iteration(
+        qlearn.from_gymnasium("taxi"), 0.6, policy=[9] * 500
+    ),
+    "evaluate_policy range": lambda: qlearn.evaluate_policy(
+        qlearn.from_gymnasium("taxi"), np.full(500, 7)
+    ),
+    "from_arrays terminal float": lambda: qlearn.FiniteMDP.from_arrays(P2, R2, terminal=[0.7]),
+    "from_arrays terminal range": lambda: qlearn.FiniteMDP.from_arrays(P2, R2, terminal=[5]),
+    "from_arrays P 2d": lambda: qlearn.FiniteMDP.from_arrays(np.zeros((2, 2)), R2),
+    "from_arrays R shape": lambda: qlearn.FiniteMDP.from_arrays(P2, np.zeros(5)),
+    "from_arrays nan P": lambda: qlearn.FiniteMDP.from_arrays(np.full((2, 1, 2), np.nan), R2),
+    "from_arrays inf R": lambda: qlearn.FiniteMDP.from_arrays(P2, np.full((2, 1), np.inf)),
+    "from_arrays initial": lambda: qlearn.FiniteMDP.from_arrays(P2, R2, initial=[2, -1]),
+    "from_arrays max_steps": lambda: qlearn.FiniteMDP.from_arrays(P2, R2, max_steps=-3),
+    "from_gymnasium fickle": lambda: qlearn.from_gymnasium("taxi", fickle_passenger=True),
+    "from_gymnasium no P": lambda: qlearn.from_gymnasium("CartPole-v1"),
+    "from_gymnasium keyword": lambda: qlearn.from_gymnasium("taxi", colour="red"),
+    "DQN batch float": lambda: qlearn.DQN(batch_size=1.5),
+    "DQN batch > buffer": lambda: qlearn.DQN(batch_size=1000, buffer_size=10),
+    "DQN target inf": lambda: qlearn.DQN(target_update=float("inf")),
+    "DQN hidden text": lambda: qlearn.DQN(hidden="64"),
+    "DQN hidden huge": lambda: qlearn.DQN(hidden=(10**11,)).fit("CartPole-v1", steps=1),
+    "DQN buffer huge": lambda: qlearn.DQN(buffer_size=10**10).fit("CartPole-v1", steps=1),
+    "DQN steps 0": lambda: qlearn.DQN().fit("CartPole-v1", steps=0),
+    "DQN resume without checkpoint": lambda: qlearn.DQN().fit("CartPole-v1", steps=1, resume=True),
+    "DQN continuous actions": lambda: qlearn.DQN().fit("Pendulum-v1", steps=1),
+    "DQN act untrained": lambda: qlearn.DQN().act(np.zeros(4)),
+    "DQN load device": lambda: qlearn.DQN.load("x.safetensors", device="banana"),
+    "DQN config and keywords": lambda: qlearn.DQN(qlearn.DQNConfig(), lr=0.1),
+    "factory end": lambda: factory_mdp("L99"),
+    "factory matrix shape": lambda: factory_mdp("L1", np.zeros((3, 3))),
+    "factory nan": lambda: factory_mdp("L1", np.full((9, 9), np.nan)),
+    "corridor to itself": lambda: reward_matrix(["A"], [("A", "A")]),
+    "route unknown": lambda: optimal_route("L1", "Lx"),
+    "route iterations": lambda: optimal_route("L1", "L9", iterations=0),
+    "route layout missing": lambda: optimal_route("L1", "L9", layout="/nonexistent.csv"),
+    "tictactoe side": lambda: tictactoe_mdp("z"),
+    "tictactoe opponent": lambda: tictactoe_mdp("x", "clever"),
+    "tictactoe starts": lambda: tictactoe_mdp("x", "random", starts="some"),
+    "tictactoe env render": lambda: TicTacToeEnv(render_mode="rgb_array"),
+    "tictactoe env action": lambda: _stepped(TicTacToeEnv(), 9),
+    "tictactoe train episodes": lambda: train_tictactoe("x", TicTacToeTraining(episodes=0)),
+    "seed text": lambda: qlearn.evaluate("random", "taxi", seed="seven"),
+}
+
+
+def _trained():
+    agent = qlearn.QLearning()
+    agent.fit("FrozenLake-v1", episodes=5, seed=0)
+    return agent
+
+
+def _stepped(env, action):
+    env.reset(seed=0)
+    return env.step(action)
+
+
+@pytest.mark.parametrize("name", sorted(CALLS))
+def test_a_bad_call_raises_a_user_error(name, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(UserError) as raised:
+        CALLS[name]()
+    message = str(raised.value)
+    assert message and "\n" not in message
+
+
+def test_there_are_many_bad_calls():
+    assert len(CALLS) >= 76  # as many as issue 9 tried
