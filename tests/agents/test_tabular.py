@@ -191,3 +191,13 @@ def test_tabular_agents_satisfy_the_agent_contract(taxi):
 def test_unknown_policy_name_is_refused(taxi):
     with pytest.raises(UserError, match="unknown policy 'greedy'; valid: .*'random'"):
         evaluate("greedy", taxi)
+
+
+def test_success_is_undefined_on_a_live_env_without_a_model():
+    """CartPole's episodes end in failure or are cut at 500: qlearn cannot call either a
+    success, so it does not claim a rate (it printed "success 0%" before)."""
+    import gymnasium as gym
+
+    report = qlearn.evaluate_live(lambda obs, info: 0, gym.make("CartPole-v1"), episodes=3)
+    assert report.success_rate is None and report.to_dict()["success_rate"] is None
+    assert report.truncation_rate == 0.0  # pushing left always falls over

@@ -250,6 +250,9 @@ def test_train_dqn_run_folder_resume_and_plot(tmp_path):
     r3 = qlearn("eval", str(run / "model.safetensors"), "--episodes", "3", "--json")
     assert r3.returncode == 0, r3.stderr
     assert json.loads(r3.stdout)["algo"] == "dqn" and json.loads(r3.stdout)["episodes"] == 3
+    r4 = qlearn("eval", str(run / "model.safetensors"), "--episodes", "3")
+    assert r4.returncode == 0 and "mean return" in r4.stdout
+    assert "success" not in r4.stdout  # CartPole defines no success
 
 
 @pytest.mark.parametrize(
