@@ -97,82 +97,48 @@ def train(
     writable_file(plot, "--plot")
     gym_env, env_id = make(env)
     folder = Path(run_dir or Path("runs") / f"{env_id.replace('/', '_')}-dqn-s{seed}")
-    with folder_lock(folder):
-        data = _run(
-            agent_config=config,
-            gym_env=gym_env,
-            env_id=env_id,
-            folder=folder,
+    with folder_lock(folder):  # a second run into the same folder is refused
+        checkpoint = folder / "checkpoint.safetensors"
+        if resume and not checkpoint.is_file():
+            click.echo(f"No checkpoint at {checkpoint} yet: starting from the beginning", err=True)
+        if tensorboard is None:
+            tensorboard = tensorboard_installed()
+        agent = dqn_extra.DQN(config)
+        result = agent.fit(
+            gym_env,
             steps=steps,
-            eval_episodes=eval_episodes,
             seed=seed,
-            resume=resume,
+            metrics=folder / "metrics.csv",
+            tensorboard=folder if tensorboard else None,
+            checkpoint=checkpoint,
             checkpoint_every=checkpoint_every,
-            out=out,
-            plot=plot,
-            tensorboard=tensorboard,
+            resume=resume,
         )
+        saved = Path(out) if out else folder / "model.safetensors"
+        agent.save(saved)
+        if plot:
+            learning_curve(result, plot, title=f"DQN on {env_id}, seed {seed}")
+        report = agent.evaluate(env_id, episodes=eval_episodes, seed=seed + 1)
+        data: dict[str, Any] = {
+            "env": env_id,
+            "algo": "dqn",
+            "steps": result.steps,
+            "episodes": result.episodes,
+            "train_seconds": result.seconds,
+            "steps_per_second": result.steps_per_second,
+            "final_returns": [float(x) for x in result.returns[-10:]],
+            **report_fields(report),
+            "run_dir": str(folder),
+            "saved": str(saved),
+            "metrics": str(folder / "metrics.csv"),
+            "checkpoint": str(checkpoint),
+        }
+        if plot:
+            data["plot"] = plot
     if as_json:
         print_json(data)
     else:
         _print_run(data)
-
-
-def _run(
-    *,
-    agent_config: DQNConfig,
-    gym_env: Any,
-    env_id: str,
-    folder: Path,
-    steps: int,
-    eval_episodes: int,
-    seed: int,
-    resume: bool,
-    checkpoint_every: int,
-    out: str | None,
-    plot: str | None,
-    tensorboard: bool | None,
-) -> dict[str, Any]:
-    """Train, save and evaluate in the locked run folder; the report."""
-    config = agent_config
-    checkpoint = folder / "checkpoint.safetensors"
-    if resume and not checkpoint.is_file():
-        click.echo(f"No checkpoint at {checkpoint} yet: starting from the beginning", err=True)
-    if tensorboard is None:
-        tensorboard = tensorboard_installed()
-    agent = dqn_extra.DQN(config)
-    result = agent.fit(
-        gym_env,
-        steps=steps,
-        seed=seed,
-        metrics=folder / "metrics.csv",
-        tensorboard=folder if tensorboard else None,
-        checkpoint=checkpoint,
-        checkpoint_every=checkpoint_every,
-        resume=resume,
-    )
-    saved = Path(out) if out else folder / "model.safetensors"
-    agent.save(saved)
-    if plot:
-        learning_curve(result, plot, title=f"DQN on {env_id}, seed {seed}")
-    report = agent.evaluate(env_id, episodes=eval_episodes, seed=seed + 1)
-    data: dict[str, Any] = {
-        "env": env_id,
-        "algo": "dqn",
-        "steps": result.steps,
-        "episodes": result.episodes,
-        "train_seconds": result.seconds,
-        "steps_per_second": result.steps_per_second,
-        "final_returns": [float(x) for x in result.returns[-10:]],
-        **report_fields(report),
-        "run_dir": str(folder),
-        "saved": str(saved),
-        "metrics": str(folder / "metrics.csv"),
-        "checkpoint": str(checkpoint),
-    }
-    if plot:
-        data["plot"] = plot
-    return data
 
 
 def _print_run(data: dict[str, Any]) -> None:
