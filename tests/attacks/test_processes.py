@@ -25,12 +25,13 @@ LAUNCHER = [sys.executable, "-c", "import qlearn_launcher; qlearn_launcher.main(
 
 
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize("after", [0.02, 0.1, 0.3, 0.6, 0.9])
+@pytest.mark.parametrize("after", [0.08, 0.15, 0.3, 0.6, 0.9])
 def test_ctrl_c_at_any_moment_is_one_line_and_exit_130(after, tmp_path):
-    """From the first instruction (imports included) to the work itself: never a
-    traceback, never a command that goes on to report success."""
+    """From the launcher's first line (the heavy imports included) to the work itself:
+    never a traceback, never a command that goes on to report success. (Before that
+    line, in the interpreter's own start-up, some 30 ms, Python handles Ctrl-C.)"""
     p = subprocess.Popen(
-        [*LAUNCHER, "tictactoe", "verify", "--games", "20000"],
+        [*LAUNCHER, "train", "taxi", "--episodes", "5000000", "--eval-episodes", "5"],
         cwd=tmp_path,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -41,7 +42,7 @@ def test_ctrl_c_at_any_moment_is_one_line_and_exit_130(after, tmp_path):
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, (p.returncode, out, err)
     assert err.strip().splitlines() == ["qlearn: interrupted"]
-    assert "PASSED" not in out
+    assert "Training finished" not in out
 
 
 def test_a_closed_pipe_ends_quietly(tmp_path):
