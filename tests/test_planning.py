@@ -115,3 +115,45 @@ def test_slip_grid_bellman_equation_holds():
     rhs = (R + 0.95 * P @ plan.V).max(axis=1)
     live = mdp.reachable()
     np.testing.assert_allclose(plan.V[live], rhs[live], atol=1e-10)
+
+
+def _random_mdp(S=300, A=4, K=3, seed=0):
+    rng = np.random.default_rng(seed)
+    w = rng.random((S, A, K))
+    return FiniteMDP(
+        prob=w / w.sum(axis=2, keepdims=True),
+        next_state=rng.integers(0, S, (S, A, K)),
+        reward=rng.normal(size=(S, A, K)),
+        terminated=np.zeros((S, A, K), bool),
+        allowed=np.ones((S, A), bool),
+        initial=np.full(S, 1 / S),
+    )
+
+
+@pytest.mark.parametrize("gauss_seidel", [False, True])
+def test_value_iteration_reports_a_bound_that_holds(gauss_seidel):
+    """The returned V is within the reported bound of V* (solved to 1e-13), and the
+    residuals are the sweeps' largest changes, one per sweep."""
+    mdp = _random_mdp()
+    reference = value_iteration(mdp, 0.9, tol=1e-13)
+    plan = value_iteration(mdp, 0.9, tol=1e-4, gauss_seidel=gauss_seidel)
+    error = np.abs(plan.V - reference.V).max()
+    assert 0 < error <= plan.bound
+    assert len(plan.residuals) == plan.iterations and plan.residuals[-1] < plan.residuals[0]
+    assert plan.bound == pytest.approx(plan.residuals[-1] * 0.9 / 0.1)
+
+
+def test_gauss_seidel_needs_fewer_sweeps_and_agrees():
+    mdp = _random_mdp(seed=1)
+    jacobi = value_iteration(mdp, 0.95, tol=1e-12)
+    seidel = value_iteration(mdp, 0.95, tol=1e-12, gauss_seidel=True)
+    assert seidel.iterations < jacobi.iterations
+    np.testing.assert_allclose(seidel.V, jacobi.V, rtol=1e-9)
+    assert np.array_equal(seidel.policy, jacobi.policy)
+
+
+def test_value_iteration_says_when_it_does_not_converge():
+    """gamma = 1 on a problem whose best policy never ends: values grow without bound."""
+    P = np.ones((1, 1, 1))
+    with pytest.raises(qlearn.UserError, match="did not converge in 50 iterations"):
+        value_iteration(FiniteMDP.from_arrays(P, [[1.0]]), 1.0, max_iterations=50)

@@ -10,12 +10,13 @@ Disallowed actions get Q = -inf.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from qlearn.errors import UserError, unit_interval
+from qlearn.errors import UserError, positive_int, unit_interval
+from qlearn.kernels.planning import value_iteration as _value_iteration
 from qlearn.mdp import FiniteMDP
 
 
@@ -26,8 +27,12 @@ class PlanResult:
     V: NDArray[np.float64]
     Q: NDArray[np.float64]
     policy: NDArray[np.int64]
-    iterations: int
+    iterations: int  # sweeps (value iteration) or improvements (policy iteration)
     gamma: float
+    # The largest change in V of every sweep, and the sup-norm distance to V* it
+    # guarantees (value iteration; nan where gamma = 1 gives no such bound).
+    residuals: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)
+    bound: float = float("nan")
 
     def optimal_actions(self, tol: float = 1e-9) -> NDArray[np.bool_]:
         """(S, A) mask of the actions within ``tol`` (relative) of the best: ties count."""
@@ -71,36 +76,65 @@ def _max_allowed(Q: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def value_iteration(
-    mdp: FiniteMDP, gamma: float, *, tol: float = 1e-10, max_iterations: int = 1_000_000
+    mdp: FiniteMDP,
+    gamma: float,
+    *,
+    tol: float = 1e-10,
+    max_iterations: int = 1_000_000,
+    gauss_seidel: bool = False,
 ) -> PlanResult:
-    """Iterate V <- max_a [R + gamma P V] until the largest change is below ``tol``.
+    """Iterate V <- max_a [R + gamma P V] until V is within ``tol`` (relative to
+    max |V|) of the fixed point V*, in a native kernel.
 
-    gamma = 1 is allowed on episodic problems where the optimal policy terminates;
-    if values do not settle within ``max_iterations`` a UserError says so.
+    A sweep that changes V by at most delta leaves it within delta * gamma / (1 - gamma)
+    of V* (sup norm): the result reports that ``bound``, the ``residuals`` of every
+    sweep, and the number of sweeps. ``gauss_seidel`` uses each new value at once
+    (fewer sweeps, as a rule). gamma = 1 is allowed on episodic problems where the
+    optimal policy terminates; if values do not settle within ``max_iterations``
+    a UserError says so.
 
     Example:
         >>> import numpy as np
         >>> P = np.ones((1, 1, 1))                       # one state, one action: stay
         >>> plan = value_iteration(FiniteMDP.from_arrays(P, [[1.0]]), 0.75)
-        >>> round(float(plan.V[0]), 6)                   # 1 / (1 - 0.75)
-        4.0
+        >>> round(float(plan.V[0]), 6), plan.bound < 1e-9   # 1 / (1 - 0.75)
+        (4.0, True)
     """
     gamma = unit_interval("gamma", gamma)
-    # A sweep that changes V by delta leaves it within delta * gamma / (1 - gamma) of V*:
-    # stop when that bound (relative to |V|) is below tol.
+    max_iterations = positive_int("max_iterations", max_iterations)
+    # Stop when the bound delta * gamma / (1 - gamma), relative to |V|, is below tol.
     scale = (1.0 - gamma) / gamma if 0.0 < gamma < 1.0 else 1.0
     V = np.zeros(mdp.n_states)
-    for it in range(1, max_iterations + 1):
-        Q = q_from_v(mdp, V, gamma)
-        V_new = _max_allowed(Q)
-        delta = float(np.max(np.abs(V_new - V)))
-        V = V_new
-        if delta <= tol * scale * max(1.0, float(np.max(np.abs(V)))):
-            Q = q_from_v(mdp, V, gamma)
-            return PlanResult(V, Q, greedy_policy(Q), it, gamma)
-    raise UserError(
-        f"value iteration did not converge in {max_iterations} iterations with gamma={gamma}; "
-        "with gamma = 1 every optimal policy must end the episode"
+    scratch, Q = np.empty_like(V), np.empty(mdp.n_states * mdp.n_actions)
+    chunks: list[NDArray[np.float64]] = []
+    sweeps, chunk = 0, 256
+    while sweeps < max_iterations:  # in chunks of sweeps: memory for residuals as they come
+        residuals = np.zeros(min(chunk, max_iterations - sweeps))
+        done = _value_iteration(
+            mdp.flat, gamma, V, scratch, Q, tol * scale, len(residuals), gauss_seidel, residuals
+        )
+        chunks.append(residuals[:done])
+        sweeps += done
+        if done < len(residuals) or residuals[-1] <= tol * scale * max(1.0, np.abs(V).max()):
+            break
+        chunk *= 2
+    else:
+        raise UserError(
+            f"value iteration did not converge in {max_iterations} iterations with "
+            f"gamma={gamma}; with gamma = 1 every optimal policy must end the episode"
+        )
+    history = np.concatenate(chunks)
+    delta = float(history[-1])
+    Q_table = q_from_v(mdp, V, gamma)
+    bound = delta * gamma / (1.0 - gamma) if gamma < 1.0 else float("nan")
+    return PlanResult(
+        V,
+        Q_table,
+        greedy_policy(Q_table),
+        sweeps,
+        gamma,
+        residuals=history,
+        bound=bound,
     )
 
 
