@@ -157,3 +157,12 @@ def test_value_iteration_says_when_it_does_not_converge():
     P = np.ones((1, 1, 1))
     with pytest.raises(qlearn.UserError, match="did not converge in 50 iterations"):
         value_iteration(FiniteMDP.from_arrays(P, [[1.0]]), 1.0, max_iterations=50)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_policy_iteration_and_value_iteration_agree_on_random_mdps(seed):
+    mdp = _random_mdp(S=200, seed=seed)
+    vi = value_iteration(mdp, 0.9, tol=1e-13)
+    pi = policy_iteration(mdp, 0.9)
+    np.testing.assert_allclose(pi.V, vi.V, rtol=1e-9, atol=1e-9)
+    assert np.array_equal(pi.policy, vi.policy)

@@ -10,10 +10,13 @@ Disallowed actions get Q = -inf.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import sparse
+from scipy.sparse import linalg as sparse_linalg
 
 from qlearn.errors import UserError, positive_int, unit_interval
 from qlearn.kernels.planning import value_iteration as _value_iteration
@@ -150,20 +153,17 @@ def _proper_policy(mdp: FiniteMDP) -> NDArray[np.int64]:
     dist = np.full(S, np.inf)
     policy = np.argmax(mdp.allowed, axis=1).astype(np.int64)
     live = mdp.allowed[:, :, None] & (mdp.prob > 0)
-    ends = (live & mdp.terminated).any(axis=2)
-    for s, a in zip(*np.nonzero(ends), strict=True):
-        if dist[s] > 0:
-            dist[s], policy[s] = 0, a
-    changed = True
-    while changed:
-        changed = False
+    ends: NDArray[np.bool_] = np.any(live & mdp.terminated, axis=2)
+    can_end = ends.any(axis=1)
+    dist[can_end], policy[can_end] = 0, ends.argmax(axis=1)[can_end]  # the first such action
+    rows = np.arange(S)
+    while True:  # steps to the end, one more ring of states a round (Bellman-Ford)
         reach = np.where(live, dist[mdp.next_state] + 1, np.inf).min(axis=2)
-        for s in range(S):
-            a = int(np.argmin(reach[s]))
-            if reach[s, a] < dist[s]:
-                dist[s], policy[s] = reach[s, a], a
-                changed = True
-    return policy
+        a = reach.argmin(axis=1)
+        closer = reach[rows, a] < dist
+        if not closer.any():
+            return policy
+        dist[closer], policy[closer] = reach[rows, a][closer], a[closer]
 
 
 def policy_iteration(
@@ -222,15 +222,20 @@ def _policy_outcomes(
 
 
 def _solve_values(mdp: FiniteMDP, pi: NDArray[np.int64], gamma: float) -> NDArray[np.float64]:
-    """V^pi as the solution of (I - gamma P_pi) V = r_pi (least squares if singular)."""
+    """V^pi as the solution of (I - gamma P_pi) V = r_pi: a sparse LU solve, since each
+    row has at most K entries (least squares where the system is singular)."""
     r, w, nxt = _policy_outcomes(mdp, pi, gamma)
     S = mdp.n_states
-    M = np.eye(S)
-    np.add.at(M, (np.repeat(np.arange(S), nxt.shape[1]), nxt.ravel()), -w.ravel())
-    try:
-        return np.asarray(np.linalg.solve(M, r), dtype=np.float64)
-    except np.linalg.LinAlgError:
-        return np.asarray(np.linalg.lstsq(M, r, rcond=None)[0], dtype=np.float64)
+    rows = np.repeat(np.arange(S), nxt.shape[1])
+    M = sparse.identity(S, format="csr") - sparse.csr_matrix(
+        (w.ravel(), (rows, nxt.ravel())), shape=(S, S)
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sparse_linalg.MatrixRankWarning)
+        V = np.asarray(sparse_linalg.spsolve(M.tocsc(), r), dtype=np.float64)
+    if np.isfinite(V).all():
+        return V
+    return np.asarray(sparse_linalg.lsqr(M, r, atol=1e-14, btol=1e-14)[0], dtype=np.float64)
 
 
 def _improper(mdp: FiniteMDP, pi: NDArray[np.int64]) -> NDArray[np.bool_]:
