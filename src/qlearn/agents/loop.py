@@ -31,11 +31,19 @@ def epsilon_greedy(
         2
     """
     if u < epsilon:
-        candidates = np.flatnonzero(allowed)
-    else:
-        best = np.max(q[allowed])
-        candidates = np.flatnonzero(allowed & (q == best))
-    return uniform_pick(candidates, v)
+        return uniform_pick(np.flatnonzero(allowed), v)
+    return random_argmax(q, allowed, v)
+
+
+def random_argmax(q: NDArray[np.float64], allowed: NDArray[np.bool_], v: float) -> int:
+    """An allowed action of highest q, ties broken by the draw v (as the kernels do).
+
+    Example:
+        >>> random_argmax(np.array([1.0, 3.0, 3.0]), np.ones(3, bool), 0.2)
+        1
+    """
+    best = np.max(q[allowed])
+    return uniform_pick(np.flatnonzero(allowed & (q == best)), v)
 
 
 def value_next(
@@ -62,9 +70,7 @@ def value_next(
             n += 1
             total += q_next[a]
         return epsilon * (total / n) + (1.0 - epsilon) * float(np.max(q_next[mask]))
-    best = np.max(q_next[mask])
-    a_star = uniform_pick(np.flatnonzero(mask & (q_next == best)), u)
-    return float(Q[1 - table, s_next, a_star])
+    return float(Q[1 - table, s_next, random_argmax(q_next, mask, u)])
 
 
 def fit_env(

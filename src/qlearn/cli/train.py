@@ -81,13 +81,12 @@ def train(
     writable_file(plot, "--plot")
     problem = as_problem(env)
     env_id = problem.env_id if isinstance(problem, FiniteMDP) else getattr(problem.spec, "id", None)
-    for name, value in recommended(env_id).items():
-        if hyperparameters.get(name) is None:
-            hyperparameters[name] = value
-    defaults = {f.name: f.default for f in dataclasses.fields(TabularConfig)}
+    # Not given: the env's recommended value, else TabularConfig's default.
+    fallback = {f.name: f.default for f in dataclasses.fields(TabularConfig)}
+    fallback.update(recommended(env_id))
     for name in PER_ENV:
         if hyperparameters[name] is None:
-            hyperparameters[name] = defaults[name]
+            hyperparameters[name] = fallback[name]
     agent = ALGORITHMS[algo](config_from(TabularConfig, hyperparameters))
     result = agent.fit(problem, episodes=episodes, seed=seed)
     if out:
