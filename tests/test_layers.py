@@ -49,12 +49,14 @@ EXTRAS = {
     "tensorboard": "qlearn.agents.dqn.logger",
     "matplotlib": "qlearn.plots",
     "pettingzoo": "qlearn.apps.tictactoe.pettingzoo_env",
+    "quantecon": "qlearn.bench.planning",
 }
 LAZY = {
     "qlearn.agents.dqn": {"qlearn.agents.dqn.agent"},  # loads torch on first use of DQN
     "qlearn.agents.dqn.logger": {"torch.utils.tensorboard"},
     "qlearn.plots": {"matplotlib", "matplotlib.pyplot"},
     "qlearn.apps.tictactoe.pettingzoo_env": {"pettingzoo", "pettingzoo.classic"},
+    "qlearn.bench.planning": {"quantecon.markov"},
 }
 
 

@@ -1,10 +1,23 @@
 """Planning against closed forms."""
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
 import qlearn
-from qlearn import FiniteMDP, UserError, evaluate_policy, policy_iteration, value_iteration
+from qlearn import (
+    FiniteMDP,
+    UserError,
+    evaluate_policy,
+    modified_policy_iteration,
+    policy_iteration,
+    solve,
+    value_iteration,
+)
+from qlearn.envs.generated import random_mdp
 
 
 def two_state(gamma_stay_reward=1.0, go_reward=5.0):
@@ -166,3 +179,155 @@ def test_policy_iteration_and_value_iteration_agree_on_random_mdps(seed):
     pi = policy_iteration(mdp, 0.9)
     np.testing.assert_allclose(pi.V, vi.V, rtol=1e-9, atol=1e-9)
     assert np.array_equal(pi.policy, vi.policy)
+
+
+def numpy_backup(mdp, V, gamma):
+    """Q from V, the textbook way, in plain NumPy: the reference for the kernels."""
+    expected_r = (mdp.prob * mdp.reward).sum(axis=2)
+    Q = expected_r + (gamma * mdp.prob * ~mdp.terminated * V[mdp.next_state]).sum(axis=2)
+    return np.where(mdp.allowed, Q, -np.inf)
+
+
+def test_the_kernel_backup_is_the_textbook_one():
+    mdp = random_mdp(300, 4, 3, seed=2, terminal_probability=0.2)
+    V = np.random.default_rng(0).normal(size=300)
+    np.testing.assert_allclose(
+        qlearn.planning.q_from_v(mdp, V, 0.9), numpy_backup(mdp, V, 0.9), rtol=1e-14, atol=1e-14
+    )
+    taxi = qlearn.from_gymnasium("taxi")  # disallowed nothing; but its P has padded outcomes
+    V = np.random.default_rng(1).normal(size=500)
+    np.testing.assert_allclose(
+        qlearn.planning.q_from_v(taxi, V, 0.6), numpy_backup(taxi, V, 0.6), rtol=1e-14, atol=1e-13
+    )
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("gamma", [0.5, 0.9, 0.99])
+def test_modified_policy_iteration_bound_holds_and_agrees(seed, gamma):
+    mdp = random_mdp(400, 5, 3, seed=seed, terminal_probability=0.05)
+    reference = value_iteration(mdp, gamma, tol=1e-13)
+    for m in (1, 5, 30):
+        plan = modified_policy_iteration(mdp, gamma, tol=1e-6, evaluation_sweeps=m)
+        assert np.abs(plan.V - reference.V).max() <= plan.bound + reference.bound
+        assert plan.bound <= 1e-6 * max(1.0, np.abs(plan.V).max())
+        assert len(plan.residuals) == plan.iterations
+    tight = modified_policy_iteration(mdp, gamma, tol=1e-12)
+    assert np.array_equal(tight.policy, reference.policy)
+    np.testing.assert_allclose(tight.V, reference.V, rtol=1e-10, atol=1e-10)
+
+
+def test_every_method_agrees_on_episodic_problems_with_gamma_one():
+    for env in ("FrozenLake-v1", "taxi", "slipgrid"):
+        mdp = qlearn.from_gymnasium(env)
+        plans = [solve(mdp, 1.0, method=m) for m in ("vi", "pi", "mpi")]
+        live = mdp.reachable()
+        for p in plans[1:]:
+            np.testing.assert_allclose(p.V[live], plans[0].V[live], rtol=1e-8, atol=1e-8)
+        assert np.isnan(plans[0].bound) and np.isnan(plans[2].bound)
+
+
+def test_threads_give_the_same_numbers_as_one_core():
+    mdp = random_mdp(3000, 4, 3, seed=3)
+    one = value_iteration(mdp, 0.95, workers=1)
+    for workers in (2, 3, 7):
+        many = value_iteration(mdp, 0.95, workers=workers)
+        assert np.array_equal(many.V, one.V) and np.array_equal(many.residuals, one.residuals)
+        mpi = modified_policy_iteration(mdp, 0.95, workers=workers)
+        assert np.array_equal(mpi.V, modified_policy_iteration(mdp, 0.95, workers=1).V)
+
+
+def test_policy_iteration_on_a_model_too_big_for_lu():
+    """Above LU_UP_TO states the policy's values come from BiCGSTAB: the same optimum."""
+    mdp = random_mdp(qlearn.planning.LU_UP_TO + 1000, 3, 3, seed=4)
+    vi, pi = value_iteration(mdp, 0.95, tol=1e-13), policy_iteration(mdp, 0.95)
+    assert np.array_equal(pi.policy, vi.policy)
+    np.testing.assert_allclose(pi.V, vi.V, rtol=1e-10)
+    assert np.abs(pi.V - vi.V).max() <= pi.bound + vi.bound
+
+
+def test_policy_iteration_bound_is_its_bellman_residual():
+    mdp = random_mdp(200, 3, 2, seed=5)
+    pi = policy_iteration(mdp, 0.9)
+    residual = np.abs(numpy_backup(mdp, pi.V, 0.9).max(axis=1) - pi.V).max()
+    assert pi.bound == pytest.approx(residual / 0.1, abs=1e-14)
+    reference = value_iteration(mdp, 0.9, tol=1e-13)
+    assert np.abs(pi.V - reference.V).max() <= pi.bound + reference.bound
+
+
+@pytest.mark.parametrize("bad", [0, -1e-3, 1.5, float("nan"), "1e-3", None])
+def test_a_bad_tolerance_is_refused_at_once(bad):
+    with pytest.raises(UserError, match="tol must be a number in"):
+        value_iteration(two_state(), 0.9, tol=bad)
+    with pytest.raises(UserError, match="tol must be a number in"):
+        modified_policy_iteration(two_state(), 0.9, tol=bad)
+
+
+def test_solve_names_its_methods():
+    with pytest.raises(UserError, match="method must be one of vi, pi, mpi, got 'lp'"):
+        solve(two_state(), 0.9, method="lp")
+
+
+class RecordedBar:
+    """Stands in for rich's Progress: records what a bar would show."""
+
+    shown: list = []
+
+    def __init__(self, *columns, **options):
+        RecordedBar.shown.append(self)
+        self.updates = []
+
+    def start(self):
+        pass
+
+    def stop(self):
+        pass
+
+    def add_task(self, label, total):
+        self.label = label
+        return 0
+
+    def update(self, task, completed, total):
+        self.updates.append((completed, total))
+
+
+def test_a_long_solve_shows_a_progress_bar(monkeypatch):
+    monkeypatch.setattr(qlearn.progress, "Progress", RecordedBar)
+    mdp = random_mdp(200, 2, 2, seed=0)
+    plan = value_iteration(mdp, 0.999, tol=1e-12, progress=True)
+    (bar,) = RecordedBar.shown
+    assert bar.label == "value iteration" and bar.updates[-1][0] < plan.iterations
+    done, estimated = bar.updates[-1]  # the estimate, near the end, is near the truth
+    assert abs(estimated - plan.iterations) < 0.2 * plan.iterations
+    RecordedBar.shown.clear()
+    value_iteration(mdp, 0.999, tol=1e-12, progress=False)
+    value_iteration(mdp, 0.999, tol=1e-12)  # well under 2 s: no bar
+    assert RecordedBar.shown == []
+
+
+MILLION = """
+import json, resource, numpy as np, qlearn
+from qlearn.envs.generated import random_mdp
+def peak(): return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+qlearn.modified_policy_iteration(random_mdp(100, 4, 3, seed=0), 0.95)  # kernels loaded
+base = peak()
+mdp = random_mdp(1_000_000, 4, 3, seed=0)
+arrays = sum(a.nbytes for a in (mdp.prob, mdp.next_state, mdp.reward, mdp.terminated,
+                                mdp.allowed, mdp.initial))
+plan = qlearn.modified_policy_iteration(mdp, 0.95, tol=1e-8, progress=False)
+used = peak() - base
+TV = qlearn.planning.q_from_v(mdp, plan.V, 0.95).max(axis=1)
+print(json.dumps({"ratio": used / arrays, "bound": plan.bound, "scale": float(abs(plan.V).max()),
+                  "bellman": float(abs(TV - plan.V).max())}))
+"""
+
+
+def test_a_million_states_build_and_solve_in_twice_the_models_memory():
+    """1e6 x 4 x 3, gamma 0.95, to 1e-8: peak memory (a fresh process) at most twice the
+    model's own arrays, and the result's Bellman residual consistent with its bound."""
+    r = subprocess.run([sys.executable, "-c", MILLION], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["ratio"] <= 2.0
+    assert out["bound"] <= 1e-8 * out["scale"]
+    # ||T V - V|| <= (1 + gamma) ||V - V*||: a V within the bound has a residual to match.
+    assert out["bellman"] <= 1.95 * out["bound"] + 1e-12

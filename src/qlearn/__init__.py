@@ -33,7 +33,9 @@ from qlearn.planning import (
     PlanResult,
     PolicyValue,
     evaluate_policy,
+    modified_policy_iteration,
     policy_iteration,
+    solve,
     value_iteration,
 )
 from qlearn.protocol import Agent, TableAgent
@@ -69,8 +71,10 @@ __all__ = [
     "fit_many",
     "from_gymnasium",
     "linear",
+    "modified_policy_iteration",
     "optimality",
     "policy_iteration",
+    "solve",
     "value_iteration",
 ]
 

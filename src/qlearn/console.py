@@ -90,6 +90,18 @@ def json_option(section: str = "Output") -> Callable[[F], F]:
     )
 
 
+def tol_option(help: str, section: str = "Options") -> Callable[[F], F]:
+    """--tol: the distance to V* a planner stops at, relative to max |V|."""
+    return option(
+        "--tol",
+        type=click.FloatRange(min=1e-15, max=1e-2),
+        default=1e-10,
+        show_default=True,
+        section=section,
+        help=help,
+    )
+
+
 def positive_int_option(
     *names: str, section: str, default: int, help: str, maximum: int | None = None
 ) -> Callable[[F], F]:

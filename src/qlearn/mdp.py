@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from qlearn.errors import UserError
-from qlearn.kernels.model import FlatMDP, flat_mdp
+from qlearn.kernels.model import BackupModel, FlatMDP, backup_model, flat_mdp
 
 PROB_TOL = 1e-9
 
@@ -95,6 +95,12 @@ class FiniteMDP:
         """The arrays as the kernels read them (views, built once)."""
         arrays = (self.prob, self.next_state, self.reward, self.terminated, self.allowed)
         return flat_mdp(*arrays, self.initial, self.max_steps)
+
+    @cached_property
+    def backup(self) -> BackupModel:
+        """The model as planning's sweeps read it (kernels/model.py): built once, on first
+        use, at 12 bytes per outcome and 8 per (s, a)."""
+        return backup_model(self.flat)
 
     def episodes_end(self) -> bool:
         """Whether some allowed action can end an episode (else only a time limit can)."""
@@ -268,21 +274,26 @@ class FiniteMDP:
         if len(bad):
             s, a = bad[0]
             raise UserError(f"negative or NaN probability at state {s}, action {a}")
-        K = max(1, int((P_ > 0).sum(axis=2).max()))
-        prob = np.zeros((S, A, K))
-        nxt = np.zeros((S, A, K), np.int64)
-        rew = np.zeros((S, A, K))
-        for s in range(S):
-            for a in range(A):
-                succ = np.flatnonzero(P_[s, a] > 0)
-                if len(succ) == 0:
-                    nxt[s, a, :] = s  # a row with no outcome: only valid when disallowed
-                    continue
-                n = len(succ)
-                prob[s, a, :n] = P_[s, a, succ]
-                nxt[s, a, :n] = succ
-                nxt[s, a, n:] = succ[0]
-                rew[s, a, :n] = R_[s, a, succ]
+        # The successors of each (s, a) in order, without a Python loop over rows:
+        # nonzero() lists them row by row, and each one's rank in its row is its k.
+        s_i, a_i, t_i = np.nonzero(P_ > 0)
+        row = s_i * A + a_i
+        counts = np.bincount(row, minlength=S * A)
+        K = max(1, int(counts.max()))
+        starts = np.cumsum(counts) - counts
+        k_i = np.arange(len(row)) - starts[row]
+        # Unused outcomes repeat the first successor (a row with none: stay, which is
+        # only valid when the action is disallowed).
+        first = np.repeat(np.arange(S), A)
+        has = counts > 0
+        first[has] = t_i[starts[has]]
+        nxt = np.repeat(first[:, None], K, axis=1)
+        prob = np.zeros((S * A, K))
+        rew = np.zeros((S * A, K))
+        nxt[row, k_i] = t_i
+        prob[row, k_i] = P_[s_i, a_i, t_i]
+        rew[row, k_i] = R_[s_i, a_i, t_i]
+        prob, nxt, rew = prob.reshape(S, A, K), nxt.reshape(S, A, K), rew.reshape(S, A, K)
         bad = np.argwhere(allowed_ & (np.abs(P_.sum(axis=2) - 1.0) > PROB_TOL))
         if len(bad):
             s, a = bad[0]

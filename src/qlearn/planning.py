@@ -1,17 +1,23 @@
-"""Planning with a model: value iteration, policy iteration, exact policy evaluation.
+"""Planning with a model: value iteration, policy iteration, modified policy
+iteration, exact policy evaluation.
 
 The Bellman optimality backup, on the FiniteMDP's outcomes:
 
     Q(s, a) = sum_k p_k [ r_k + gamma (1 - terminated_k) V(s'_k) ]
     V(s)    = max_{a allowed} Q(s, a)
 
-Disallowed actions get Q = -inf.
+Disallowed actions get Q = -inf. The sweeps run in kernels/planning.py over the
+model's backup form (``FiniteMDP.backup``); on big models a Jacobi sweep is split
+over the cores, which gives the same numbers as one core.
 """
 
 from __future__ import annotations
 
+import os
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -19,8 +25,18 @@ from scipy import sparse
 from scipy.sparse import linalg as sparse_linalg
 
 from qlearn.errors import UserError, positive_int, unit_interval
-from qlearn.kernels.planning import value_iteration as _value_iteration
+from qlearn.kernels import planning as kernel
 from qlearn.mdp import FiniteMDP
+from qlearn.progress import ConvergenceBar
+
+Method = Literal["vi", "pi", "mpi"]
+METHODS: tuple[str, ...] = ("vi", "pi", "mpi")
+# Outcomes (S * A * K) from which one sweep (a millisecond or more) is worth
+# splitting across threads; below it the whole loop runs in one kernel call.
+PARALLEL_FROM = 1 << 20
+# States up to which a policy's values are solved by LU; above, by BiCGSTAB, since
+# LU fills in without bound on models without structure (10 s at 10,000 random states).
+LU_UP_TO = 5_000
 
 
 @dataclass(frozen=True)
@@ -53,11 +69,6 @@ class PolicyValue:
     lengths: NDArray[np.float64]
 
 
-def _continuation(mdp: FiniteMDP, gamma: float) -> NDArray[np.float64]:
-    """gamma * p * (1 - terminated): the weight of V(s') in each outcome."""
-    return gamma * mdp.prob * ~mdp.terminated
-
-
 def q_from_v(mdp: FiniteMDP, V: NDArray[np.float64], gamma: float) -> NDArray[np.float64]:
     """One Bellman backup: Q(s, a) from V (disallowed actions: -inf).
 
@@ -68,14 +79,158 @@ def q_from_v(mdp: FiniteMDP, V: NDArray[np.float64], gamma: float) -> NDArray[np
         >>> q_from_v(mdp, np.array([10.0, 20.0]), 0.5).tolist()
         [[5.0, 11.0], [7.0, -inf]]
     """
-    expected_r = (mdp.prob * mdp.reward).sum(axis=2)
-    Q = expected_r + (_continuation(mdp, gamma) * V[mdp.next_state]).sum(axis=2)
-    return np.where(mdp.allowed, Q, -np.inf)
+    Q = np.empty(mdp.n_states * mdp.n_actions)
+    kernel.action_values(mdp.backup, gamma, np.ascontiguousarray(V, np.float64), Q)
+    return Q.reshape(mdp.n_states, mdp.n_actions)
 
 
-def _max_allowed(Q: NDArray[np.float64]) -> NDArray[np.float64]:
-    V = Q.max(axis=1)
-    return np.where(np.isfinite(V), V, 0.0)  # states with no action are never entered
+def _cores() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+class _Sweeps:
+    """Sweeps of one model: a whole loop in one kernel call, or, on a big model, one
+    Jacobi sweep at a time split over threads (each a block of states)."""
+
+    def __init__(
+        self, mdp: FiniteMDP, gamma: float, workers: int | None, label: str, progress: bool | None
+    ) -> None:
+        self.model, self.gamma, self.label, self.progress = mdp.backup, gamma, label, progress
+        S = mdp.n_states
+        # A sweep of one policy reads one action's outcomes a state: threads pay later.
+        self.fixed_in_parallel = S * mdp.n_outcomes >= PARALLEL_FROM
+        if workers is None:
+            big = S * mdp.n_actions * mdp.n_outcomes >= PARALLEL_FROM
+            workers = min(_cores(), 8) if big else 1
+        self.workers = min(positive_int("workers", workers), S)
+        self.blocks = np.linspace(0, S, self.workers + 1).astype(np.int64)
+        self.stats = np.zeros((self.workers, 3))
+        self.pool = ThreadPoolExecutor(self.workers) if self.workers > 1 else None
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+
+    def once(
+        self,
+        V: NDArray[np.float64],
+        V_out: NDArray[np.float64],
+        policy: NDArray[np.int64],
+        fixed: bool,
+    ) -> NDArray[np.float64]:
+        """One sweep from V into V_out; returns (max change, min change, max(1, |V_out|))."""
+        if self.pool is None or (fixed and not self.fixed_in_parallel):
+            kernel.sweep(self.model, self.gamma, V, V_out, policy, fixed, 0, len(V), self.stats[0])
+            return self.stats[0]
+        jobs = [
+            self.pool.submit(
+                kernel.sweep,
+                self.model,
+                self.gamma,
+                V,
+                V_out,
+                policy,
+                fixed,
+                self.blocks[i],
+                self.blocks[i + 1],
+                self.stats[i],
+            )
+            for i in range(self.workers)
+        ]
+        for job in jobs:
+            job.result()
+        s = self.stats
+        return np.array([s[:, 0].max(), s[:, 1].min(), s[:, 2].max()])
+
+    def until(
+        self,
+        V: NDArray[np.float64],
+        scratch: NDArray[np.float64],
+        policy: NDArray[np.int64],
+        *,
+        fixed: bool,
+        gauss_seidel: bool,
+        tol: float,
+        span: bool,
+        max_sweeps: int,
+    ) -> tuple[NDArray[np.float64], bool]:
+        """Sweep V in place until a sweep's residual is at most ``tol * max(1, |V|)``
+        (tol < 0: exactly max_sweeps); returns every sweep's residual and whether it
+        stopped by the rule."""
+        history: list[NDArray[np.float64]] = []
+        done, chunk, stats = 0, 8, np.zeros(3)
+        with ConvergenceBar(self.label, enabled=self.progress) as bar:
+            while done < max_sweeps:
+                residuals = np.zeros(min(chunk, max_sweeps - done))
+                if self.pool is None or gauss_seidel or (fixed and not self.fixed_in_parallel):
+                    n = kernel.iterate(
+                        self.model,
+                        self.gamma,
+                        V,
+                        scratch,
+                        policy,
+                        fixed,
+                        gauss_seidel,
+                        tol,
+                        span,
+                        residuals,
+                        stats,
+                    )
+                else:
+                    n = self._parallel(V, scratch, policy, fixed, tol, span, residuals, stats)
+                history.append(residuals[:n])
+                done += n
+                if residuals[n - 1] <= tol * stats[kernel.LARGEST]:
+                    return np.concatenate(history), True
+                bar.update(done, float(residuals[n - 1]), tol * stats[kernel.LARGEST])
+                chunk = min(chunk * 2, 4096)
+        return np.concatenate(history), tol < 0
+
+    def _parallel(
+        self,
+        V: NDArray[np.float64],
+        scratch: NDArray[np.float64],
+        policy: NDArray[np.int64],
+        fixed: bool,
+        tol: float,
+        span: bool,
+        residuals: NDArray[np.float64],
+        stats: NDArray[np.float64],
+    ) -> int:
+        src, dst, n = V, scratch, 0
+        for i in range(len(residuals)):
+            stats[:] = self.once(src, dst, policy, fixed)
+            src, dst, n = dst, src, i + 1
+            residuals[i] = stats[0] - stats[1] if span else max(stats[0], -stats[1])
+            if residuals[i] <= tol * stats[kernel.LARGEST]:
+                break
+        if src is not V:
+            V[:] = src
+        return n
+
+
+def _check_tol(tol: float) -> float:
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0 < tol < 1:
+        raise UserError(f"tol must be a number in (0, 1), got {tol!r}")
+    return float(tol)
+
+
+def _stop_scale(gamma: float) -> float:
+    """Sweeps stop at a change of tol * this (relative to |V|): the bound
+    delta * gamma / (1 - gamma) on the distance to V* is then tol."""
+    return (1.0 - gamma) / gamma if 0.0 < gamma < 1.0 else 1.0
+
+
+def _result(
+    mdp: FiniteMDP,
+    V: NDArray[np.float64],
+    gamma: float,
+    iterations: int,
+    residuals: NDArray[np.float64],
+    bound: float,
+) -> PlanResult:
+    Q = q_from_v(mdp, V, gamma)
+    return PlanResult(V, Q, greedy_policy(Q), iterations, gamma, residuals=residuals, bound=bound)
 
 
 def value_iteration(
@@ -85,6 +240,8 @@ def value_iteration(
     tol: float = 1e-10,
     max_iterations: int = 1_000_000,
     gauss_seidel: bool = False,
+    workers: int | None = None,
+    progress: bool | None = None,
 ) -> PlanResult:
     """Iterate V <- max_a [R + gamma P V] until V is within ``tol`` (relative to
     max |V|) of the fixed point V*, in a native kernel.
@@ -92,9 +249,12 @@ def value_iteration(
     A sweep that changes V by at most delta leaves it within delta * gamma / (1 - gamma)
     of V* (sup norm): the result reports that ``bound``, the ``residuals`` of every
     sweep, and the number of sweeps. ``gauss_seidel`` uses each new value at once
-    (fewer sweeps, as a rule). gamma = 1 is allowed on episodic problems where the
-    optimal policy terminates; if values do not settle within ``max_iterations``
-    a UserError says so.
+    (fewer sweeps, as a rule, on one core); Jacobi sweeps of a big model run on
+    ``workers`` threads (default: every core when the model has a million outcomes
+    or more), with the same result as one. gamma = 1 is allowed on episodic problems
+    where the optimal policy terminates; if values do not settle within
+    ``max_iterations`` a UserError says so. A progress bar shows on solves past ~2 s
+    (``progress=None``), always (True) or never (False).
 
     Example:
         >>> import numpy as np
@@ -103,41 +263,109 @@ def value_iteration(
         >>> round(float(plan.V[0]), 6), plan.bound < 1e-9   # 1 / (1 - 0.75)
         (4.0, True)
     """
-    gamma = unit_interval("gamma", gamma)
+    gamma, tol = unit_interval("gamma", gamma), _check_tol(tol)
     max_iterations = positive_int("max_iterations", max_iterations)
-    # Stop when the bound delta * gamma / (1 - gamma), relative to |V|, is below tol.
-    scale = (1.0 - gamma) / gamma if 0.0 < gamma < 1.0 else 1.0
-    V = np.zeros(mdp.n_states)
-    scratch, Q = np.empty_like(V), np.empty(mdp.n_states * mdp.n_actions)
-    chunks: list[NDArray[np.float64]] = []
-    sweeps, chunk = 0, 256
-    while sweeps < max_iterations:  # in chunks of sweeps: memory for residuals as they come
-        residuals = np.zeros(min(chunk, max_iterations - sweeps))
-        done = _value_iteration(
-            mdp.flat, gamma, V, scratch, Q, tol * scale, len(residuals), gauss_seidel, residuals
+    V, scratch = np.zeros(mdp.n_states), np.empty(mdp.n_states)
+    policy = np.zeros(mdp.n_states, np.int64)
+    run = _Sweeps(mdp, gamma, 1 if gauss_seidel else workers, "value iteration", progress)
+    try:
+        residuals, converged = run.until(
+            V,
+            scratch,
+            policy,
+            fixed=False,
+            gauss_seidel=gauss_seidel,
+            tol=tol * _stop_scale(gamma),
+            span=False,
+            max_sweeps=max_iterations,
         )
-        chunks.append(residuals[:done])
-        sweeps += done
-        if done < len(residuals) or residuals[-1] <= tol * scale * max(1.0, np.abs(V).max()):
-            break
-        chunk *= 2
-    else:
+    finally:
+        run.close()
+    if not converged:
         raise UserError(
             f"value iteration did not converge in {max_iterations} iterations with "
             f"gamma={gamma}; with gamma = 1 every optimal policy must end the episode"
         )
-    history = np.concatenate(chunks)
-    delta = float(history[-1])
-    Q_table = q_from_v(mdp, V, gamma)
-    bound = delta * gamma / (1.0 - gamma) if gamma < 1.0 else float("nan")
-    return PlanResult(
-        V,
-        Q_table,
-        greedy_policy(Q_table),
-        sweeps,
-        gamma,
-        residuals=history,
-        bound=bound,
+    bound = float(residuals[-1]) * gamma / (1.0 - gamma) if gamma < 1.0 else float("nan")
+    return _result(mdp, V, gamma, len(residuals), residuals, bound)
+
+
+def modified_policy_iteration(
+    mdp: FiniteMDP,
+    gamma: float,
+    *,
+    tol: float = 1e-10,
+    evaluation_sweeps: int = 10,
+    max_iterations: int = 100_000,
+    workers: int | None = None,
+    progress: bool | None = None,
+) -> PlanResult:
+    """Improve greedily, then evaluate the greedy policy only partly (``evaluation_sweeps``
+    sweeps of its own backup), until the improvement step settles (Puterman, 6.5).
+
+    Stops when the span of T V - V bounds the distance to V* (sup norm) by ``tol``
+    relative to max |V|, and returns the middle of the bounds of MacQueen
+    (Puterman, 6.6): V* lies within ``bound`` of the returned V. With gamma = 1 the
+    rule is value iteration's (the change of an improvement sweep), and no bound is
+    known. Where episodes can end, the ended episode counts as one more state of value
+    0 in the bounds. ``residuals`` has one entry per improvement; ``workers`` and ``progress``
+    are value_iteration's. (Gauss-Seidel evaluation is no option here: measured, it
+    needs several times the improvements, since the bounds assume Jacobi sweeps.)
+
+    Example:
+        >>> import qlearn
+        >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
+        >>> mpi, vi = modified_policy_iteration(mdp, 0.9), value_iteration(mdp, 0.9)
+        >>> bool(abs(mpi.V - vi.V).max() < 1e-8), mpi.iterations < vi.iterations
+        (True, True)
+    """
+    gamma, tol = unit_interval("gamma", gamma), _check_tol(tol)
+    max_iterations = positive_int("max_iterations", max_iterations)
+    evaluation_sweeps = positive_int("evaluation_sweeps", evaluation_sweeps)
+    V, u = np.zeros(mdp.n_states), np.empty(mdp.n_states)
+    policy = np.zeros(mdp.n_states, np.int64)
+    c = gamma / (1.0 - gamma) if gamma < 1.0 else 0.0
+    # MacQueen's bounds shift V by a constant, which holds where every outcome goes on
+    # (stochastic rows); where episodes can end, they hold with the end as a state.
+    b = mdp.backup
+    # (Rows that miss 1 by rounding alone, 1e-16 or so, go on: the error that lets into
+    # the bound is that deficit times the shift, far below any tolerance.)
+    ends = bool((b.weight.sum(axis=1)[np.isfinite(b.expected_reward)] < 1.0 - 1e-12).any())
+    history = np.zeros(max_iterations)
+    run = _Sweeps(mdp, gamma, workers, "policy evaluation", progress)
+    bar = ConvergenceBar("modified policy iteration", enabled=progress)
+    try:
+        for it in range(max_iterations):
+            up, down, largest = run.once(V, u, policy, False)  # u = T V, policy greedy on V
+            if ends:  # an ended episode is a state of value 0, whose change is 0
+                up, down = max(up, 0.0), min(down, 0.0)
+            if gamma < 1.0:
+                history[it] = up - down
+                if c * history[it] / 2 <= tol * largest:
+                    V = u + c * (up + down) / 2
+                    return _result(mdp, V, gamma, it + 1, history[: it + 1], c * history[it] / 2)
+            else:
+                history[it] = max(up, -down)
+                if history[it] <= tol * largest:
+                    return _result(mdp, u, gamma, it + 1, history[: it + 1], float("nan"))
+            run.until(
+                u,
+                V,
+                policy,
+                fixed=True,
+                gauss_seidel=False,
+                tol=-1.0,
+                span=False,
+                max_sweeps=evaluation_sweeps,
+            )
+            V, u = u, V
+            bar.update(it + 1, float(history[it]), tol * largest)
+    finally:
+        run.close()
+        bar.__exit__(None, None, None)
+    raise UserError(
+        f"modified policy iteration did not converge in {max_iterations} iterations with "
+        f"gamma={gamma}; with gamma = 1 every optimal policy must end the episode"
     )
 
 
@@ -176,7 +404,10 @@ def policy_iteration(
     """Evaluate the policy exactly, improve it greedily, until it no longer changes.
 
     Starts from ``policy`` or, by default, from a policy that ends every episode
-    it can (so that gamma = 1 is well posed on episodic problems).
+    it can (so that gamma = 1 is well posed on episodic problems). Each policy's
+    values solve (I - gamma P_pi) V = r_pi: by sparse LU up to 5,000 states, by
+    BiCGSTAB (warm-started from the last policy's values) above. The ``bound`` is
+    the final Bellman residual's, max |T V - V| / (1 - gamma) (nan at gamma = 1).
 
     Example:
         >>> import qlearn
@@ -186,17 +417,48 @@ def policy_iteration(
     """
     gamma = unit_interval("gamma", gamma)
     pi = _proper_policy(mdp) if policy is None else _check_policy(mdp, policy)
+    V: NDArray[np.float64] | None = None
+    rows = np.arange(mdp.n_states)
     for it in range(1, max_iterations + 1):
-        V = _solve_values(mdp, pi, gamma)
+        V = _solve_values(mdp, pi, gamma, start=V)
         Q = q_from_v(mdp, V, gamma)
-        best = Q.max(axis=1, keepdims=True)
+        best = Q.max(axis=1)
         # Keep the current action when it is still among the best: no cycling on ties.
-        keep = Q[np.arange(mdp.n_states), pi] >= best[:, 0] - 1e-12 * np.maximum(1, abs(best[:, 0]))
+        keep = Q[rows, pi] >= best - 1e-12 * np.maximum(1, abs(best))
         new = np.where(keep, pi, greedy_policy(Q))
         if (new == pi).all():
-            return PlanResult(_max_allowed(Q), Q, pi, it, gamma)
+            V = _max_allowed(Q)
+            residual = float(np.abs(_max_allowed(q_from_v(mdp, V, gamma)) - V).max())
+            bound = residual / (1.0 - gamma) if gamma < 1.0 else float("nan")
+            return PlanResult(V, Q, pi, it, gamma, bound=bound)
         pi = new
     raise UserError(f"policy iteration did not settle in {max_iterations} iterations")
+
+
+def _max_allowed(Q: NDArray[np.float64]) -> NDArray[np.float64]:
+    V = Q.max(axis=1)
+    return np.where(np.isfinite(V), V, 0.0)  # states with no action are never entered
+
+
+def solve(mdp: FiniteMDP, gamma: float, *, method: str = "vi", **options: object) -> PlanResult:
+    """The exact optimum by ``method``: "vi" (value_iteration), "pi" (policy_iteration)
+    or "mpi" (modified_policy_iteration); ``options`` go to that function.
+
+    Example:
+        >>> import qlearn
+        >>> mdp = qlearn.from_gymnasium("taxi")
+        >>> plans = [solve(mdp, 0.6, method=m) for m in ("vi", "pi", "mpi")]
+        >>> all(bool((p.policy == plans[0].policy).all()) for p in plans)
+        True
+    """
+    solvers = {
+        "vi": value_iteration,
+        "pi": policy_iteration,
+        "mpi": modified_policy_iteration,
+    }
+    if method not in solvers:
+        raise UserError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    return solvers[method](mdp, gamma, **options)  # type: ignore[operator]
 
 
 def _check_policy(mdp: FiniteMDP, policy: ArrayLike) -> NDArray[np.int64]:
@@ -221,15 +483,32 @@ def _policy_outcomes(
     return r, w, mdp.next_state[rows, pi]
 
 
-def _solve_values(mdp: FiniteMDP, pi: NDArray[np.int64], gamma: float) -> NDArray[np.float64]:
-    """V^pi as the solution of (I - gamma P_pi) V = r_pi: a sparse LU solve, since each
-    row has at most K entries (least squares where the system is singular)."""
-    r, w, nxt = _policy_outcomes(mdp, pi, gamma)
-    S = mdp.n_states
-    rows = np.repeat(np.arange(S), nxt.shape[1])
-    M = sparse.identity(S, format="csr") - sparse.csr_matrix(
-        (w.ravel(), (rows, nxt.ravel())), shape=(S, S)
+def _solve_values(
+    mdp: FiniteMDP, pi: NDArray[np.int64], gamma: float, *, start: NDArray[np.float64] | None
+) -> NDArray[np.float64]:
+    """V^pi as the solution of (I - gamma P_pi) V = r_pi, a sparse system with at most
+    K entries a row: LU on small models, BiCGSTAB from ``start`` on big ones, LU again
+    if that fails, least squares where the system is singular."""
+    S, model = mdp.n_states, mdp.backup
+    sa = np.arange(S) * mdp.n_actions + pi
+    r = model.expected_reward[sa]
+    r = np.where(np.isfinite(r), r, 0.0)  # a state with no action: never entered
+    K = model.weight.shape[1]
+    P_pi = sparse.csr_matrix(
+        (
+            gamma * model.weight[sa].ravel(),
+            model.next_state[sa].ravel(),
+            np.arange(0, S * K + 1, K),
+        ),
+        shape=(S, S),
     )
+    P_pi.sum_duplicates()  # two outcomes into one state: one entry
+    M = sparse.identity(S, format="csr") - P_pi
+    if S > LU_UP_TO:
+        V, info = sparse_linalg.bicgstab(M, r, x0=start, rtol=1e-14, atol=0.0, maxiter=10 * S)
+        scale = max(1.0, float(np.abs(V).max())) if info == 0 else np.inf
+        if info == 0 and np.abs(M @ V - r).max() <= 1e-12 * scale:
+            return np.asarray(V, dtype=np.float64)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", sparse_linalg.MatrixRankWarning)
         V = np.asarray(sparse_linalg.spsolve(M.tocsc(), r), dtype=np.float64)

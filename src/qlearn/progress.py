@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
+from types import TracebackType
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -45,3 +47,62 @@ def run_in_chunks(
             run(lo, hi)
             bar.update(task, completed=hi)
             lo = hi
+
+
+class ConvergenceBar:
+    """A bar for work that stops at a tolerance rather than a count: shown once the
+    work has run past ~2 s (``enabled=None``), always (True) or never (False), its
+    length estimated from how fast the residual has fallen so far.
+
+    Example:
+        >>> with ConvergenceBar("value iteration", enabled=False) as bar:
+        ...     for sweep, residual in enumerate([1.0, 0.1, 0.01], start=1):
+        ...         bar.update(sweep, residual, target=1e-3)
+        >>> bar.estimated_total
+        4
+    """
+
+    def __init__(self, label: str, *, enabled: bool | None = None) -> None:
+        self.label, self.enabled = label, enabled
+        self.estimated_total = 0
+        self._start = time.perf_counter()
+        self._first: tuple[int, float] | None = None
+        self._bar: Progress | None = None
+
+    def __enter__(self) -> ConvergenceBar:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        error: BaseException | None,
+        trace: TracebackType | None,
+    ) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+
+    def update(self, done: int, residual: float, target: float) -> None:
+        """``done`` sweeps so far, the last one's ``residual``; the work stops at ``target``."""
+        if self._first is None:
+            self._first = (done, residual)
+        self.estimated_total = done + self._left(done, residual, target)
+        late = time.perf_counter() - self._start > BAR_AFTER_SECONDS
+        if self._bar is None and (self.enabled or (self.enabled is None and late)):
+            columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn())
+            self._bar = Progress(*columns, TimeRemainingColumn(), transient=True)
+            self._bar.start()
+            self._task = self._bar.add_task(self.label, total=self.estimated_total)
+        if self._bar is not None:
+            self._bar.update(self._task, completed=done, total=self.estimated_total)
+
+    def _left(self, done: int, residual: float, target: float) -> int:
+        """Sweeps still to go if the residual keeps falling at its rate so far."""
+        assert self._first is not None
+        first_done, first = self._first
+        if residual <= target:
+            return 0
+        if done == first_done or not 0 < residual < first:
+            return done  # no rate yet: guess as many again
+        rate = (math.log(first) - math.log(residual)) / (done - first_done)
+        left = (math.log(residual) - math.log(max(target, 1e-300))) / rate
+        return math.ceil(left - 1e-9)  # 2.0000000001 sweeps are 2

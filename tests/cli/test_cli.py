@@ -56,8 +56,14 @@ def test_plan():
     r = qlearn("plan", "taxi", "--json")
     data = json.loads(r.stdout)
     assert data["mean_steps"] == pytest.approx(13.07) and data["states"] == 500
-    r = qlearn("plan", "frozenlake", "--method", "policy", "--gamma", "0.99")
-    assert r.returncode == 0 and "policy iteration" in r.stdout
+    r = qlearn("plan", "frozenlake", "--method", "pi", "--gamma", "0.99")
+    assert r.returncode == 0 and "policy iteration on FrozenLake-v1" in r.stdout
+    plans = {
+        m: json.loads(qlearn("plan", "taxi", "--method", m, "--json").stdout)
+        for m in "vi pi mpi".split()
+    }
+    assert len({tuple(p["policy"]) for p in plans.values()}) == 1  # one optimal policy
+    assert plans["vi"]["bound"] <= 1e-10 and plans["mpi"]["bound"] <= 1e-10
     data = json.loads(qlearn("plan", "slipgrid", "--gamma", "0.95", "--json").stdout)
     assert data["env"] == "qlearn/SlipGrid-v0" and data["states"] == 12
 
@@ -146,7 +152,8 @@ def test_corrupt_model_file(tmp_path):
         ["eval"],
         ["plan"],
         ["route"],
-        ["bench"],
+        ["bench", "taxi"],
+        ["bench", "planning"],
         ["dqn", "train"],
         ["tictactoe", "train"],
         ["tictactoe", "verify"],

@@ -1,16 +1,32 @@
 """``qlearn bench taxi``: the seminar's plain-Python loop against the kernel, and many
-seeds at once, side by side in one process."""
+seeds at once; ``qlearn bench planning``: exact planning against QuantEcon. Each side
+by side in one process."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import click
 
+from qlearn.bench.planning import run_planning_benchmark
 from qlearn.bench.taxi import run_taxi_benchmark
-from qlearn.console import json_option, positive_int_option, print_json, seed_option
+from qlearn.console import (
+    SizesType,
+    json_option,
+    option,
+    positive_int_option,
+    print_json,
+    seed_option,
+    tol_option,
+)
 
 
-@click.command()
-@click.argument("env", type=click.Choice(["taxi"]))
+@click.group()
+def bench() -> None:
+    """Speed, measured side by side in one process."""
+
+
+@bench.command("taxi")
 @positive_int_option(
     "--episodes", section="Options", default=100_000, help="episodes for the kernel"
 )
@@ -30,9 +46,7 @@ from qlearn.console import json_option, positive_int_option, print_json, seed_op
 )
 @seed_option(section="Options")
 @json_option(section="Options")
-def bench(
-    env: str, episodes: int, python_episodes: int, seeds: int, seed: int, as_json: bool
-) -> None:
+def taxi(episodes: int, python_episodes: int, seeds: int, seed: int, as_json: bool) -> None:
     """Speed: the seminar's plain-Python loop against the kernel, and many seeds at once."""
     data = run_taxi_benchmark(
         episodes=episodes, python_episodes=python_episodes, seeds=seeds, seed=seed
@@ -56,3 +70,50 @@ def bench(
         f"parallel on {m['workers']} cores {m['parallel_seconds']:.2f} s: "
         f"{m['parallel_speedup']:.2f}x"
     )
+
+
+@bench.command("planning")
+@option(
+    "--sizes",
+    type=SizesType(),
+    default="1000,10000,100000,1000000",
+    show_default=True,
+    help="states of the random MDPs, comma-separated",
+)
+@positive_int_option(
+    "--frozen-lake",
+    section="Options",
+    default=500,
+    maximum=2_000,
+    help="side of the generated FrozenLake map",
+)
+@tol_option("the guarantee both solvers stop at, relative to max |V|")
+@seed_option(section="Options")
+@json_option(section="Options")
+def planning(sizes: list[int], frozen_lake: int, tol: float, seed: int, as_json: bool) -> None:
+    """Value iteration and modified policy iteration against QuantEcon's DiscreteDP."""
+
+    def line(row: dict[str, Any]) -> None:
+        if as_json:
+            return
+        vi, qvi = row["qlearn_vi"], row["quantecon_vi"]
+        mpi, qmpi = row["qlearn_mpi"], row["quantecon_mpi"]
+        click.echo(
+            f"{row['case']}: VI {vi['per_sweep'] * 1e3:.3f} ms/sweep x {vi['sweeps']} = "
+            f"{vi['seconds']:.2f} s (QuantEcon {qvi['per_sweep'] * 1e3:.3f} x {qvi['sweeps']} = "
+            f"{qvi['seconds']:.2f} s: {row['vi_per_sweep_ratio']:.1f}x per sweep); "
+            f"MPI {mpi['seconds']:.3f} s (QuantEcon {qmpi['seconds']:.3f} s: "
+            f"{row['mpi_ratio']:.1f}x); largest difference in V "
+            f"{row['max_relative_difference']:.1e} (relative)"
+        )
+
+    if not sizes or min(sizes) < 2 or max(sizes) > 10_000_000:
+        raise click.BadParameter(
+            f"{','.join(map(str, sizes)) or 'nothing'}: give state counts from 2 to 10000000",
+            param_hint="'--sizes'",
+        )
+    rows = run_planning_benchmark(
+        sizes=sizes, frozen_lake_size=frozen_lake, tol=tol, seed=seed, report=line
+    )
+    if as_json:
+        print_json({"cases": rows})

@@ -1,4 +1,5 @@
-"""``qlearn plan ENV``: the exact optimum from the model (value or policy iteration)."""
+"""``qlearn plan ENV``: the exact optimum from the model (value, policy or modified
+policy iteration)."""
 
 from __future__ import annotations
 
@@ -6,13 +7,20 @@ import dataclasses
 import time
 
 import click
+import numpy as np
 
 from qlearn.agents.config import TabularConfig
-from qlearn.console import json_option, option, print_json
+from qlearn.console import json_option, option, print_json, tol_option
 from qlearn.envs.adapters import from_gymnasium
 from qlearn.envs.registry import recommended_gamma
-from qlearn.planning import evaluate_policy, policy_iteration, value_iteration
+from qlearn.mdp import FiniteMDP
+from qlearn.planning import METHODS, evaluate_policy, solve
 
+NAMES = {
+    "vi": "value iteration",
+    "pi": "policy iteration",
+    "mpi": "modified policy iteration",
+}
 _GAMMA = next(f for f in dataclasses.fields(TabularConfig) if f.name == "gamma")
 
 
@@ -27,21 +35,24 @@ _GAMMA = next(f for f in dataclasses.fields(TabularConfig) if f.name == "gamma")
 )
 @option(
     "--method",
-    type=click.Choice(["value", "policy"]),
-    default="value",
+    type=click.Choice(METHODS),
+    default="vi",
     show_default=True,
-    help="value iteration or policy iteration",
+    help="vi: value iteration, pi: policy iteration, mpi: modified policy iteration",
 )
+@tol_option("vi and mpi stop when V is this close to V* (relative to max |V|)")
 @json_option(section="Options")
-def plan(env: str, gamma: float | None, method: str, as_json: bool) -> None:
-    """Solve ENV exactly from its model (value or policy iteration)."""
+def plan(env: str, gamma: float | None, method: str, tol: float, as_json: bool) -> None:
+    """Solve ENV exactly from its model (value, policy or modified policy iteration)."""
     mdp = from_gymnasium(env)
     if gamma is None:
         known = recommended_gamma(mdp.env_id)
         gamma = TabularConfig().gamma if known is None else known
-    solve = value_iteration if method == "value" else policy_iteration
+    options = {} if method == "pi" else {"tol": tol}
+    one_state = FiniteMDP.from_arrays(np.ones((1, 1, 1)), [[0.0]])
+    solve(one_state, 0.5, method=method)  # load the compiled kernels: time the solve alone
     t0 = time.perf_counter()
-    result = solve(mdp, gamma)
+    result = solve(mdp, gamma, method=method, **options)
     seconds = time.perf_counter() - t0
     exact = evaluate_policy(mdp, result.policy)
     data = {
@@ -49,6 +60,7 @@ def plan(env: str, gamma: float | None, method: str, as_json: bool) -> None:
         "method": method,
         "gamma": gamma,
         "iterations": result.iterations,
+        "bound": None if np.isnan(result.bound) else result.bound,
         "seconds": seconds,
         "states": mdp.n_states,
         "actions": mdp.n_actions,
@@ -60,9 +72,10 @@ def plan(env: str, gamma: float | None, method: str, as_json: bool) -> None:
     if as_json:
         print_json(data)
         return
+    bound = "" if np.isnan(result.bound) else f"; V within {result.bound:.1e} of V*"
     click.echo(
-        f"{method} iteration on {mdp.env_id} ({mdp.n_states} states, {mdp.n_actions} actions), "
-        f"gamma {gamma}: {result.iterations} iterations in {seconds * 1000:.1f} ms"
+        f"{NAMES[method]} on {mdp.env_id} ({mdp.n_states} states, {mdp.n_actions} actions), "
+        f"gamma {gamma}: {result.iterations} iterations in {seconds * 1000:.1f} ms{bound}"
     )
     click.echo(
         f"Optimal policy: expected return {exact.expected_return:.4f}, expected episode "

@@ -6,8 +6,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.toy_text.frozen_lake import MAPS
 
-from qlearn.envs.registry import make
+from qlearn.envs.generated import FROZEN_LAKE_ENTRY_POINT, frozen_lake
+from qlearn.envs.registry import make, resolve
 from qlearn.errors import UserError
 from qlearn.mdp import FiniteMDP
 
@@ -49,11 +51,39 @@ def from_gymnasium(env_or_id: Any, **kwargs: Any) -> FiniteMDP:
     if not isinstance(env_or_id, str):
         spec = env_or_id.spec
         return _table(env_or_id, spec.id if spec else None, dict(spec.kwargs) if spec else {})
+    built = _built_from_arrays(env_or_id, kwargs)
+    if built is not None:
+        return built
     env, env_id = make(env_or_id, **kwargs)
     try:
         return _table(env, env_id, kwargs)
     finally:
         env.close()
+
+
+_FROZEN_LAKE_KWARGS = {"desc", "map_name", "is_slippery", "success_rate", "reward_schedule"}
+
+
+def _built_from_arrays(name: str, kwargs: dict[str, Any]) -> FiniteMDP | None:
+    """FrozenLake straight from its map, without the env's Python loop over cells
+    (seconds on a 500 x 500 map); None where the env is another, or is asked for
+    something this builder does not know (then the env itself is made)."""
+    env_id = resolve(name)
+    spec = gym.spec(env_id)
+    if spec.entry_point != FROZEN_LAKE_ENTRY_POINT:
+        return None
+    options = {**spec.kwargs, **kwargs}
+    max_steps = options.pop("max_episode_steps", spec.max_episode_steps)
+    options.pop("render_mode", None)
+    if not set(options) <= _FROZEN_LAKE_KWARGS:
+        return None
+    desc = options.pop("desc", None)
+    map_name = options.pop("map_name", "4x4")
+    if desc is None:
+        if map_name not in MAPS:
+            return None  # Gymnasium's own error, or its unseeded random map
+        desc = MAPS[map_name]
+    return frozen_lake(desc, **options, max_steps=max_steps, env_id=env_id, env_kwargs=kwargs)
 
 
 def as_problem(x: Any, **kwargs: Any) -> Any:
@@ -68,6 +98,9 @@ def as_problem(x: Any, **kwargs: Any) -> Any:
     if isinstance(x, FiniteMDP):
         return x
     if isinstance(x, str):
+        built = _built_from_arrays(x, kwargs)
+        if built is not None:
+            return built
         env, env_id = make(x, **kwargs)
         if not _has_table(env):
             return env

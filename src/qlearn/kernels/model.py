@@ -113,3 +113,58 @@ def sample_cdf(cdf, u):  # type: ignore[no-untyped-def]
         else:
             lo = mid + 1
     return lo
+
+
+class BackupModel(NamedTuple):
+    """The model as a Bellman backup reads it (``FiniteMDP.backup`` builds it once).
+
+    Q(s, a) = expected_reward[sa] + gamma * sum_k weight[sa, k] * V[next_state[sa, k]]:
+    the rewards folded into one number per (s, a), terminating outcomes folded into a
+    weight of 0, and 32-bit state indices where S allows. A sweep reads 12 bytes per
+    outcome instead of 25; a disallowed action has expected_reward -inf.
+    """
+
+    expected_reward: NDArray[np.float64]  # (S*A,)
+    weight: NDArray[np.float64]  # (S*A, K): p_k (1 - terminated_k)
+    next_state: NDArray[np.int32] | NDArray[np.int64]  # (S*A, K); 0 where weight is 0
+    n_actions: int
+
+
+def backup_model(model: FlatMDP) -> BackupModel:
+    """The backup form of a flat model, filled in one pass (no (S*A, K) temporaries).
+
+    Example:
+        >>> p = np.array([[[0.5, 0.5]]])                 # one state, one action
+        >>> m = flat_mdp(p, np.zeros((1, 1, 2), np.int64), np.array([[[2.0, 4.0]]]),
+        ...              np.array([[[False, True]]]), np.ones((1, 1), bool), np.ones(1), None)
+        >>> b = backup_model(m)
+        >>> b.expected_reward.tolist(), b.weight.tolist(), b.next_state.dtype.name
+        ([3.0], [[0.5, 0.0]], 'int32')
+    """
+    n_rows, K = model.prob.shape
+    S = n_rows // model.n_actions
+    index = np.int32 if S <= np.iinfo(np.int32).max else np.int64
+    expected = np.empty(n_rows)
+    weight = np.empty((n_rows, K))
+    next_state = np.empty((n_rows, K), index)
+    _fill_backup(model, expected, weight, next_state)
+    return BackupModel(expected, weight, next_state, model.n_actions)
+
+
+@jit
+def _fill_backup(model, expected, weight, next_state):  # type: ignore[no-untyped-def]
+    for x in range(model.prob.shape[0]):
+        sa = U(x)
+        r = 0.0
+        for k in range(model.prob.shape[1]):
+            p = model.prob[sa, U(k)]
+            live = p != 0.0 and model.allowed[sa]
+            if live:
+                r += p * model.reward[sa, U(k)]
+            if live and not model.terminated[sa, U(k)]:
+                weight[sa, U(k)] = p
+                next_state[sa, U(k)] = model.next_state[sa, U(k)]
+            else:
+                weight[sa, U(k)] = 0.0
+                next_state[sa, U(k)] = 0
+        expected[sa] = r if model.allowed[sa] else -np.inf

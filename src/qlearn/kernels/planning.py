@@ -1,12 +1,14 @@
-"""Bellman backups over the flat model: the sweeps of value iteration.
+"""Bellman backups over the backup form of the model (kernels/model.py, BackupModel).
 
-One sweep computes, for every state s,
+One sweep computes, for the states s in [lo, hi),
 
-    Q(s, a) = sum_k p_k [ r_k + gamma (1 - terminated_k) V(s'_k) ]   (a allowed)
-    V(s)    = max_a Q(s, a)   (0 where no action is allowed: never entered)
+    Q(s, a)  = r(s, a) + gamma sum_k w_k V(s'_k)      (w_k = p_k (1 - terminated_k))
+    V'(s)    = max_a Q(s, a)    the optimality backup T (policy[s] gets the first best)
+    V'(s)    = Q(s, policy[s])  with ``fixed``: the backup T_pi of one policy
 
-Jacobi reads the previous sweep's V throughout; Gauss-Seidel reads each state's
-new value as soon as it is computed, which usually needs fewer sweeps.
+and a state with no allowed action gets 0 (it is never entered). Writing V' into V
+itself is Gauss-Seidel (each new value used at once); into another array, Jacobi,
+which gives the same numbers however the states are split between threads.
 """
 
 from __future__ import annotations
@@ -16,60 +18,84 @@ import numpy as np
 from qlearn.kernels.jit import inline, jit
 from qlearn.kernels.model import U
 
+# stats, as every sweep leaves them: max (V' - V), min (V' - V), max(1, max |V'|)
+UP, DOWN, LARGEST = 0, 1, 2
+
 
 @inline
-def _backup(model, gamma, V, Q, s, A):  # type: ignore[no-untyped-def]
-    """Q(s, .) into Q's rows of s (disallowed: -inf); returns max_a Q(s, a)."""
-    best = -np.inf
-    for b in range(A):
-        sa = s * A + U(b)
-        if not model.allowed[sa]:
-            Q[sa] = -np.inf
-            continue
-        q = 0.0
-        for k in range(model.prob.shape[1]):
-            p = model.prob[sa, U(k)]
-            if p != 0.0:
-                v = 0.0 if model.terminated[sa, U(k)] else V[model.next_state[sa, U(k)]]
-                q += p * (model.reward[sa, U(k)] + gamma * v)
-        Q[sa] = q
-        if q > best:
-            best = q
-    return best if best > -np.inf else 0.0
+def _action_value(model, gamma, V, sa):  # type: ignore[no-untyped-def]
+    acc = 0.0
+    for k in range(model.weight.shape[1]):
+        acc += model.weight[sa, U(k)] * V[model.next_state[sa, U(k)]]
+    return model.expected_reward[sa] + gamma * acc
 
 
 @jit
-def value_iteration(  # type: ignore[no-untyped-def]
-    model, gamma, V, V_next, Q, relative_tol, max_sweeps, gauss_seidel, residuals
-):
-    """Sweep until the largest change in V is at most ``relative_tol * max(1, max |V|)``
-    (or for ``max_sweeps``).
-
-    ``V`` (S,) is the start and holds the result; ``V_next`` (S,) is scratch space for
-    Jacobi sweeps; ``Q`` (S*A,) gets the last sweep's action values; ``residuals[i]``
-    the largest change in sweep i. Returns the number of sweeps.
-    """
+def sweep(model, gamma, V, V_out, policy, fixed, lo, hi, stats):  # type: ignore[no-untyped-def]
+    """One backup of the states lo..hi from V into V_out (which may be V); fills stats."""
     A = U(model.n_actions)
+    up, down, largest = -np.inf, np.inf, 1.0
+    for x in range(lo, hi):
+        s = U(x)
+        if fixed:
+            best = _action_value(model, gamma, V, s * A + U(policy[s]))
+        else:
+            best, arg = -np.inf, 0
+            for b in range(A):
+                q = _action_value(model, gamma, V, s * A + U(b))
+                if q > best:
+                    best, arg = q, b
+            policy[s] = arg
+        if best == -np.inf:
+            best = 0.0
+        change = best - V[s]
+        up = max(up, change)
+        down = min(down, change)
+        largest = max(largest, abs(best))
+        V_out[s] = best
+    stats[UP], stats[DOWN], stats[LARGEST] = up, down, largest
+
+
+@inline
+def residual(stats, span):  # type: ignore[no-untyped-def]
+    """The sweep's sup-norm change max |V' - V|, or its span max - min."""
+    if span:
+        return stats[UP] - stats[DOWN]
+    return max(stats[UP], -stats[DOWN])
+
+
+@jit
+def iterate(  # type: ignore[no-untyped-def]
+    model, gamma, V, scratch, policy, fixed, gauss_seidel, tol, span, residuals, stats
+):
+    """Sweep until a sweep's residual is at most ``tol * max(1, max |V|)`` (never, for
+    tol < 0), for at most ``len(residuals)`` sweeps; returns the number of sweeps.
+
+    V holds the start and the result; scratch (S,) is Jacobi's second buffer;
+    residuals[i] gets sweep i's residual and stats the last sweep's.
+    """
     S = V.shape[0]
-    for i in range(max_sweeps):
-        delta = 0.0
-        largest = 1.0
-        for x in range(S):
-            s = U(x)
-            v = _backup(model, gamma, V, Q, s, A)
-            change = abs(v - V[s])
-            if change > delta:
-                delta = change
-            if abs(v) > largest:
-                largest = abs(v)
-            if gauss_seidel:
-                V[s] = v
-            else:
-                V_next[s] = v
+    src, dst = V, (V if gauss_seidel else scratch)
+    done = 0
+    for i in range(residuals.shape[0]):
+        sweep(model, gamma, src, dst, policy, fixed, 0, S, stats)
         if not gauss_seidel:
-            for x in range(S):
-                V[x] = V_next[x]
-        residuals[i] = delta
-        if delta <= relative_tol * largest:
-            return i + 1
-    return max_sweeps
+            src, dst = dst, src
+        done = i + 1
+        residuals[i] = residual(stats, span)
+        if residuals[i] <= tol * stats[LARGEST]:
+            break
+    if not gauss_seidel and done % 2 == 1:  # the result is in scratch
+        for x in range(S):
+            V[x] = scratch[x]
+    return done
+
+
+@jit
+def action_values(model, gamma, V, Q):  # type: ignore[no-untyped-def]
+    """Q[sa] for every (s, a) from V (disallowed: -inf)."""
+    A = U(model.n_actions)
+    for x in range(V.shape[0]):
+        for b in range(A):
+            sa = U(x) * A + U(b)
+            Q[sa] = _action_value(model, gamma, V, sa)

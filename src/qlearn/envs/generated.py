@@ -1,0 +1,136 @@
+"""Big models built from arrays, with no Python loop over states: random MDPs, and
+FrozenLake from its map (the same model Gymnasium's P table holds, built in
+milliseconds where ``gymnasium.make`` with a 500 x 500 map takes seconds)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from qlearn.errors import UserError, positive_int
+from qlearn.mdp import FiniteMDP
+
+# FrozenLake's actions, as Gymnasium numbers them.
+LEFT, DOWN, RIGHT, UP = 0, 1, 2, 3
+FROZEN_LAKE_ENTRY_POINT = "gymnasium.envs.toy_text.frozen_lake:FrozenLakeEnv"
+
+
+def random_mdp(
+    n_states: int,
+    n_actions: int,
+    n_outcomes: int,
+    *,
+    seed: int,
+    terminal_probability: float = 0.0,
+) -> FiniteMDP:
+    """A random MDP: each (s, a) has ``n_outcomes`` next states drawn uniformly, with
+    probabilities from normalised uniform draws and rewards uniform on [0, 1); each
+    outcome ends the episode with ``terminal_probability``. The start is uniform.
+
+    Example:
+        >>> mdp = random_mdp(1000, 4, 3, seed=0)
+        >>> mdp.prob.shape, bool(abs(mdp.prob.sum(axis=2) - 1).max() < 1e-12)
+        ((1000, 4, 3), True)
+    """
+    S, A, K = (
+        positive_int(n, v)
+        for n, v in (("n_states", n_states), ("n_actions", n_actions), ("n_outcomes", n_outcomes))
+    )
+    if not 0.0 <= terminal_probability <= 1.0:
+        raise UserError(f"terminal_probability must be in [0, 1], got {terminal_probability!r}")
+    rng = np.random.default_rng(seed)
+    prob = rng.random((S, A, K))
+    prob /= prob.sum(axis=2, keepdims=True)
+    next_state = rng.integers(0, S, (S, A, K))
+    reward = rng.random((S, A, K))
+    terminated = (
+        rng.random((S, A, K)) < terminal_probability
+        if terminal_probability > 0
+        else np.zeros((S, A, K), bool)
+    )
+    return FiniteMDP(
+        prob, next_state, reward, terminated, np.ones((S, A), bool), np.full(S, 1.0 / S)
+    )
+
+
+def frozen_lake(
+    desc: Sequence[str] | np.ndarray,
+    *,
+    is_slippery: bool = True,
+    success_rate: float = 1.0 / 3.0,
+    reward_schedule: tuple[float, float, float] = (1, 0, 0),
+    max_steps: int | None = None,
+    env_id: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+) -> FiniteMDP:
+    """FrozenLake on the map ``desc`` (rows of S, F, H, G), as arrays: the FiniteMDP
+    that ``from_gymnasium`` makes of Gymnasium's FrozenLakeEnv, outcome for outcome
+    (a slip goes to the left or the right of the intended move, in Gymnasium's order).
+    ``reward_schedule`` pays entering G, H and F.
+
+    Example:
+        >>> mdp = frozen_lake(["SF", "HG"], is_slippery=False)
+        >>> int(mdp.next_state[0, RIGHT, 0]), bool(mdp.terminated[1, DOWN, 0])
+        (1, True)
+    """
+    if not 0.0 <= success_rate <= 1.0:
+        raise UserError(f"success_rate must be in [0, 1], got {success_rate!r}")
+    if len(reward_schedule) != 3:
+        raise UserError(f"reward_schedule must be 3 rewards (G, H, F), got {reward_schedule!r}")
+    grid = np.asarray(desc, dtype="c")
+    if grid.ndim != 2 or grid.size == 0:
+        raise UserError(f"a FrozenLake map is a list of equal rows, got shape {grid.shape}")
+    bad = ~np.isin(grid, [b"S", b"F", b"H", b"G"])
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        raise UserError(f"map cell ({r}, {c}) is {grid[r, c].decode()!r}; valid: S, F, H, G")
+    if not (grid == b"S").any():
+        raise UserError("a FrozenLake map needs a start cell S")
+    rows, cols = grid.shape
+    S = rows * cols
+    r, c = np.divmod(np.arange(S), cols)
+    moved = np.empty((S, 4), np.int64)  # where each action leads from each cell
+    moved[:, LEFT] = r * cols + np.maximum(c - 1, 0)
+    moved[:, DOWN] = np.minimum(r + 1, rows - 1) * cols + c
+    moved[:, RIGHT] = r * cols + np.minimum(c + 1, cols - 1)
+    moved[:, UP] = np.maximum(r - 1, 0) * cols + c
+    letters = grid.ravel()
+    pays = np.select(
+        [letters == b"G", letters == b"H"],
+        [reward_schedule[0], reward_schedule[1]],
+        reward_schedule[2],
+    ).astype(np.float64)
+    ends = (letters == b"G") | (letters == b"H")
+    actions = np.arange(4)
+    if is_slippery:
+        tried = np.stack([(actions - 1) % 4, actions, (actions + 1) % 4], axis=1)  # (A, K)
+        fail = (1.0 - success_rate) / 2.0
+        p = np.array([fail, success_rate, fail])
+    else:
+        tried, p = actions[:, None], np.ones(1)
+    K = tried.shape[1]
+    next_state = moved[:, tried]  # (S, A, K)
+    prob = np.broadcast_to(p, (S, 4, K)).copy()
+    reward = pays[next_state]
+    terminated = ends[next_state]
+    # In G and H an episode has ended: Gymnasium lists one outcome, stay, reward 0.
+    prob[ends] = 0.0
+    prob[ends, :, 0] = 1.0
+    next_state[ends] = np.arange(S)[ends, None, None]
+    reward[ends] = 0.0
+    terminated[ends] = False
+    terminated[ends, :, 0] = True
+    initial = (letters == b"S").astype(np.float64)
+    return FiniteMDP(
+        prob,
+        next_state,
+        reward,
+        terminated,
+        np.ones((S, 4), bool),
+        initial / initial.sum(),
+        max_steps=max_steps,
+        env_id=env_id,
+        env_kwargs=dict(env_kwargs or {}),
+    )
