@@ -248,6 +248,7 @@ def test_policy_iteration_on_a_model_too_big_for_lu():
 def test_policy_iteration_bound_is_its_bellman_residual():
     mdp = random_mdp(200, 3, 2, seed=5)
     pi = policy_iteration(mdp, 0.9)
+    assert len(pi.residuals) == pi.iterations and pi.residuals[-1] <= 1e-10 < pi.residuals[0]
     residual = np.abs(numpy_backup(mdp, pi.V, 0.9).max(axis=1) - pi.V).max()
     assert pi.bound == pytest.approx(residual / 0.1, abs=1e-14)
     reference = value_iteration(mdp, 0.9, tol=1e-13)
@@ -298,6 +299,10 @@ def test_a_long_solve_shows_a_progress_bar(monkeypatch):
     assert bar.label == "value iteration" and bar.updates[-1][0] < plan.iterations
     done, estimated = bar.updates[-1]  # the estimate, near the end, is near the truth
     assert abs(estimated - plan.iterations) < 0.2 * plan.iterations
+    RecordedBar.shown.clear()
+    modified_policy_iteration(mdp, 0.999, tol=1e-12, evaluation_sweeps=1, progress=True)
+    (bar,) = RecordedBar.shown  # one bar: its evaluation sweeps show none of their own
+    assert bar.label == "modified policy iteration"
     RecordedBar.shown.clear()
     value_iteration(mdp, 0.999, tol=1e-12, progress=False)
     value_iteration(mdp, 0.999, tol=1e-12)  # well under 2 s: no bar

@@ -46,10 +46,12 @@ class PlanResult:
     V: NDArray[np.float64]
     Q: NDArray[np.float64]
     policy: NDArray[np.int64]
-    iterations: int  # sweeps (value iteration) or improvements (policy iteration)
+    iterations: int  # sweeps (value iteration) or improvements (the other two methods)
     gamma: float
-    # The largest change in V of every sweep, and the sup-norm distance to V* it
-    # guarantees (value iteration; nan where gamma = 1 gives no such bound).
+    # The residual of every iteration (value iteration: the largest change of a sweep;
+    # modified policy iteration: its span, or the change at gamma = 1; policy
+    # iteration: the Bellman residual max |T V - V| of each policy's values), and the
+    # sup-norm distance to V* the result guarantees (nan where gamma = 1 gives none).
     residuals: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)
     bound: float = float("nan")
 
@@ -90,10 +92,16 @@ def _cores() -> int:
 
 class _Sweeps:
     """Sweeps of one model: a whole loop in one kernel call, or, on a big model, one
-    Jacobi sweep at a time split over threads (each a block of states)."""
+    Jacobi sweep at a time split over threads (each a block of states). ``label``
+    names the progress bar of ``until``; None: no bar (the caller keeps its own)."""
 
     def __init__(
-        self, mdp: FiniteMDP, gamma: float, workers: int | None, label: str, progress: bool | None
+        self,
+        mdp: FiniteMDP,
+        gamma: float,
+        workers: int | None,
+        label: str | None,
+        progress: bool | None,
     ) -> None:
         self.model, self.gamma, self.label, self.progress = mdp.backup, gamma, label, progress
         S = mdp.n_states
@@ -107,9 +115,16 @@ class _Sweeps:
         self.stats = np.zeros((self.workers, 3))
         self.pool = ThreadPoolExecutor(self.workers) if self.workers > 1 else None
 
-    def close(self) -> None:
+    def __enter__(self) -> _Sweeps:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
         if self.pool is not None:
             self.pool.shutdown()
+
+    def _threaded(self, fixed: bool, gauss_seidel: bool = False) -> bool:
+        """Whether this sweep is split over the threads (Jacobi, and big enough)."""
+        return self.pool is not None and not gauss_seidel and (self.fixed_in_parallel or not fixed)
 
     def once(
         self,
@@ -119,11 +134,13 @@ class _Sweeps:
         fixed: bool,
     ) -> NDArray[np.float64]:
         """One sweep from V into V_out; returns (max change, min change, max(1, |V_out|))."""
-        if self.pool is None or (fixed and not self.fixed_in_parallel):
+        if not self._threaded(fixed):
             kernel.sweep(self.model, self.gamma, V, V_out, policy, fixed, 0, len(V), self.stats[0])
             return self.stats[0]
+        pool = self.pool
+        assert pool is not None  # threaded
         jobs = [
-            self.pool.submit(
+            pool.submit(
                 kernel.sweep,
                 self.model,
                 self.gamma,
@@ -159,10 +176,11 @@ class _Sweeps:
         stopped by the rule."""
         history: list[NDArray[np.float64]] = []
         done, chunk, stats = 0, 8, np.zeros(3)
-        with ConvergenceBar(self.label, enabled=self.progress) as bar:
+        label = self.label or ""
+        with ConvergenceBar(label, enabled=self.progress if self.label else False) as bar:
             while done < max_sweeps:
                 residuals = np.zeros(min(chunk, max_sweeps - done))
-                if self.pool is None or gauss_seidel or (fixed and not self.fixed_in_parallel):
+                if not self._threaded(fixed, gauss_seidel):
                     n = kernel.iterate(
                         self.model,
                         self.gamma,
@@ -201,7 +219,7 @@ class _Sweeps:
         for i in range(len(residuals)):
             stats[:] = self.once(src, dst, policy, fixed)
             src, dst, n = dst, src, i + 1
-            residuals[i] = stats[0] - stats[1] if span else max(stats[0], -stats[1])
+            residuals[i] = kernel.residual(stats, span)
             if residuals[i] <= tol * stats[kernel.LARGEST]:
                 break
         if src is not V:
@@ -213,6 +231,13 @@ def _check_tol(tol: float) -> float:
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0 < tol < 1:
         raise UserError(f"tol must be a number in (0, 1), got {tol!r}")
     return float(tol)
+
+
+def _not_converged(method: str, iterations: int, gamma: float) -> UserError:
+    return UserError(
+        f"{method} did not converge in {iterations} iterations with gamma={gamma}; "
+        "with gamma = 1 every optimal policy must end the episode"
+    )
 
 
 def _stop_scale(gamma: float) -> float:
@@ -267,8 +292,7 @@ def value_iteration(
     max_iterations = positive_int("max_iterations", max_iterations)
     V, scratch = np.zeros(mdp.n_states), np.empty(mdp.n_states)
     policy = np.zeros(mdp.n_states, np.int64)
-    run = _Sweeps(mdp, gamma, 1 if gauss_seidel else workers, "value iteration", progress)
-    try:
+    with _Sweeps(mdp, gamma, 1 if gauss_seidel else workers, "value iteration", progress) as run:
         residuals, converged = run.until(
             V,
             scratch,
@@ -279,13 +303,8 @@ def value_iteration(
             span=False,
             max_sweeps=max_iterations,
         )
-    finally:
-        run.close()
     if not converged:
-        raise UserError(
-            f"value iteration did not converge in {max_iterations} iterations with "
-            f"gamma={gamma}; with gamma = 1 every optimal policy must end the episode"
-        )
+        raise _not_converged("value iteration", max_iterations, gamma)
     bound = float(residuals[-1]) * gamma / (1.0 - gamma) if gamma < 1.0 else float("nan")
     return _result(mdp, V, gamma, len(residuals), residuals, bound)
 
@@ -332,22 +351,23 @@ def modified_policy_iteration(
     # the bound is that deficit times the shift, far below any tolerance.)
     ends = bool((b.weight.sum(axis=1)[np.isfinite(b.expected_reward)] < 1.0 - 1e-12).any())
     history = np.zeros(max_iterations)
-    run = _Sweeps(mdp, gamma, workers, "policy evaluation", progress)
-    bar = ConvergenceBar("modified policy iteration", enabled=progress)
-    try:
+    with (
+        _Sweeps(mdp, gamma, workers, None, progress) as run,
+        ConvergenceBar("modified policy iteration", enabled=progress) as bar,
+    ):
         for it in range(max_iterations):
-            up, down, largest = run.once(V, u, policy, False)  # u = T V, policy greedy on V
+            stats = run.once(V, u, policy, False).copy()  # u = T V, policy greedy on V
             if ends:  # an ended episode is a state of value 0, whose change is 0
-                up, down = max(up, 0.0), min(down, 0.0)
-            if gamma < 1.0:
-                history[it] = up - down
-                if c * history[it] / 2 <= tol * largest:
-                    V = u + c * (up + down) / 2
-                    return _result(mdp, V, gamma, it + 1, history[: it + 1], c * history[it] / 2)
-            else:
-                history[it] = max(up, -down)
-                if history[it] <= tol * largest:
-                    return _result(mdp, u, gamma, it + 1, history[: it + 1], float("nan"))
+                stats[kernel.UP] = max(stats[kernel.UP], 0.0)
+                stats[kernel.DOWN] = min(stats[kernel.DOWN], 0.0)
+            # The span bounds V* where gamma < 1; at gamma = 1, value iteration's rule.
+            history[it] = kernel.residual(stats, gamma < 1.0)
+            largest = stats[kernel.LARGEST]
+            if gamma < 1.0 and c * history[it] / 2 <= tol * largest:
+                V = u + c * (stats[kernel.UP] + stats[kernel.DOWN]) / 2
+                return _result(mdp, V, gamma, it + 1, history[: it + 1], c * history[it] / 2)
+            if gamma == 1.0 and history[it] <= tol * largest:
+                return _result(mdp, u, gamma, it + 1, history[: it + 1], float("nan"))
             run.until(
                 u,
                 V,
@@ -360,13 +380,7 @@ def modified_policy_iteration(
             )
             V, u = u, V
             bar.update(it + 1, float(history[it]), tol * largest)
-    finally:
-        run.close()
-        bar.__exit__(None, None, None)
-    raise UserError(
-        f"modified policy iteration did not converge in {max_iterations} iterations with "
-        f"gamma={gamma}; with gamma = 1 every optimal policy must end the episode"
-    )
+    raise _not_converged("modified policy iteration", max_iterations, gamma)
 
 
 def greedy_policy(Q: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -419,10 +433,12 @@ def policy_iteration(
     pi = _proper_policy(mdp) if policy is None else _check_policy(mdp, policy)
     V: NDArray[np.float64] | None = None
     rows = np.arange(mdp.n_states)
+    residuals: list[float] = []
     for it in range(1, max_iterations + 1):
         V = _solve_values(mdp, pi, gamma, start=V)
         Q = q_from_v(mdp, V, gamma)
         best = Q.max(axis=1)
+        residuals.append(float(np.abs(_max_allowed(Q) - V).max()))
         # Keep the current action when it is still among the best: no cycling on ties.
         keep = Q[rows, pi] >= best - 1e-12 * np.maximum(1, abs(best))
         new = np.where(keep, pi, greedy_policy(Q))
@@ -430,7 +446,7 @@ def policy_iteration(
             V = _max_allowed(Q)
             residual = float(np.abs(_max_allowed(q_from_v(mdp, V, gamma)) - V).max())
             bound = residual / (1.0 - gamma) if gamma < 1.0 else float("nan")
-            return PlanResult(V, Q, pi, it, gamma, bound=bound)
+            return PlanResult(V, Q, pi, it, gamma, residuals=np.array(residuals), bound=bound)
         pi = new
     raise UserError(f"policy iteration did not settle in {max_iterations} iterations")
 

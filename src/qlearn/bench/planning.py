@@ -130,9 +130,11 @@ def run_planning_benchmark(
         [True, True]
     """
     cases: list[tuple[str, Callable[[], FiniteMDP], float]] = []
+    outcomes = [0]  # of each case's model, for the memory check
     for S in sizes:
         A, K = SHAPES.get(S, (4, 3))
         cases.append((f"random {S:,} x {A} x {K}", partial(random_mdp, S, A, K, seed=seed), gamma))
+        outcomes.append(S * A * K)
     if frozen_lake_size:
         n = frozen_lake_size
 
@@ -140,9 +142,9 @@ def run_planning_benchmark(
             return from_gymnasium("FrozenLake-v1", desc=generate_random_map(n, seed=seed))
 
         cases.append((f"FrozenLake {n} x {n}", lake, frozen_lake_gamma))
-    largest = max([S * int(np.prod(SHAPES.get(S, (4, 3)))) for S in sizes] + [0])
+        outcomes.append(n * n * 4 * 3)
     # The model (25 bytes an outcome), its backup form (12) and QuantEcon's copy (12).
-    affordable(60 * max(largest, 12 * (frozen_lake_size or 0) ** 2), "the planning benchmark")
+    affordable(60 * max(outcomes), "the planning benchmark")
     compare(random_mdp(50, 2, 2, seed=0), gamma, tol=tol, name="warm-up")  # load both's kernels
     rows = []
     for name, build, g in cases:

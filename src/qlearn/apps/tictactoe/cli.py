@@ -29,6 +29,7 @@ from qlearn.console import (
     config_options,
     json_option,
     option,
+    positive_int_option,
     print_json,
     seed_option,
 )
@@ -100,18 +101,16 @@ def train(side: str, out: str, as_json: bool, **params: Any) -> None:
 
 @group.command("verify")
 @click.argument("model", required=False, type=click.Path(dir_okay=False))
-@option(
+@positive_int_option(
     "--games",
-    type=click.IntRange(min=1),
+    section="Options",
     default=10_000,
-    show_default=True,
     help="games against the random opponent, per side",
 )
-@option(
+@positive_int_option(
     "--perfect-games",
-    type=click.IntRange(min=1),
+    section="Options",
     default=1_000,
-    show_default=True,
     help="games against the perfect (minimax) opponent, per side",
 )
 @seed_option(section="Options")
