@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 from scipy.sparse import linalg as sparse_linalg
 
+from qlearn.envs.generated import random_mdp
 from qlearn.errors import UserError, positive_int, unit_interval
 from qlearn.kernels import planning as kernel
 from qlearn.mdp import FiniteMDP
@@ -454,6 +455,18 @@ def policy_iteration(
 def _max_allowed(Q: NDArray[np.float64]) -> NDArray[np.float64]:
     V = Q.max(axis=1)
     return np.where(np.isfinite(V), V, 0.0)  # states with no action are never entered
+
+
+def load_kernels() -> None:
+    """Solve a tiny model by every method once, so that a timing that follows measures
+    the solve, not numba loading the compiled kernels (milliseconds each).
+
+    Example:
+        >>> load_kernels()
+    """
+    tiny = random_mdp(50, 2, 2, seed=0, terminal_probability=0.1)
+    for method in METHODS:
+        solve(tiny, 0.9, method=method)
 
 
 def solve(mdp: FiniteMDP, gamma: float, *, method: str = "vi", **options: object) -> PlanResult:

@@ -13,8 +13,7 @@ from qlearn.agents.config import TabularConfig
 from qlearn.console import json_option, option, print_json, tol_option
 from qlearn.envs.adapters import from_gymnasium
 from qlearn.envs.registry import recommended_gamma
-from qlearn.mdp import FiniteMDP
-from qlearn.planning import METHODS, evaluate_policy, solve
+from qlearn.planning import METHODS, evaluate_policy, load_kernels, solve
 
 NAMES = {
     "vi": "value iteration",
@@ -49,8 +48,7 @@ def plan(env: str, gamma: float | None, method: str, tol: float, as_json: bool) 
         known = recommended_gamma(mdp.env_id)
         gamma = TabularConfig().gamma if known is None else known
     options = {} if method == "pi" else {"tol": tol}
-    one_state = FiniteMDP.from_arrays(np.ones((1, 1, 1)), [[0.0]])
-    solve(one_state, 0.5, method=method)  # load the compiled kernels: time the solve alone
+    load_kernels()  # time the solve alone
     t0 = time.perf_counter()
     result = solve(mdp, gamma, method=method, **options)
     seconds = time.perf_counter() - t0
