@@ -201,6 +201,49 @@ def test_the_kernel_backup_is_the_textbook_one():
     )
 
 
+@pytest.mark.parametrize("K", [1, 5, 8, 9, 12])
+def test_unrolled_and_run_time_sweeps_are_the_same_numbers(K):
+    """Up to 8 outcomes the kernels are compiled for K (BackupModel.unroll); past it
+    and with the token removed they read K at run time: the same sums either way."""
+    from qlearn.kernels import planning as kernel
+
+    mdp = random_mdp(200, 3, K, seed=K, terminal_probability=0.1)
+    b = mdp.backup
+    assert len(b.unroll) == (K if K <= 8 else 0)
+    V = np.random.default_rng(K).normal(size=200)
+    outs = []
+    for model in (b, b._replace(unroll=())):
+        out, policy, stats = np.empty(200), np.zeros(200, np.int64), np.zeros(3)
+        kernel.sweep(model, 0.9, V, out, policy, False, 0, 200, stats)
+        outs.append((out, policy, stats))
+    for x, y in zip(outs[0], outs[1], strict=True):
+        assert np.array_equal(x, y)
+    np.testing.assert_allclose(
+        qlearn.planning.q_from_v(mdp, V, 0.9), numpy_backup(mdp, V, 0.9), rtol=1e-14, atol=1e-14
+    )
+    assert np.array_equal(outs[0][0], np.max(qlearn.planning.q_from_v(mdp, V, 0.9), axis=1))
+
+
+def test_a_policys_gathered_rows_sweep_as_the_whole_model_does():
+    """Modified policy iteration evaluates each policy on its own rows, copied out
+    (kernels.planning.policy_rows): the same backup as picking them from the model."""
+    from qlearn.kernels import planning as kernel
+    from qlearn.kernels.model import BackupModel
+
+    mdp = random_mdp(300, 4, 3, seed=3, terminal_probability=0.1)
+    b = mdp.backup
+    policy = np.random.default_rng(0).integers(0, 4, 300)
+    own = BackupModel(np.empty(300), np.empty((300, 3)), np.empty((300, 3), np.int32), 1, b.unroll)
+    kernel.policy_rows(b, policy, own)
+    V = np.random.default_rng(1).normal(size=300)
+    whole, gathered, stats = np.empty(300), np.empty(300), np.zeros(3)
+    kernel.sweep(b, 0.8, V, whole, policy, True, 0, 300, stats)
+    kernel.sweep(own, 0.8, V, gathered, np.zeros(300, np.int64), True, 0, 300, stats)
+    assert np.array_equal(whole, gathered)
+    rows = np.arange(300) * 4 + policy
+    assert np.array_equal(own.weight, b.weight[rows])
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("gamma", [0.5, 0.9, 0.99])
 def test_modified_policy_iteration_bound_holds_and_agrees(seed, gamma):

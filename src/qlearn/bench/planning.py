@@ -5,6 +5,11 @@ and a big FrozenLake, with the same stopping rule and the same start.
 Both stop at the same absolute guarantee: QuantEcon's epsilon is set to what qlearn's
 relative ``tol`` comes to on the problem (2 tol max(1, max |V|)), so both solve to
 within tol max(1, max |V|) of V* (sup norm) and should agree to about that.
+
+Each solve is timed as the fastest of its runs: it runs again while that stays within
+about a second, five times at most (once, where a solve takes longer), since this
+machine's speed drifts by a third between moments and the fastest run is the one
+least disturbed.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from qlearn.envs.adapters import from_gymnasium
 from qlearn.envs.generated import random_mdp
 from qlearn.errors import UserError, affordable
 from qlearn.mdp import FiniteMDP
-from qlearn.planning import modified_policy_iteration, value_iteration
+from qlearn.planning import load_kernels, modified_policy_iteration, value_iteration
 
 # (states, actions, outcomes) of the random MDPs, by size: the shapes issue 10 measured.
 SHAPES = {1_000: (10, 5), 10_000: (10, 5), 100_000: (4, 3), 1_000_000: (4, 3)}
@@ -32,6 +37,16 @@ def _timed(run: Callable[[], Any]) -> tuple[Any, float]:
     t0 = time.perf_counter()
     out = run()
     return out, time.perf_counter() - t0
+
+
+def _fastest(run: Callable[[], Any], *, budget: float = 1.0, most: int = 5) -> tuple[Any, float]:
+    """The result and the fastest time of up to ``most`` runs within ``budget`` seconds."""
+    out, best = _timed(run)
+    spent, runs = best, 1
+    while runs < most and spent + best <= budget:
+        _, seconds = _timed(run)
+        best, spent, runs = min(best, seconds), spent + seconds, runs + 1
+    return out, best
 
 
 def quantecon_model(mdp: FiniteMDP, gamma: float) -> Any:
@@ -73,17 +88,20 @@ def quantecon_model(mdp: FiniteMDP, gamma: float) -> Any:
 
 def compare(mdp: FiniteMDP, gamma: float, *, tol: float, name: str) -> dict[str, Any]:
     """Solve ``mdp`` by both libraries' value iteration and modified policy iteration."""
+    load_kernels(mdp.n_outcomes)  # qlearn's kernels are compiled for each K up to 8
     _, build = _timed(lambda: mdp.backup)
-    vi, vi_s = _timed(lambda: value_iteration(mdp, gamma, tol=tol, progress=False))
-    mpi, mpi_s = _timed(lambda: modified_policy_iteration(mdp, gamma, tol=tol, progress=False))
+    vi, vi_s = _fastest(lambda: value_iteration(mdp, gamma, tol=tol, progress=False))
+    mpi, mpi_s = _fastest(lambda: modified_policy_iteration(mdp, gamma, tol=tol, progress=False))
     ddp, qe_build = _timed(lambda: quantecon_model(mdp, gamma))
     epsilon = 2 * tol * max(1.0, float(np.abs(vi.V).max()))
     S = mdp.n_states
     # QuantEcon's value iteration starts from max_a R(s, a), qlearn's from 0: the same
     # start for both, so that both make the same sweeps.
     zeros = np.zeros(ddp.num_states)
-    qvi, qvi_s = _timed(lambda: ddp.value_iteration(v_init=zeros, epsilon=epsilon, max_iter=10**6))
-    qmpi, qmpi_s = _timed(
+    qvi, qvi_s = _fastest(
+        lambda: ddp.value_iteration(v_init=zeros, epsilon=epsilon, max_iter=10**6)
+    )
+    qmpi, qmpi_s = _fastest(
         lambda: ddp.modified_policy_iteration(v_init=zeros, epsilon=epsilon, max_iter=10**6)
     )
     scale = max(1.0, float(np.abs(qvi.v[:S]).max()))

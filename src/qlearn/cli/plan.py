@@ -48,7 +48,7 @@ def plan(env: str, gamma: float | None, method: str, tol: float, as_json: bool) 
         known = recommended_gamma(mdp.env_id)
         gamma = TabularConfig().gamma if known is None else known
     options = {} if method == "pi" else {"tol": tol}
-    load_kernels()  # time the solve alone
+    load_kernels(mdp.n_outcomes)  # time the solve alone
     t0 = time.perf_counter()
     result = solve(mdp, gamma, method=method, **options)
     seconds = time.perf_counter() - t0

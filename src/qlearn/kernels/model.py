@@ -128,6 +128,23 @@ class BackupModel(NamedTuple):
     weight: NDArray[np.float64]  # (S*A, K): p_k (1 - terminated_k)
     next_state: NDArray[np.int32] | NDArray[np.int64]  # (S*A, K); 0 where weight is 0
     n_actions: int
+    # K as the length of a tuple, up to UNROLLED_UP_TO (empty past it): numba compiles
+    # the kernels for each length, so their sum over outcomes unrolls (measured: a
+    # 1e4 x 10 x 5 sweep in 0.33 ms instead of 0.42, the same sum term by term).
+    unroll: tuple[int, ...] = ()
+
+
+UNROLLED_UP_TO = 8
+
+
+def unroll_token(K: int) -> tuple[int, ...]:
+    """``BackupModel.unroll`` for K outcomes an action.
+
+    Example:
+        >>> unroll_token(3), unroll_token(9)
+        ((0, 0, 0), ())
+    """
+    return (0,) * K if K <= UNROLLED_UP_TO else ()
 
 
 def backup_model(model: FlatMDP) -> BackupModel:
@@ -148,7 +165,7 @@ def backup_model(model: FlatMDP) -> BackupModel:
     weight = np.empty((n_rows, K))
     next_state = np.empty((n_rows, K), index)
     _fill_backup(model, expected, weight, next_state)
-    return BackupModel(expected, weight, next_state, model.n_actions)
+    return BackupModel(expected, weight, next_state, model.n_actions, unroll_token(K))
 
 
 @jit

@@ -25,7 +25,9 @@ UP, DOWN, LARGEST = 0, 1, 2
 @inline
 def _action_value(model, gamma, V, sa):  # type: ignore[no-untyped-def]
     acc = 0.0
-    for k in range(model.weight.shape[1]):
+    # K as a constant where the model gives it (BackupModel.unroll): the loop unrolls.
+    K = len(model.unroll) if len(model.unroll) > 0 else model.weight.shape[1]
+    for k in range(K):
         acc += model.weight[sa, U(k)] * V[model.next_state[sa, U(k)]]
     return model.expected_reward[sa] + gamma * acc
 
@@ -99,3 +101,16 @@ def action_values(model, gamma, V, Q):  # type: ignore[no-untyped-def]
         for b in range(A):
             sa = U(x) * A + U(b)
             Q[sa] = _action_value(model, gamma, V, sa)
+
+
+@jit
+def policy_rows(model, policy, out):  # type: ignore[no-untyped-def]
+    """Gather each state's row of its action ``policy[s]`` into ``out``, a model of one
+    action: row s of out is row s * A + policy[s] of model."""
+    A = U(model.n_actions)
+    for x in range(policy.shape[0]):
+        sa = U(x) * A + U(policy[x])
+        out.expected_reward[x] = model.expected_reward[sa]
+        for k in range(out.weight.shape[1]):
+            out.weight[x, k] = model.weight[sa, U(k)]
+            out.next_state[x, k] = model.next_state[sa, U(k)]
