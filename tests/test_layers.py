@@ -31,6 +31,7 @@ LAYERS = [
     ["qlearn.evaluate"],
     ["qlearn.protocol"],
     ["qlearn.planning"],
+    ["qlearn.longrun"],
     ["qlearn.envs"],
     ["qlearn.mdp"],
     ["qlearn.schedules"],

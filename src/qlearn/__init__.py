@@ -28,6 +28,7 @@ from qlearn.agents.tabular import (
 from qlearn.envs.adapters import as_problem, from_gymnasium
 from qlearn.errors import ModelFileError, UserError
 from qlearn.evaluate import EvalReport, Optimality, evaluate, evaluate_live, optimality
+from qlearn.longrun import long_run_average, stationary_distribution
 from qlearn.mdp import FiniteMDP
 from qlearn.planning import (
     PlanResult,
@@ -71,10 +72,12 @@ __all__ = [
     "fit_many",
     "from_gymnasium",
     "linear",
+    "long_run_average",
     "modified_policy_iteration",
     "optimality",
     "policy_iteration",
     "solve",
+    "stationary_distribution",
     "value_iteration",
 ]
 

@@ -134,13 +134,8 @@ def success_text(rate: float | None) -> str:
     return "" if rate is None else f"success {rate:.0%}, "
 
 
-def plot_option() -> Callable[[F], F]:
-    return option(
-        "--plot",
-        type=click.Path(dir_okay=False),
-        section="Output",
-        help="write the learning curve to this PNG",
-    )
+def plot_option(help: str = "write the learning curve to this PNG") -> Callable[[F], F]:
+    return option("--plot", type=click.Path(dir_okay=False), section="Output", help=help)
 
 
 def report_fields(report: EvalReport) -> dict[str, Any]:

@@ -83,8 +83,10 @@ def fit_env(
     rs: Streams,
     progress: bool | None,
     label: str,
+    first_episode: int = 0,
 ) -> TrainResult:
-    """Train the tables ``Q`` (shape (tables, S, A)) on a live env, in place."""
+    """Train the tables ``Q`` (shape (tables, S, A)) on a live env, in place; the
+    schedules are read at ``first_episode`` + the episode's index."""
     alpha_s, eps_s = as_schedule(config.alpha), as_schedule(config.epsilon)
     gamma, threshold = config.signed_gamma, config.penalty_threshold
     agent_rng = rs.agent_rng
@@ -98,7 +100,7 @@ def fit_env(
 
     def run(lo: int, hi: int) -> None:
         for i in range(lo, hi):
-            alpha, epsilon = alpha_s.at(i), eps_s.at(i)
+            alpha, epsilon = alpha_s.at(first_episode + i), eps_s.at(first_episode + i)
             # info["action_mask"] (Taxi's) is a hint of which moves change the state,
             # not a rule: every action stays allowed, as in the FiniteMDP path.
             s, _ = env.reset(seed=rs.env_seed if i == 0 else None)

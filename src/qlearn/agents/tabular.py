@@ -116,6 +116,7 @@ class TabularAgent:
         seed: int | None = None,
         progress: bool | None = None,
         warm_start: bool = False,
+        first_episode: int = 0,
     ) -> TrainResult:
         """Learn Q on ``env``: a FiniteMDP, a Gymnasium id, or a Gymnasium env.
 
@@ -123,16 +124,24 @@ class TabularAgent:
         the native kernel; any other env with Discrete spaces trains in a plain
         Python loop with the same update and the same random draws.
         ``progress``: None shows a bar when the run will take over ~2 s.
-        ``warm_start`` continues from the current table instead of zeros.
+        ``warm_start`` continues from the current table instead of zeros, and
+        ``first_episode`` is this call's first episode in the alpha and epsilon
+        schedules (to continue them where an earlier fit stopped).
         """
         episodes = positive_int("episodes", episodes)
+        if (
+            isinstance(first_episode, bool)
+            or not isinstance(first_episode, int)
+            or first_episode < 0
+        ):
+            raise UserError(f"first_episode must be a whole number >= 0, got {first_episode!r}")
         affordable(32.0 * episodes, f"a log of {episodes:,} episodes")
         problem = as_problem(env)
         rs = streams(seed)
         if isinstance(problem, FiniteMDP):
             self._prepare(problem.n_states, problem.n_actions, problem.allowed, warm_start)
             self.env_id, self.env_kwargs = problem.env_id, dict(problem.env_kwargs)
-            result = self._fit_mdp(problem, episodes, rs, progress)
+            result = self._fit_mdp(problem, episodes, rs, progress, first_episode)
         else:
             S, A = spaces_of(problem)
             mask = getattr(problem.unwrapped, "action_mask_table", None)  # legal moves, if listed
@@ -151,6 +160,7 @@ class TabularAgent:
                 rs,
                 progress,
                 f"{self.algorithm} (Python loop)",
+                first_episode,
             )
         self.seed = rs.seed
         return result
@@ -167,7 +177,7 @@ class TabularAgent:
         self.allowed = np.array(allowed, dtype=bool)
 
     def _fit_mdp(
-        self, mdp: FiniteMDP, episodes: int, rs: Streams, progress: bool | None
+        self, mdp: FiniteMDP, episodes: int, rs: Streams, progress: bool | None, first: int = 0
     ) -> TrainResult:
         if mdp.max_steps is None and not mdp.episodes_end():
             raise UserError("episodes of this MDP never end: give it max_steps")
@@ -192,7 +202,9 @@ class TabularAgent:
 
         def run(lo: int, hi: int) -> None:
             nonlocal steps
-            steps += train(model, params, Q, cache, lo, env_st, agent_st, log_slice(log, lo, hi))
+            steps += train(
+                model, params, Q, cache, first + lo, env_st, agent_st, log_slice(log, lo, hi)
+            )
 
         run(0, 0)  # loads the compiled kernel from numba's cache outside the timing
         t0 = time.perf_counter()

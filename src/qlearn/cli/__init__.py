@@ -14,8 +14,11 @@ from typing import Any
 import click
 
 from qlearn.apps.factory.cli import route
+from qlearn.apps.news.cli import news
 from qlearn.apps.tictactoe.cli import group as tictactoe_group
 from qlearn.apps.tictactoe.cli import play_group
+from qlearn.apps.traffic.cli import traffic
+from qlearn.apps.webconfig.cli import webconfig
 from qlearn.cli.bench import bench
 from qlearn.cli.dqn import dqn
 from qlearn.cli.evaluate import eval_
@@ -77,5 +80,17 @@ def main() -> None:
     """Q-learning at native speed, checked against the exact optimum."""
 
 
-for command in (train, dqn, eval_, plan, route, tictactoe_group, play_group, bench):
+for command in (
+    train,
+    dqn,
+    eval_,
+    plan,
+    route,
+    tictactoe_group,
+    play_group,
+    traffic,
+    news,
+    webconfig,
+    bench,
+):
     main.add_command(command)

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any
+import dataclasses
+from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
@@ -30,8 +31,19 @@ def spaces_of(env: Any) -> tuple[int, int]:
     return int(obs.n), int(act.n)
 
 
+@runtime_checkable
+class KnowsItsModel(Protocol):
+    """An env that hands over its model as arrays (``finite_mdp()``), so that reading it
+    needs no Python loop over a P table of millions of outcomes (qlearn's traffic
+    env). Its start distribution is the FiniteMDP's; the time limit comes from the
+    env's spec, as for a P table."""
+
+    def finite_mdp(self) -> FiniteMDP: ...
+
+
 def _has_table(env: Any) -> bool:
-    return isinstance(getattr(env.unwrapped, "P", None), dict)
+    u = env.unwrapped
+    return isinstance(u, KnowsItsModel) or isinstance(getattr(u, "P", None), dict)
 
 
 def from_gymnasium(env_or_id: Any, **kwargs: Any) -> FiniteMDP:
@@ -118,6 +130,11 @@ def as_problem(x: Any, **kwargs: Any) -> Any:
 def _table(env: Any, env_id: str | None, kwargs: dict[str, Any]) -> FiniteMDP:
     u = env.unwrapped
     name = env_id or type(u).__name__
+    max_steps = env.spec.max_episode_steps if env.spec is not None else None
+    if isinstance(u, KnowsItsModel):
+        return dataclasses.replace(
+            u.finite_mdp(), max_steps=max_steps, env_id=env_id, env_kwargs=dict(kwargs)
+        )
     if getattr(u, "fickle_passenger", False):
         raise UserError(
             f"{name} with fickle_passenger=True is refused: the passenger's change of "
@@ -153,7 +170,6 @@ def _table(env: Any, env_id: str | None, kwargs: dict[str, Any]) -> FiniteMDP:
                 rew[s, a, k] = r
                 term[s, a, k] = terminated
             nxt[s, a, len(outcomes) :] = nxt[s, a, 0]
-    max_steps = env.spec.max_episode_steps if env.spec is not None else None
     # An env whose legal actions depend on the state may list them (ours do).
     mask = getattr(u, "action_mask_table", None)
     allowed = np.ones((S, A), bool) if mask is None else np.asarray(mask, dtype=bool)
