@@ -34,6 +34,11 @@ def json_safe(x: Any) -> Any:
     return x
 
 
+def print_report_json(data: dict[str, Any], plot: str | None) -> None:
+    """A command's report as JSON, naming the plot it wrote (if any)."""
+    print_json({**data, "plot": plot} if plot else data)
+
+
 def print_json(obj: dict[str, Any]) -> None:
     """Print ``obj`` as one indented JSON object."""
     click.echo(json.dumps(json_safe(obj), indent=2))

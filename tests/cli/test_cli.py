@@ -280,3 +280,43 @@ def test_dqn_bad_input_exits_2(args, message):
     r = qlearn("dqn", "train", "CartPole-v1", "--steps", "10", *args)
     assert r.returncode == 2 and message in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_train_and_route_draw_their_pictures(tmp_path):
+    curve, policy, route = tmp_path / "c.png", tmp_path / "p.png", tmp_path / "r.png"
+    r = qlearn(
+        "train",
+        "frozenlake",
+        "--episodes",
+        "3000",
+        "--plot",
+        str(curve),
+        "--plot-seeds",
+        "3",
+        "--plot-policy",
+        str(policy),
+        "--json",
+    )
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["plot"] == str(curve) and data["plot_policy"] == str(policy)
+    assert curve.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and policy.stat().st_size > 10_000
+    r = qlearn("route", "L1", "L9", "--plot", str(route))
+    assert r.returncode == 0 and route.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["train", "CartPole-v1", "--plot-policy", "x.png"], "has no policy picture"),
+        (["train", "CartPole-v1", "--plot-seeds", "3", "--plot", "x.png"], "needs an environment"),
+        (["train", "taxi", "--plot-seeds", "0"], "0 is not in the range"),
+        (["route", "L1", "L9", "--plot", "/nonexistent/r.png"], "does not exist"),
+    ],
+)
+def test_picture_options_refuse_bad_input(args, message, tmp_path):
+    r = qlearn(*args, cwd=tmp_path)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], r.stderr
+    assert not (tmp_path / "x.png").exists()

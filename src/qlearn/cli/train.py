@@ -8,7 +8,7 @@ from typing import Any
 import click
 
 from qlearn.agents.config import TabularConfig
-from qlearn.agents.tabular import ALGORITHMS
+from qlearn.agents.tabular import ALGORITHMS, fit_many
 from qlearn.console import (
     SectionedCommand,
     config_from,
@@ -25,9 +25,12 @@ from qlearn.console import (
 )
 from qlearn.envs.adapters import as_problem
 from qlearn.envs.registry import recommended, recommended_table
+from qlearn.errors import UserError
 from qlearn.evaluate import evaluate
 from qlearn.mdp import FiniteMDP
-from qlearn.plots import learning_curve
+from qlearn.planning import evaluate_policy, value_iteration
+from qlearn.plots import learning_curve, learning_curves
+from qlearn.plots.policy import has_policy_picture, policy_picture
 
 PER_ENV = ("alpha", "gamma", "epsilon")
 
@@ -58,6 +61,21 @@ PER_ENV = ("alpha", "gamma", "epsilon")
     help="save the trained agent here (.npz)",
 )
 @plot_option()
+@positive_int_option(
+    "--plot-seeds",
+    section="Output",
+    default=1,
+    maximum=1_000,
+    help="the --plot curve's seeds: more than 1 draws their mean with a 95% band against "
+    "the optimum's return (trained at once; the report is the first seed's)",
+)
+@option(
+    "--plot-policy",
+    type=click.Path(dir_okay=False),
+    section="Output",
+    help="draw the greedy policy to this PNG: on a grid beside the planned one, with "
+    "the disagreements framed, and the Q-table; on Taxi, an episode as frames",
+)
 @json_option()
 def train(
     env: str,
@@ -67,6 +85,8 @@ def train(
     seed: int,
     out: str | None,
     plot: str | None,
+    plot_seeds: int,
+    plot_policy: str | None,
     as_json: bool,
     **hyperparameters: Any,
 ) -> None:
@@ -79,7 +99,15 @@ def train(
     exponential:START:END:DECAY. For a Deep Q-Network see `qlearn dqn train`."""
     writable_file(out, "--out")
     writable_file(plot, "--plot")
+    writable_file(plot_policy, "--plot-policy")
     problem = as_problem(env)
+    is_model = isinstance(problem, FiniteMDP)
+    if plot_seeds > 1 and not is_model:
+        raise UserError("--plot-seeds needs an environment with a model (a P table)")
+    if plot_policy and not (is_model and has_policy_picture(problem)):
+        raise UserError(
+            f"--plot-policy: {env} has no policy picture (grid worlds and Taxi have one)"
+        )
     env_id = problem.env_id if isinstance(problem, FiniteMDP) else getattr(problem.spec, "id", None)
     # Not given: the env's recommended value, else TabularConfig's default.
     fallback = {f.name: f.default for f in dataclasses.fields(TabularConfig)}
@@ -92,7 +120,13 @@ def train(
     if out:
         agent.save(out)
     if plot:
-        learning_curve(result, plot, title=f"{algo} on {env}, seed {seed}")
+        _plot_curves(agent, problem, result, plot, plot_seeds, algo, env, episodes, seed)
+    if plot_policy:
+        assert isinstance(problem, FiniteMDP)
+        plan = value_iteration(problem, agent.config.gamma, progress=False)
+        policy_picture(
+            problem, agent.q, plan, plot_policy, seed=seed, title=f"{algo} on {env}, seed {seed}"
+        )
     report = agent.evaluate(problem, episodes=eval_episodes, seed=seed + 1)
     data: dict[str, Any] = {
         "env": getattr(problem, "env_id", None) or env,
@@ -119,6 +153,8 @@ def train(
         data["saved"] = out
     if plot:
         data["plot"] = plot
+    if plot_policy:
+        data["plot_policy"] = plot_policy
     if as_json:
         print_json(data)
         return
@@ -146,3 +182,27 @@ def train(
         )
     if out:
         click.echo(f"Saved to {out}")
+
+
+def _plot_curves(
+    agent: Any,
+    problem: Any,
+    result: Any,
+    path: str,
+    seeds: int,
+    algo: str,
+    env: str,
+    episodes: int,
+    seed: int,
+) -> None:
+    """One seed's learning curve, or ``seeds`` seeds' mean and band against the
+    optimum's expected return (value iteration's policy, evaluated exactly)."""
+    if seeds == 1:
+        learning_curve(result, path, title=f"{algo} on {env}, seed {seed}")
+        return
+    runs = [ALGORITHMS[algo](agent.config) for _ in range(seeds)]
+    results = fit_many(runs, problem, episodes=episodes, seeds=list(range(seed, seed + seeds)))
+    plan = value_iteration(problem, agent.config.gamma, progress=False)
+    optimum = evaluate_policy(problem, plan.policy).expected_return
+    title = f"{algo} on {env}, seeds {seed}-{seed + seeds - 1}"
+    learning_curves(results, path, optimum=optimum, title=title)

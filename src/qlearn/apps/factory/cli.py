@@ -4,8 +4,17 @@ from __future__ import annotations
 
 import click
 
+from qlearn.apps.factory.plots import route_figure
 from qlearn.apps.factory.routes import optimal_route
-from qlearn.console import json_option, option, positive_int_option, print_json, seed_option
+from qlearn.console import (
+    json_option,
+    option,
+    plot_option,
+    positive_int_option,
+    print_report_json,
+    seed_option,
+    writable_file,
+)
 
 
 @click.command("route")
@@ -28,6 +37,7 @@ from qlearn.console import json_option, option, positive_int_option, print_json,
 )
 @seed_option(section="Options")
 @json_option(section="Options")
+@plot_option("draw the layout, the route and Q on each corridor to this PNG")
 def route(
     start: str,
     end: str,
@@ -37,15 +47,18 @@ def route(
     iterations: int,
     seed: int,
     as_json: bool,
+    plot: str | None,
 ) -> None:
     """The factory robot: the best route from START to END (locations L1..L9)."""
+    writable_file(plot, "--plot")
     result = optimal_route(
         start, end, layout=layout, gamma=gamma, alpha=alpha, iterations=iterations, seed=seed
     )
+    if plot:
+        route_figure(result, plot)
     if as_json:
-        print_json(
-            {"route": result.route, "locations": list(result.locations), "q": result.q.tolist()}
-        )
+        data = {"route": result.route, "locations": list(result.locations), "q": result.q.tolist()}
+        print_report_json(data, plot)
         return
     click.echo("Optimal route: " + " -> ".join(result.route))
     click.echo("Q-table (rows: from, columns: to):")
@@ -54,3 +67,5 @@ def route(
     for name, row in zip(result.locations, result.q, strict=True):
         cells = "".join(f"{v:>{width}.2f}" if v else f"{'.':>{width}}" for v in row)
         click.echo(f"{name:<4}{cells}")
+    if plot:
+        click.echo(f"Plot: {plot}")

@@ -22,6 +22,7 @@ class RouteResult:
     q: NDArray[np.float64]
     locations: tuple[str, ...]
     train: TrainResult
+    moves: NDArray[np.bool_] | None = None  # (from, to): the playable moves, corridors
 
 
 def optimal_route(
@@ -52,4 +53,5 @@ def optimal_route(
     agent = QLearning(alpha=alpha, gamma=gamma, epsilon=1.0)
     train = agent.fit(mdp, episodes=iterations, seed=seed)
     q = np.where(mdp.allowed, agent.q, 0.0)
-    return RouteResult(greedy_route(q, start, end, locations), q, tuple(locations), train)
+    route = greedy_route(q, start, end, locations)
+    return RouteResult(route, q, tuple(locations), train, np.array(mdp.allowed))

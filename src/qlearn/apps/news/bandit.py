@@ -13,6 +13,7 @@ the expected clicks lost to the choices made, with no noise from the clicks draw
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -110,12 +111,26 @@ def _final(clicks: NDArray[np.float64], shown: NDArray[np.float64]) -> NDArray[n
     return np.argmax(mean, axis=1).astype(np.int64)
 
 
-def _readers(problem: NewsProblem, rounds: int, seed: int) -> NewsBanditEnv:
+Choose = Callable[[NDArray[np.float64], NDArray[np.float64]], int]
+
+
+def _serve(problem: NewsProblem, rounds: int, seed: int, choose: Choose) -> BanditRun:
+    """Meet ``rounds`` readers of the seeded stream; ``choose(clicks, shown)`` picks
+    the article from the reader's segment's counts so far."""
+    rounds = positive_int("rounds", rounds)
     env = NewsBanditEnv(problem)
     env.reset(seed=seed)
-    env.served.clear()
-    env.reset(seed=seed)  # the first reader of the stream, as every learner sees it
-    return env
+    G, M = problem.n_segments, problem.n_articles
+    clicks, shown = np.zeros((G, M)), np.zeros((G, M))
+    for t in range(rounds):
+        g = env.segment
+        a = choose(clicks[g], shown[g])
+        _, r, *_ = env.step(a)
+        clicks[g, a] += r
+        shown[g, a] += 1
+        if t + 1 < rounds:
+            env.reset()
+    return BanditRun(regret_curve(problem, env.served), _final(clicks, shown))
 
 
 def epsilon_greedy(
@@ -129,24 +144,15 @@ def epsilon_greedy(
         >>> run.regret.shape, run.policy.tolist()
         ((20000,), [1, 3, 5])
     """
-    rounds = positive_int("rounds", rounds)
     rng = np.random.default_rng([seed, 1])
-    env = _readers(problem, rounds, seed)
-    G, M = problem.n_segments, problem.n_articles
-    clicks, shown = np.zeros((G, M)), np.zeros((G, M))
-    for t in range(rounds):
-        g = env.segment
+
+    def choose(clicks: NDArray[np.float64], shown: NDArray[np.float64]) -> int:
         if rng.random() < epsilon:
-            a = int(rng.integers(M))
-        else:
-            mean = np.divide(clicks[g], shown[g], out=np.zeros(M), where=shown[g] > 0)
-            a = int(rng.choice(np.flatnonzero(mean == mean.max())))
-        _, r, *_ = env.step(a)
-        clicks[g, a] += r
-        shown[g, a] += 1
-        if t + 1 < rounds:
-            env.reset()
-    return BanditRun(regret_curve(problem, env.served), _final(clicks, shown))
+            return int(rng.integers(len(shown)))
+        mean = np.divide(clicks, shown, out=np.zeros(len(shown)), where=shown > 0)
+        return int(rng.choice(np.flatnonzero(mean == mean.max())))
+
+    return _serve(problem, rounds, seed, choose)
 
 
 def ucb1(problem: NewsProblem, rounds: int, *, seed: int = 0) -> BanditRun:
@@ -157,24 +163,15 @@ def ucb1(problem: NewsProblem, rounds: int, *, seed: int = 0) -> BanditRun:
         >>> ucb1(NewsProblem(), 3000, seed=0).policy.tolist()
         [1, 3, 5]
     """
-    rounds = positive_int("rounds", rounds)
-    env = _readers(problem, rounds, seed)
-    G, M = problem.n_segments, problem.n_articles
-    clicks, shown = np.zeros((G, M)), np.zeros((G, M))
-    for t in range(rounds):
-        g = env.segment
-        untried = np.flatnonzero(shown[g] == 0)
+
+    def choose(clicks: NDArray[np.float64], shown: NDArray[np.float64]) -> int:
+        untried = np.flatnonzero(shown == 0)
         if len(untried):
-            a = int(untried[0])
-        else:
-            bonus = np.sqrt(2.0 * math.log(shown[g].sum()) / shown[g])
-            a = int(np.argmax(clicks[g] / shown[g] + bonus))
-        _, r, *_ = env.step(a)
-        clicks[g, a] += r
-        shown[g, a] += 1
-        if t + 1 < rounds:
-            env.reset()
-    return BanditRun(regret_curve(problem, env.served), _final(clicks, shown))
+            return int(untried[0])
+        bonus = np.sqrt(2.0 * math.log(shown.sum()) / shown)
+        return int(np.argmax(clicks / shown + bonus))
+
+    return _serve(problem, rounds, seed, choose)
 
 
 def q_learning(

@@ -10,7 +10,7 @@ from qlearn.console import (
     json_option,
     plot_option,
     positive_int_option,
-    print_json,
+    print_report_json,
     seed_option,
     writable_file,
 )
@@ -41,10 +41,7 @@ def news(rounds: int, sessions: int, seed: int, as_json: bool, plot: str | None)
     if plot:
         regret_figure(plot, rounds=rounds, seeds=range(seed, seed + 5))
     if as_json:
-        data = r.to_json()
-        if plot:
-            data["plot"] = plot
-        print_json(data)
+        print_report_json(r.to_json(), plot)
         return
     s, b = r.sessions, r.bandit
     click.echo("Sessions (gamma 0.9), expected discounted clicks per session (exact):")

@@ -1,7 +1,10 @@
 """The seminar's partly random robot: a grid where moves sometimes slip sideways
 (``qlearn/SlipGrid-v0``, also known as ``slipgrid``)."""
 
+from typing import Any
+
 from qlearn.apps.slipgrid.env import CLASSIC, SlipGridEnv
+from qlearn.envs.grids import LEFT_DOWN_RIGHT_UP, Grid, register_grid
 from qlearn.envs.registry import register
 from qlearn.schedules import linear
 
@@ -12,5 +15,12 @@ register(
     max_episode_steps=100,
     hyperparameters={"alpha": linear(0.5, 0.01, episodes=80_000), "gamma": 0.95, "epsilon": 1.0},
 )
+
+
+def _grid(kwargs: dict[str, Any]) -> Grid:
+    return Grid(tuple(str(r) for r in kwargs.get("layout", CLASSIC)), LEFT_DOWN_RIGHT_UP)
+
+
+register_grid("qlearn/SlipGrid-v0", _grid)
 
 __all__ = ["CLASSIC", "SlipGridEnv"]

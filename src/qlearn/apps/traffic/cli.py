@@ -12,7 +12,7 @@ from qlearn.console import (
     option,
     plot_option,
     positive_int_option,
-    print_json,
+    print_report_json,
     seed_option,
     writable_file,
 )
@@ -63,10 +63,7 @@ def traffic(
     if plot:
         traffic_figure(report, plot, seed=seed)
     if as_json:
-        data = report.to_json()
-        if plot:
-            data["plot"] = plot
-        print_json(data)
+        print_report_json(report.to_json(), plot)
         return
     click.echo(
         f"One intersection, {arrival_rate:g} vehicles/s on each approach, "

@@ -10,7 +10,7 @@ from qlearn.console import (
     json_option,
     plot_option,
     positive_int_option,
-    print_json,
+    print_report_json,
     seed_option,
     writable_file,
 )
@@ -34,10 +34,7 @@ def webconfig(chunks: int, seed: int, as_json: bool, plot: str | None) -> None:
     if plot:
         webconfig_figure(r, plot)
     if as_json:
-        data = r.to_json()
-        if plot:
-            data["plot"] = plot
-        print_json(data)
+        print_report_json(r.to_json(), plot)
         return
     c = r.controllers
     best = c["optimal"].value

@@ -1,18 +1,25 @@
-"""Plots people would rather look at than read (matplotlib, the ``plot`` extra)."""
+"""Plots people would rather look at than read (matplotlib, the ``plot`` extra).
+
+This module is the one place matplotlib is imported (``pyplot()``), and holds what
+every figure shares (``figure``, ``save_figure``, ``band``) and the learning curves;
+grids.py draws policies on grid worlds and the Q-table, taxi.py Taxi's episodes.
+"""
 
 from __future__ import annotations
 
 import io
 import os
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from qlearn.errors import UserError
 from qlearn.io import atomic_write_bytes
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
     """matplotlib's pyplot on the file-only Agg backend; the one place it is imported."""
     try:
         import matplotlib
@@ -46,6 +53,50 @@ def learning_curve(result: Any, path: str | os.PathLike[str], *, title: str = ""
     save_figure(fig, path)
 
 
+def moving_average(x: Any, window: int) -> NDArray[np.float64]:
+    """Means of ``window`` consecutive values along the last axis ("valid" part only).
+
+    Example:
+        >>> moving_average([1.0, 2.0, 3.0, 4.0], 2).tolist()
+        [1.5, 2.5, 3.5]
+    """
+    a = np.asarray(x, dtype=np.float64)
+    c = np.cumsum(a, axis=-1)
+    c = np.concatenate([np.zeros(a.shape[:-1] + (1,)), c], axis=-1)
+    return (c[..., window:] - c[..., :-window]) / window
+
+
+def learning_curves(
+    results: Sequence[Any],
+    path: str | os.PathLike[str],
+    *,
+    optimum: float | None = None,
+    title: str = "",
+    window: int | None = None,
+) -> NDArray[np.float64]:
+    """Many seeds' episode returns (TrainResults of equal length, from fit_many): the
+    mean of their moving averages with a 95% band over seeds, and the optimum's
+    expected return as a line, as a PNG. Returns the smoothed curves (seeds x points).
+    """
+    returns = np.stack([np.asarray(r.returns, dtype=np.float64) for r in results])
+    n = returns.shape[1]
+    w = window or max(1, min(1000, n // 50))
+    smooth = moving_average(returns, w)
+    fig, ax = figure(figsize=(8, 4.5), dpi=100)
+    x = np.arange(w, n + 1)
+    band(ax, x, smooth, label=f"mean of {len(results)} seeds (moving average of {w})")
+    if optimum is not None:
+        label = f"the optimal policy, exact ({optimum:.3g})"
+        ax.axhline(optimum, color="black", ls="--", lw=1, label=label)
+    ax.set_xlabel("episode")
+    ax.set_ylabel("return of the training episodes (exploring)")
+    ax.set_title(title or "learning curves")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right")
+    save_figure(fig, path)
+    return smooth
+
+
 def band(ax: Any, x: Any, runs: Any, *, label: str, z: float = 1.96) -> None:
     """The mean of ``runs`` (runs x points) as a line, with a band of z standard errors
     (95% for z = 1.96) over the runs."""
@@ -58,12 +109,12 @@ def band(ax: Any, x: Any, runs: Any, *, label: str, z: float = 1.96) -> None:
 
 def figure(*args: Any, **kwargs: Any) -> tuple[Any, Any]:
     """``pyplot.subplots`` on the file-only backend (matplotlib imported here, lazily)."""
-    return _pyplot().subplots(*args, **kwargs)
+    return pyplot().subplots(*args, **kwargs)
 
 
 def save_figure(fig: Any, path: str | os.PathLike[str]) -> None:
     """Write ``fig`` to ``path`` as a PNG, atomically, and close it."""
-    plt = _pyplot()
+    plt = pyplot()
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None})  # no version: stable bytes

@@ -1,0 +1,52 @@
+"""The picture of a learned tabular policy that fits its environment: arrows on the
+map for a grid world, an episode as frames for Taxi."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from numpy.typing import NDArray
+
+from qlearn.envs.grids import grid_of
+from qlearn.envs.registry import _family
+from qlearn.errors import UserError
+from qlearn.mdp import FiniteMDP
+from qlearn.planning import PlanResult
+from qlearn.plots.grids import grid_policy_figure
+from qlearn.plots.taxi import taxi_strip
+
+
+def has_policy_picture(mdp: FiniteMDP) -> bool:
+    """Whether ``policy_picture`` can draw this environment (a known grid, or Taxi)."""
+    return grid_of(mdp.env_id, mdp.env_kwargs) is not None or _is_taxi(mdp)
+
+
+def _is_taxi(mdp: FiniteMDP) -> bool:
+    return mdp.env_id is not None and _family(mdp.env_id) == "Taxi" and mdp.n_states == 500
+
+
+def policy_picture(
+    mdp: FiniteMDP,
+    learned_q: NDArray[np.float64],
+    plan: PlanResult,
+    path: str | os.PathLike[str],
+    *,
+    seed: int = 0,
+    title: str = "",
+) -> str:
+    """Draw the learned greedy policy: on a grid beside the planned one (disagreements
+    framed) with the Q-table; on Taxi, one greedy episode as frames. Returns which
+    ("grid" or "taxi")."""
+    grid = grid_of(mdp.env_id, mdp.env_kwargs)
+    if grid is not None:
+        grid_policy_figure(grid, plan, learned_q, path, title=title)
+        return "grid"
+    if _is_taxi(mdp):
+        policy = np.argmax(learned_q, axis=1).astype(np.int64)
+        taxi_strip(mdp, policy, path, seed=seed, title=title)
+        return "taxi"
+    raise UserError(
+        f"{mdp.env_id or 'this environment'} has no policy picture: it is drawn for "
+        "grid worlds (FrozenLake, CliffWalking, slipgrid) and Taxi"
+    )
