@@ -153,6 +153,7 @@ def test_corrupt_model_file(tmp_path):
         ["plan"],
         ["route"],
         ["traffic"],
+        ["corridor"],
         ["news"],
         ["webconfig"],
         ["bench", "taxi"],

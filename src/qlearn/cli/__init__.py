@@ -18,6 +18,7 @@ from qlearn.apps.news.cli import news
 from qlearn.apps.tictactoe.cli import group as tictactoe_group
 from qlearn.apps.tictactoe.cli import play_group
 from qlearn.apps.traffic.cli import traffic
+from qlearn.apps.traffic.corridor_cli import corridor
 from qlearn.apps.webconfig.cli import webconfig
 from qlearn.cli.bench import bench
 from qlearn.cli.dqn import dqn
@@ -89,6 +90,7 @@ for command in (
     tictactoe_group,
     play_group,
     traffic,
+    corridor,
     news,
     webconfig,
     bench,

@@ -11,7 +11,7 @@ import pytest
 import qlearn
 from figures import assert_looks_like
 from qlearn import UserError
-from qlearn.apps.news import NewsBanditEnv, NewsProblem
+from qlearn.apps.news import NewsBanditEnv, NewsProblem, news_mdp
 from qlearn.apps.news import bandit as b
 from qlearn.apps.news.plots import regret_figure
 from qlearn.apps.news.report import coverage, news_report
@@ -138,6 +138,21 @@ def test_bad_problems_are_refused(settings, message):
     with pytest.raises(UserError) as e:
         NewsProblem(**settings)
     assert message in str(e.value)
+    with pytest.raises(UserError) as e:
+        news_mdp("sessions", **settings)
+    assert message in str(e.value)
+
+
+def test_news_mdp_is_the_problem_s_models():
+    assert np.array_equal(news_mdp("bandit").prob, P.bandit_mdp().prob)
+    assert np.array_equal(
+        news_mdp(levels=3, interest_factor=(0.5, 0.8, 1.0), stay=(0.3, 0.6, 0.8)).prob,
+        NewsProblem(levels=3, interest_factor=(0.5, 0.8, 1.0), stay=(0.3, 0.6, 0.8))
+        .session_mdp()
+        .prob,
+    )
+    with pytest.raises(UserError, match="kind must be"):
+        news_mdp("sports")
 
 
 def test_regret_figure(tmp_path):

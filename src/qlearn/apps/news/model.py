@@ -207,3 +207,20 @@ class NewsProblem:
         G, L = self.n_segments, self.levels
         now = self._ctr[:, None, :] * factor[None, :, None]  # (G, L, M)
         return np.argmax(now.reshape(G * L, -1), axis=1).astype(np.int64)
+
+
+def news_mdp(kind: str = "sessions", **settings: Any) -> FiniteMDP:
+    """The news problem (``NewsProblem``'s settings as keywords) as a FiniteMDP:
+    ``kind`` "sessions" (gamma > 0 pays) or "bandit" (one reader, one step).
+
+    Example:
+        >>> news_mdp().n_states, news_mdp("bandit").n_states
+        (15, 3)
+    """
+    if kind not in ("sessions", "bandit"):
+        raise UserError(f"kind must be 'sessions' or 'bandit', got {kind!r}")
+    try:
+        problem = NewsProblem(**settings)
+    except TypeError as e:
+        raise UserError(f"news_mdp: {e}") from None
+    return problem.session_mdp() if kind == "sessions" else problem.bandit_mdp()
