@@ -22,7 +22,8 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 # of qlearn outside itself.
 LAYERS = [
     ["qlearn.__main__"],
-    ["qlearn.cli"],  # surfaces (later: qlearn.web, qlearn.sweep)
+    ["qlearn.cli"],  # surfaces (later: qlearn.sweep)
+    ["qlearn.web"],
     ["qlearn.bench"],
     ["qlearn.apps"],
     ["qlearn.console"],
@@ -51,6 +52,8 @@ EXTRAS = {
     "matplotlib": "qlearn.plots",
     "pettingzoo": "qlearn.apps.tictactoe.pettingzoo_env",
     "quantecon": "qlearn.bench.planning",
+    "fastapi": "qlearn.web",
+    "uvicorn": "qlearn.cli.serve",
 }
 LAZY = {
     "qlearn.agents.dqn": {"qlearn.agents.dqn.agent"},  # loads torch on first use of DQN
@@ -58,6 +61,7 @@ LAZY = {
     "qlearn.plots": {"matplotlib", "matplotlib.pyplot"},
     "qlearn.apps.tictactoe.pettingzoo_env": {"pettingzoo", "pettingzoo.classic"},
     "qlearn.bench.planning": {"quantecon.markov"},
+    "qlearn.cli.serve": {"uvicorn", "qlearn.web.app"},  # the web extra, on `qlearn serve`
 }
 
 
@@ -192,7 +196,8 @@ def test_each_extra_is_imported_in_its_one_place(extra, home):
 def test_import_qlearn_and_its_command_line_load_no_extra():
     code = (
         "import sys, qlearn, qlearn.cli; "
-        "print(sorted(m for m in ('torch', 'matplotlib', 'pettingzoo', 'tensorboard') "
+        "print(sorted(m for m in ('torch', 'matplotlib', 'pettingzoo', 'tensorboard', "
+        "'fastapi', 'uvicorn') "
         "if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

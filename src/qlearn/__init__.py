@@ -23,6 +23,7 @@ from qlearn.agents.tabular import (
     QLearning,
     Sarsa,
     TabularAgent,
+    TrainingRun,
     fit_many,
 )
 from qlearn.envs.adapters import as_problem, from_gymnasium
@@ -61,6 +62,7 @@ __all__ = [
     "TabularAgent",
     "TabularConfig",
     "TrainResult",
+    "TrainingRun",
     "UserError",
     "__version__",
     "as_problem",

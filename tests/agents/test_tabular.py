@@ -201,3 +201,55 @@ def test_success_is_undefined_on_a_live_env_without_a_model():
     report = qlearn.evaluate_live(lambda obs, info: 0, gym.make("CartPole-v1"), episodes=3)
     assert report.success_rate is None and report.to_dict()["success_rate"] is None
     assert report.truncation_rate == 0.0  # pushing left always falls over
+
+
+@pytest.mark.parametrize("algo", ["q", "sarsa", "expected-sarsa", "double-q"])
+def test_a_training_run_in_pieces_is_one_fit_bit_for_bit(algo):
+    """Schedules, tables and random streams all continue from piece to piece."""
+    from qlearn.agents.tabular import ALGORITHMS
+
+    def agent():
+        return ALGORITHMS[algo](
+            alpha=qlearn.linear(0.5, 0.05, episodes=3_000),
+            gamma=0.95,
+            epsilon=qlearn.linear(1.0, 0.05, episodes=2_000),
+        )
+
+    whole, pieces = agent(), agent()
+    result = whole.fit("FrozenLake-v1", episodes=4_000, seed=11)
+    run = qlearn.TrainingRun(pieces, "FrozenLake-v1", seed=11)
+    parts = [run.run(n) for n in (1, 999, 1_500, 1_500)]
+    assert np.array_equal(whole.tables, pieces.tables) and whole.q.any()
+    assert np.array_equal(result.returns, np.concatenate([p.returns for p in parts]))
+    assert run.done == 4_000 and pieces.seed == whole.seed
+    with pytest.raises(qlearn.UserError, match="needs a model"):
+        qlearn.TrainingRun(agent(), "CartPole-v1")
+
+
+@pytest.mark.parametrize("algo", ["q", "sarsa", "expected-sarsa", "double-q"])
+@pytest.mark.parametrize("env", ["FrozenLake-v1", "taxi"])
+def test_single_updates_then_pieces_are_one_fit_bit_for_bit(algo, env):
+    """step() is the kernel's update, draw for draw: 300 single updates (ending partway
+    through an episode), then pieces, end where one fit of as many episodes ends."""
+    from qlearn.agents.tabular import ALGORITHMS
+
+    def agent():
+        return ALGORITHMS[algo](
+            alpha=qlearn.linear(0.5, 0.05, episodes=500), gamma=0.9, epsilon=0.3
+        )
+
+    run = qlearn.TrainingRun(agent(), env, seed=3)
+    updates = [run.step() for _ in range(300)]
+    assert updates[0].episodes == 0 and all(u.s_next >= 0 for u in updates)
+    mid = run.done
+    run.run(50)  # finishes the episode the steps began, then 49 in the kernel
+    run.run(3_000)
+    whole = agent()
+    whole.fit(env, episodes=mid + 3_050, seed=3)
+    assert run.done == mid + 3_050
+    assert np.array_equal(whole.tables, run.agent.tables) and whole.q.any()
+    # the steps' transitions are the model's
+    mdp = qlearn.from_gymnasium(env)
+    u = updates[5]
+    live = mdp.prob[u.s, u.a] > 0
+    assert u.s_next in mdp.next_state[u.s, u.a][live]

@@ -73,6 +73,39 @@ def value_next(
     return float(Q[1 - table, s_next, random_argmax(q_next, mask, u)])
 
 
+def td_update(
+    Q: NDArray[np.float64],
+    allowed: NDArray[np.bool_],
+    rule: Rule,
+    gamma: float,
+    alpha: float,
+    epsilon: float,
+    s: int,
+    a: int,
+    r: float,
+    s_next: int,
+    terminated: bool,
+    behaviour: Any,
+    agent_rng: np.random.Generator,
+) -> int:
+    """One TD update of Q[., s, a], with the kernel's draws in the kernel's order:
+    SARSA's a' (``behaviour(s_next, epsilon)``) first, Double Q's coin, then its argmax
+    tie-break. Returns SARSA's a' (-1 for the other rules)."""
+    a_next = -1
+    if rule == Rule.SARSA and not terminated:
+        a_next = behaviour(s_next, epsilon)
+    table = 0
+    if rule == Rule.DOUBLE_Q:
+        table = 0 if agent_rng.random() < 0.5 else 1
+    v_next = 0.0
+    if not terminated:
+        u = agent_rng.random() if rule == Rule.DOUBLE_Q else 0.0
+        v_next = value_next(rule, Q, table, s_next, a_next, epsilon, allowed, u)
+    target = r + gamma * v_next
+    Q[table, s, a] += alpha * (target - Q[table, s, a])
+    return a_next
+
+
 def fit_env(
     Q: NDArray[np.float64],
     allowed: NDArray[np.bool_],
@@ -109,18 +142,21 @@ def fit_env(
             while True:
                 s_next, r, terminated, truncated, _ = env.step(a)
                 r, t = float(r), t + 1
-                a_next = -1
-                if rule == Rule.SARSA and not terminated:
-                    a_next = behaviour(s_next, epsilon)
-                table = 0
-                if rule == Rule.DOUBLE_Q:
-                    table = 0 if agent_rng.random() < 0.5 else 1
-                v_next = 0.0
-                if not terminated:
-                    u = agent_rng.random() if rule == Rule.DOUBLE_Q else 0.0
-                    v_next = value_next(rule, Q, table, s_next, a_next, epsilon, allowed, u)
-                target = r + gamma * v_next
-                Q[table, s, a] += alpha * (target - Q[table, s, a])
+                a_next = td_update(
+                    Q,
+                    allowed,
+                    rule,
+                    gamma,
+                    alpha,
+                    epsilon,
+                    s,
+                    a,
+                    r,
+                    s_next,
+                    terminated,
+                    behaviour,
+                    agent_rng,
+                )
                 G += r
                 n_pen += r <= threshold
                 if terminated or truncated:

@@ -11,13 +11,13 @@ import os
 import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.agents.config import TabularConfig, TrainResult, make_config
-from qlearn.agents.loop import fit_env
+from qlearn.agents.loop import epsilon_greedy, fit_env, td_update
 from qlearn.envs.adapters import as_problem, spaces_of
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, evaluate
@@ -279,6 +279,142 @@ def _check_value_range(mdp: FiniteMDP, gamma: float) -> None:
             f"rewards up to {r_max:g} with gamma {gamma} give values past the range of a "
             "float: scale the rewards down"
         )
+
+
+class TrainingRun:
+    """One fit in pieces: each ``run(episodes)`` continues the table, the alpha and
+    epsilon schedules and the random streams where the last stopped, so pieces of
+    n1, n2, ... episodes end exactly as one ``fit`` of n1 + n2 + ... would, bit for
+    bit (what a page that watches learning, or a caller that checks on the way,
+    needs). The problem must be a model (a FiniteMDP, or an env with a P table).
+
+    Example:
+        >>> whole, pieces = QLearning(), QLearning()
+        >>> _ = whole.fit("taxi", episodes=3_000, seed=5)
+        >>> run = TrainingRun(pieces, "taxi", seed=5)
+        >>> _ = run.run(1_000), run.run(2_000)
+        >>> bool((whole.q == pieces.q).all()), run.done
+        (True, 3000)
+    """
+
+    def __init__(self, agent: TabularAgent, env: Any, *, seed: int | None = None) -> None:
+        problem = as_problem(env)
+        if not isinstance(problem, FiniteMDP):
+            raise UserError("a training run in pieces needs a model (a FiniteMDP or a P table)")
+        self.agent, self.problem, self.streams = agent, problem, streams(seed)
+        agent._prepare(problem.n_states, problem.n_actions, problem.allowed, False)
+        agent.env_id, agent.env_kwargs = problem.env_id, dict(problem.env_kwargs)
+        agent.seed = self.streams.seed
+        self.done = 0  # episodes run so far
+        self._episode: tuple[int, int, int] | None = None  # step's (s, a, t) mid-episode
+
+    def run(self, episodes: int) -> TrainResult:
+        """Train ``episodes`` more episodes (the piece's own TrainResult). An episode
+        that ``step`` began is finished first, update by update, and counts as one."""
+        episodes = positive_int("episodes", episodes)
+        finished: list[Update] = []
+        while self._episode is not None:
+            finished.append(self.step())
+        rest = episodes - (1 if finished else 0)
+        if rest == 0:
+            G = float(sum(u.r for u in finished))
+            pen = sum(u.r <= self.agent.config.penalty_threshold for u in finished)
+            lengths = np.array([len(finished)])
+            return TrainResult(
+                1, len(finished), 0.0, self.streams.seed, np.array([G]), lengths, np.array([pen])
+            )
+        result = self.agent._fit_mdp(self.problem, rest, self.streams, False, self.done)
+        self.done += rest
+        return result
+
+    @property
+    def midway(self) -> bool:
+        """Whether single updates have begun an episode that is not over."""
+        return self._episode is not None
+
+    def step(self) -> Update:
+        """One TD update, as the kernel would make it (the same draws from the same
+        streams): an episode begun here and finished by ``run`` or by more steps gives
+        the table one fit gives."""
+        agent, mdp, rs = self.agent, self.problem, self.streams
+        assert agent.tables is not None and agent.allowed is not None
+        c = agent.config
+        alpha = as_schedule(c.alpha).at(self.done)
+        epsilon = as_schedule(c.epsilon).at(self.done)
+        allowed = agent.allowed
+        Q = agent.tables
+
+        def behaviour(s: int, eps: float) -> int:
+            q = Q[0, s] if Q.shape[0] == 1 else Q[0, s] + Q[1, s]
+            u, v = rs.agent_rng.random(), rs.agent_rng.random()
+            return epsilon_greedy(q, allowed[s], eps, u, v)
+
+        if self._episode is None:  # the kernel's reset: one draw on the start's cdf
+            s = _pick(np.cumsum(mdp.initial), rs.env_rng.random())
+            self._episode = (s, behaviour(s, epsilon), 0)
+        s, a, t = self._episode
+        p = mdp.prob[s, a]
+        if p[0] == 1.0:  # deterministic: the draw is made and cannot matter
+            rs.env_rng.random()
+            k = 0
+        else:
+            k = _sample(p, rs.env_rng.random())
+        s_next, r = int(mdp.next_state[s, a, k]), float(mdp.reward[s, a, k])
+        terminated, t = bool(mdp.terminated[s, a, k]), t + 1
+        truncated = mdp.max_steps is not None and t >= mdp.max_steps
+        a_next = td_update(
+            Q,
+            allowed,
+            agent.rule,
+            c.signed_gamma,
+            alpha,
+            epsilon,
+            s,
+            a,
+            r,
+            s_next,
+            terminated,
+            behaviour,
+            rs.agent_rng,
+        )
+        ends = terminated or truncated
+        if ends:
+            self._episode = None
+            self.done += 1
+        else:
+            a2 = a_next if agent.rule == Rule.SARSA else behaviour(s_next, epsilon)
+            self._episode = (s_next, a2, t)
+        return Update(s, a, r, s_next, terminated, truncated, self.done)
+
+
+class Update(NamedTuple):
+    """What one ``TrainingRun.step`` did: the transition it learned from, and the
+    episodes finished so far."""
+
+    s: int
+    a: int
+    r: float
+    s_next: int
+    terminated: bool
+    truncated: bool
+    episodes: int
+
+
+def _pick(cdf: NDArray[np.float64], u: float) -> int:
+    """The kernel's ``sample_cdf``: the first index whose cdf exceeds u."""
+    if not u < cdf[-1]:
+        return 0
+    return int(np.searchsorted(cdf, u, side="right"))
+
+
+def _sample(p: NDArray[np.float64], u: float) -> int:
+    """The kernel's ``sample``: the running sum in order, the first past u."""
+    total = 0.0
+    for k, pk in enumerate(p):
+        total += pk
+        if total > u:
+            return k
+    return 0
 
 
 def fit_many(

@@ -24,6 +24,7 @@ from qlearn.cli.bench import bench
 from qlearn.cli.dqn import dqn
 from qlearn.cli.evaluate import eval_
 from qlearn.cli.plan import plan
+from qlearn.cli.serve import serve
 from qlearn.cli.train import train
 from qlearn.errors import UserError
 
@@ -93,6 +94,7 @@ for command in (
     corridor,
     news,
     webconfig,
+    serve,
     bench,
 ):
     main.add_command(command)

@@ -1,0 +1,162 @@
+"""Training runs the page watches: a TD rule on one of qlearn's problems, run in
+pieces (each piece continues the last, so the table is fit's, bit for bit), with the
+planned optimum beside it and the certificate after each piece."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from qlearn.agents.config import TabularConfig
+from qlearn.agents.tabular import ALGORITHMS, TabularAgent, TrainingRun
+from qlearn.apps.factory import factory_mdp
+from qlearn.apps.traffic import Intersection
+from qlearn.envs.adapters import from_gymnasium
+from qlearn.envs.grids import grid_of
+from qlearn.envs.registry import recommended
+from qlearn.errors import UserError
+from qlearn.evaluate import optimality
+from qlearn.mdp import FiniteMDP
+from qlearn.planning import PlanResult, value_iteration
+from qlearn.schedules import Schedule
+
+PROBLEMS = ("factory", "slipgrid", "frozenlake", "cliffwalking", "taxi", "traffic")
+CURVE_POINTS = 2_000  # a run's learning curve keeps at most this many points
+STEPS_PER_REQUEST = 20_000_000  # the most steps' worth of episodes one request may ask for
+
+
+@lru_cache(maxsize=len(PROBLEMS))
+def problem(name: str) -> FiniteMDP:
+    """The model of one of the page's problems (built once per process)."""
+    if name == "factory":
+        return factory_mdp("L9")
+    if name == "traffic":
+        return Intersection(queue_cap=8).mdp(env_id="qlearn/Traffic-v0")
+    if name in PROBLEMS:
+        return from_gymnasium(name)
+    raise UserError(f"unknown problem {name!r}; valid: {', '.join(PROBLEMS)}")
+
+
+def most_episodes(name: str) -> int:
+    """The episodes of ``name`` one request may train: about 20 million steps' worth, an
+    episode counted at its time limit (1,000 steps where it has none)."""
+    return max(1, STEPS_PER_REQUEST // (problem(name).max_steps or 1_000))
+
+
+def defaults(name: str) -> dict[str, float]:
+    """alpha, gamma and epsilon the page starts with: the problem's recommended values
+    (where it recommends a schedule, alpha's start and epsilon 0.1), else the seminar's."""
+    out = {"alpha": 0.1, "gamma": 0.9, "epsilon": 0.1}
+    if name == "factory":
+        return {"alpha": 0.9, "gamma": 0.75, "epsilon": 1.0}
+    for key, value in recommended(problem(name).env_id).items():
+        if isinstance(value, Schedule):  # the page runs constants: alpha's start, a little
+            value = value.start if key == "alpha" else 0.1  # exploration for epsilon
+        out[key] = float(value)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _plan(name: str, gamma: float) -> PlanResult:
+    return value_iteration(problem(name), gamma, progress=False)
+
+
+@dataclass
+class Run:
+    """A training run and its learning curve (mean return of each piece)."""
+
+    name: str
+    rule: str
+    settings: dict[str, float]
+    seed: int
+    agent: TabularAgent
+    training: TrainingRun
+    steps: int = 0
+    curve: list[tuple[int, float]] = field(default_factory=list)
+    last: dict[str, Any] | None = None  # the last single update, for the page
+    partial: float = 0.0  # the return so far of an episode single updates began
+
+    def train(self, episodes: int) -> None:
+        if episodes > most_episodes(self.name):
+            raise UserError(
+                f"{episodes:,} episodes of {self.name} are more than one request may ask "
+                f"for; at most {most_episodes(self.name):,}"
+            )
+        mid = self.training.midway
+        result = self.training.run(episodes)
+        self.steps += result.steps
+        self.curve.append((self.training.done, float(np.mean(result.returns))))
+        self.partial = 0.0 if mid else self.partial
+        if len(self.curve) > CURVE_POINTS:  # keep every other point of the older half
+            half = len(self.curve) // 2
+            self.curve = self.curve[:half:2] + self.curve[half:]
+
+    def step(self) -> None:
+        """One TD update (``TrainingRun.step``)."""
+        u = self.training.step()
+        self.steps += 1
+        self.partial += u.r
+        names = problem(self.name).action_names
+        self.last = {**u._asdict(), "action": names[u.a] if names else str(u.a)}
+        if u.terminated or u.truncated:
+            self.curve.append((self.training.done, self.partial))
+            self.partial = 0.0
+
+    def state(self) -> dict[str, Any]:
+        mdp = problem(self.name)
+        gamma = self.settings["gamma"]
+        plan = _plan(self.name, gamma)
+        q = self.agent.q
+        greedy = self.agent.policy()
+        cert = optimality(mdp, greedy, gamma=gamma) if self.training.done else None
+        optimal = plan.optimal_actions()
+        wrong = ~optimal[np.arange(mdp.n_states), greedy] & mdp.reachable()
+        grid = grid_of(mdp.env_id, mdp.env_kwargs)
+        return {
+            "problem": self.name,
+            "rule": self.rule,
+            **self.settings,
+            "seed": self.seed,
+            "episodes": self.training.done,
+            "steps": self.steps,
+            "q": _finite(q),
+            "greedy": greedy.tolist(),
+            "planned": plan.policy.tolist(),
+            "planned_q": _finite(plan.Q),
+            "optimal_actions": optimal.tolist(),
+            "disagreements": np.flatnonzero(wrong).tolist(),
+            "gap": None if cert is None else _number(cert.gap),
+            "agreement": None if cert is None else _number(cert.agreement),
+            "curve": [[e, _number(r)] for e, r in self.curve],
+            "last_update": self.last,
+            "midway": self.training.midway,
+            "grid": None if grid is None else {"cells": list(grid.cells), "moves": grid.moves},
+            "state_names": list(mdp.state_names)
+            if mdp.state_names and mdp.n_states <= 100
+            else None,
+            "action_names": list(mdp.action_names) if mdp.action_names else None,
+        }
+
+
+def _number(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def _finite(a: np.ndarray) -> list[list[float | None]]:
+    return [[_number(v) for v in row] for row in np.asarray(a, dtype=np.float64)]
+
+
+def start_run(name: str, rule: str, settings: dict[str, float | None], seed: int) -> Run:
+    """A run of ``rule`` on problem ``name``; settings left None take the defaults."""
+    mdp = problem(name)
+    if rule not in ALGORITHMS:
+        raise UserError(f"unknown rule {rule!r}; valid: {', '.join(ALGORITHMS)}")
+    chosen = defaults(name)
+    chosen.update({k: float(v) for k, v in settings.items() if v is not None})
+    agent = ALGORITHMS[rule](
+        TabularConfig(alpha=chosen["alpha"], gamma=chosen["gamma"], epsilon=chosen["epsilon"])
+    )
+    return Run(name, rule, chosen, seed, agent, TrainingRun(agent, mdp, seed=seed))

@@ -1,0 +1,166 @@
+"""The page in a real browser: Playwright driving Debian's Chromium. Whole games clicked
+as X and as O (the agent never loses), a training run started, stepped and run (the
+heatmap and the curve change), a route picked, Taxi animated; each page's screenshot
+saved (QLEARN_SCREENSHOTS=DIR keeps them there; README shows docs/screenshots/)."""
+
+import os
+import shutil
+import socket
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = "/usr/bin/chromium"
+if not Path(CHROMIUM).exists():
+    if os.environ.get("CI") == "true":
+        raise RuntimeError(f"{CHROMIUM} is missing: .ci/run installs it with apt-get")
+    pytest.skip(
+        f"no {CHROMIUM} (apt-get install -y chromium chromium-driver)", allow_module_level=True
+    )
+
+import uvicorn  # noqa: E402
+from playwright.sync_api import sync_playwright  # noqa: E402
+
+from qlearn.web.app import create_app  # noqa: E402
+
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+
+
+@pytest.fixture(scope="module")
+def server():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    config = uvicorn.Config(create_app(), host="127.0.0.1", port=port, log_level="warning")
+    srv = uvicorn.Server(config)
+    thread = threading.Thread(target=srv.run, daemon=True)
+    thread.start()
+    for _ in range(200):
+        if srv.started:
+            break
+        time.sleep(0.05)
+    yield f"http://127.0.0.1:{port}"
+    srv.should_exit = True
+    thread.join(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def page(server, tmp_path_factory):
+    profile = tmp_path_factory.mktemp("chromium-profile")
+    with sync_playwright() as p:
+        context = p.chromium.launch_persistent_context(
+            str(profile),
+            executable_path=CHROMIUM,
+            args=FLAGS,
+            headless=True,
+            viewport={"width": 1300, "height": 900},
+        )
+        tab = context.new_page()
+        tab.goto(server)
+        yield tab
+        context.close()
+
+
+def screenshot(page, name, tmp_path):
+    path = tmp_path / name
+    page.screenshot(path=str(path), full_page=True)
+    keep = os.environ.get("QLEARN_SCREENSHOTS")
+    if keep:
+        Path(keep).mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, Path(keep) / name)
+    assert path.stat().st_size > 5_000
+
+
+MARKS = "[...document.querySelectorAll('[data-cell]')].map(b => b.textContent)"
+
+
+def status(page):
+    return page.get_attribute("[data-status]", "data-status")
+
+
+@pytest.mark.parametrize("side", ["x", "o"])
+def test_whole_games_clicked_through_the_page(page, side, tmp_path):
+    page.click("[data-tab=play]")
+    results = []
+    for game in range(6):
+        page.click("[data-action=new-game]" if game else f"[data-side={side}]")
+        page.wait_for_function(  # a fresh board: empty, or the agent's first X
+            f"{MARKS}.filter(m => m !== '').length === {int(side == 'o')} && "
+            "document.querySelector('[data-status]').dataset.status === 'your-turn'"
+        )
+        while status(page) == "your-turn":
+            free = page.locator("[data-cell]:enabled")
+            n = free.count()
+            before = page.evaluate(f"{MARKS}.join('|')")
+            free.nth((game * 7 + n * 3) % n).click()
+            page.wait_for_function(f"b => {MARKS}.join('|') !== b", arg=before)
+        results.append(status(page))
+    assert "win" not in results, results  # the person never wins: the agent never loses
+    assert set(results) <= {"loss", "draw"}
+    marks = page.locator("[data-cell]").all_text_contents()
+    assert all(m.rstrip("0123456789.-") in ("", "X", "O") for m in marks)
+    screenshot(page, f"play_{side}.png", tmp_path)
+
+
+EPISODES = "Number(document.querySelector('[data-field=episodes]').textContent)"
+PICTURE = "id => document.getElementById(id).toDataURL()"
+SET_SPEED = (
+    "v => { const s = document.getElementById('speed'); s.value = v; "
+    "s.dispatchEvent(new Event('input')); }"
+)
+
+
+def test_watch_q_learning_learn(page, tmp_path):
+    page.click("[data-tab=learn]")
+    page.select_option("#problem", "frozenlake")
+    page.click("[data-action=start-run]")
+    page.wait_for_function("document.getElementById('learn').dataset.run")
+    page.wait_for_function(f"{EPISODES} === 0")
+    heatmap, curve = page.evaluate(PICTURE, "heatmap"), page.evaluate(PICTURE, "curve")
+    page.click("[data-action=train-step]")
+    page.wait_for_function("document.getElementById('last-update').textContent !== ''")
+    assert page.text_content("#last-update").startswith("last update: s 0, ")
+    page.click("[data-action=train-episode]")  # finishes the episode the update began
+    page.wait_for_function(f"{EPISODES} === 1")
+    page.evaluate(SET_SPEED, 3)  # pieces of 1,000 episodes, 50 of them
+    page.click("[data-action=run]")
+    page.wait_for_function(f"{EPISODES} === 50001", timeout=60_000)
+    assert page.evaluate(PICTURE, "heatmap") != heatmap
+    assert page.evaluate(PICTURE, "curve") != curve
+    agreement = page.text_content("[data-field=agreement]")
+    assert agreement.endswith("%") and float(agreement[:-1]) > 50
+    screenshot(page, "learn.png", tmp_path)
+
+
+def test_pick_a_route(page, tmp_path):
+    page.click("[data-tab=route]")
+    page.click("[data-location=L1]")
+    page.click("[data-location=L9]")
+    page.wait_for_function("document.getElementById('route-text').textContent.includes('->')")
+    assert page.text_content("#route-text") == "L1 -> L2 -> L5 -> L8 -> L9"
+    assert page.locator("[data-route]").count() == 4
+    screenshot(page, "route.png", tmp_path)
+
+
+def test_taxi_side_by_side(page, tmp_path):
+    page.click("[data-tab=taxi]")
+    page.fill("#taxi-seed", "2")
+    page.click("[data-action=taxi-play]")
+    page.wait_for_function(
+        "Number(document.querySelector('[data-field=random-steps]').textContent) > "
+        "Number(document.querySelector('[data-field=trained-steps]').textContent)",
+        timeout=60_000,
+    )
+    time.sleep(1.5)  # the trained agent's episode is over by now
+    assert page.text_content("[data-field=trained-penalties]") == "0"
+    screenshot(page, "taxi.png", tmp_path)
