@@ -24,6 +24,7 @@ LAYERS = [
     ["qlearn.__main__"],
     ["qlearn.cli"],  # surfaces (later: qlearn.sweep)
     ["qlearn.web"],
+    ["qlearn.sweep"],
     ["qlearn.bench"],
     ["qlearn.apps"],
     ["qlearn.console"],
@@ -54,6 +55,7 @@ EXTRAS = {
     "quantecon": "qlearn.bench.planning",
     "fastapi": "qlearn.web",
     "uvicorn": "qlearn.cli.serve",
+    "ray": "qlearn.sweep.ray_backend",
 }
 LAZY = {
     "qlearn.agents.dqn": {"qlearn.agents.dqn.agent"},  # loads torch on first use of DQN
@@ -62,6 +64,7 @@ LAZY = {
     "qlearn.apps.tictactoe.pettingzoo_env": {"pettingzoo", "pettingzoo.classic"},
     "qlearn.bench.planning": {"quantecon.markov"},
     "qlearn.cli.serve": {"uvicorn", "qlearn.web.app"},  # the web extra, on `qlearn serve`
+    "qlearn.sweep.run": {"qlearn.sweep.ray_backend", "pyarrow", "pyarrow.parquet"},
 }
 
 
@@ -197,7 +200,7 @@ def test_import_qlearn_and_its_command_line_load_no_extra():
     code = (
         "import sys, qlearn, qlearn.cli; "
         "print(sorted(m for m in ('torch', 'matplotlib', 'pettingzoo', 'tensorboard', "
-        "'fastapi', 'uvicorn') "
+        "'fastapi', 'uvicorn', 'ray') "
         "if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -23,7 +23,7 @@ from qlearn.kernels.model import EpisodeLog, episode_log
 from qlearn.kernels.pcg import pcg_state
 from qlearn.kernels.rollout import rollout
 from qlearn.mdp import FiniteMDP
-from qlearn.planning import evaluate_policy, value_iteration
+from qlearn.planning import PlanResult, evaluate_policy, value_iteration
 from qlearn.protocol import Agent, TableAgent
 from qlearn.seeding import streams, uniform_pick
 
@@ -282,9 +282,6 @@ def optimality(mdp: FiniteMDP, policy: Any, *, gamma: float) -> Optimality:
     mine = evaluate_policy(mdp, pi, gamma=eval_gamma)
     best = evaluate_policy(mdp, plan.policy, gamma=eval_gamma)
     live = mdp.reachable()
-    # Non-terminal: an episode can be in the state (reachable() excludes states only
-    # ever entered by terminating outcomes).
-    ok = plan.optimal_actions()[np.arange(mdp.n_states), pi]
     gap = best.expected_return - mine.expected_return
     return Optimality(
         gamma=gamma,
@@ -293,6 +290,24 @@ def optimality(mdp: FiniteMDP, policy: Any, *, gamma: float) -> Optimality:
         gap=float(gap) if np.isfinite(gap) else float("nan"),
         policy_mean_steps=mine.expected_length,
         optimal_mean_steps=best.expected_length,
-        agreement=float(ok[live].mean()),
+        agreement=agreement(mdp, pi, plan),
         states_checked=int(live.sum()),
     )
+
+
+def agreement(mdp: FiniteMDP, policy: Any, plan: PlanResult) -> float:
+    """The share of the states an episode can be in (``mdp.reachable()``: not those
+    only ever entered by terminating outcomes) where ``policy`` takes an action
+    ``plan`` finds optimal: the certificate's agreement, for a plan already made.
+
+    Example:
+        >>> import qlearn
+        >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
+        >>> plan = qlearn.value_iteration(mdp, 0.9)
+        >>> agreement(mdp, plan.policy, plan)
+        1.0
+    """
+    pi = _check_policy_shape(np.asarray(policy, dtype=np.int64), mdp)
+    live = mdp.reachable()
+    ok = plan.optimal_actions()[np.arange(mdp.n_states), pi]
+    return float(ok[live].mean())

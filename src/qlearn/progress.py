@@ -6,6 +6,7 @@ import math
 import time
 from collections.abc import Callable
 from types import TracebackType
+from typing import Any
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -47,6 +48,54 @@ def run_in_chunks(
             run(lo, hi)
             bar.update(task, completed=hi)
             lo = hi
+
+
+class TrialBar:
+    """A bar over a known count of items that finish in batches (a sweep's trials):
+    shown once the work so far says the rest will take past ~2 s (or always, or never,
+    with ``enabled`` True or False).
+
+    Example:
+        >>> with TrialBar(3, False, "demo") as bar:
+        ...     bar.advance(3)
+        >>> bar.done
+        3
+    """
+
+    def __init__(self, total: int, enabled: bool | None, label: str) -> None:
+        self.total, self.enabled, self.label = total, enabled, label
+        self.done, self.t0 = 0, time.perf_counter()
+        self._bar: Progress | None = None
+        self._task: Any = None
+
+    def __enter__(self) -> TrialBar:
+        if self.enabled:
+            self._start()
+        return self
+
+    def _start(self) -> None:
+        columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn())
+        self._bar = Progress(*columns, TimeRemainingColumn(), transient=True)
+        self._bar.start()
+        self._task = self._bar.add_task(self.label, total=self.total, completed=self.done)
+
+    def advance(self, n: int) -> None:
+        self.done += n
+        if self._bar is None and self.enabled is None and 0 < self.done < self.total:
+            spent = time.perf_counter() - self.t0
+            if spent / self.done * (self.total - self.done) > BAR_AFTER_SECONDS:
+                self._start()
+        if self._bar is not None:
+            self._bar.update(self._task, completed=self.done)
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if self._bar is not None:
+            self._bar.stop()
 
 
 class ConvergenceBar:

@@ -25,6 +25,7 @@ from qlearn.cli.dqn import dqn
 from qlearn.cli.evaluate import eval_
 from qlearn.cli.plan import plan
 from qlearn.cli.serve import serve
+from qlearn.cli.sweep import sweep
 from qlearn.cli.train import train
 from qlearn.errors import UserError
 
@@ -95,6 +96,7 @@ for command in (
     news,
     webconfig,
     serve,
+    sweep,
     bench,
 ):
     main.add_command(command)

@@ -1,0 +1,327 @@
+"""A sweep from spec to table: trials in batches on a backend, each batch's rows added
+to ``DIR/results.csv`` atomically as it finishes (so a sweep stopped by Ctrl-C or kill
+-9 loses at most the batches that were running), ``--resume`` running only the
+trials the table lacks, and a summary per setting with bootstrap intervals."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from qlearn.errors import UserError
+from qlearn.io import atomic_write_bytes
+from qlearn.progress import TrialBar
+from qlearn.sweep.plots import curves as curves_figure
+from qlearn.sweep.plots import heatmap
+from qlearn.sweep.spec import SweepSpec, Trial, load_spec
+from qlearn.sweep.trials import run_dqn, run_tabular, warm_up
+
+METRICS = (
+    "eval_mean_return",
+    "eval_mean_steps",
+    "optimality_gap",
+    "policy_agreement",
+    "episodes_to_agreement",
+    "train_mean_return",
+)
+BATCH = 16  # tabular trials a task trains at once (a trial is milliseconds)
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    spec: SweepSpec
+    rows: list[dict[str, Any]]  # one per trial: settings, seed, every metric
+    curves: dict[str, list[float]]  # trial key -> its learning curve
+    ran: int  # trials this call ran (the others were in the table already)
+    folder: Path | None
+
+    def summary(self) -> list[dict[str, Any]]:
+        return summarize(self.spec, self.rows)
+
+
+def columns(spec: SweepSpec) -> list[str]:
+    return [*sorted({*spec.grid, *spec.fixed}), "seed", *METRICS]
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return ""
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def _write_table(path: Path, spec: SweepSpec, rows: list[dict[str, Any]]) -> None:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    cols = columns(spec)
+    w.writerow(cols)
+    for r in sorted(rows, key=lambda r: r["trial"]):
+        w.writerow([_cell(r.get(c)) for c in cols])
+    atomic_write_bytes(path, buf.getvalue().encode())
+
+
+def _write_parquet(path: Path, rows: list[dict[str, Any]]) -> None:
+    try:
+        import pyarrow as pa  # type: ignore[import-not-found]  # optional: Parquet
+        import pyarrow.parquet as pq  # type: ignore[import-not-found]
+    except ImportError:
+        return
+    table = pa.Table.from_pylist([{k: v for k, v in r.items() if k != "curve"} for r in rows])
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+
+
+def _key_of_row(spec: SweepSpec, row: dict[str, str]) -> str:
+    settings = {}
+    for k in sorted({*spec.grid, *spec.fixed}):
+        settings[k] = row[k]
+    return json.dumps({**settings, "seed": row["seed"]}, sort_keys=True, default=str)
+
+
+def _key_str(trial: Trial) -> str:
+    """The key a trial has once its row went through the CSV (every value a string)."""
+    return json.dumps(
+        {**{k: _cell(v) for k, v in trial.settings.items()}, "seed": str(trial.seed)},
+        sort_keys=True,
+    )
+
+
+def _read_table(folder: Path, spec: SweepSpec, trials: Sequence[Trial]) -> list[dict[str, Any]]:
+    path = folder / "results.csv"
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        if reader.fieldnames != columns(spec):
+            raise UserError(f"{path}: its columns are another sweep's; give another --out")
+        stored = {_key_of_row(spec, r): r for r in reader}
+    rows = []
+    for t in trials:
+        r = stored.get(_key_str(t))
+        if r is not None:
+            rows.append({**_parse_row(spec, r), "trial": t.index, "key": t.key})
+    return rows
+
+
+def _parse_row(spec: SweepSpec, r: dict[str, str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in r.items():
+        if k == "seed":
+            out[k] = int(v)
+        elif k in METRICS:
+            out[k] = None if v == "" else (int(v) if k == "episodes_to_agreement" else float(v))
+        else:
+            out[k] = v
+    return out
+
+
+def _batches(spec: SweepSpec, todo: list[Trial]) -> list[list[Trial]]:
+    size = 1 if spec.is_dqn else BATCH
+    return [todo[i : i + size] for i in range(0, len(todo), size)]
+
+
+def _run_batch(spec: SweepSpec, batch: list[Trial]) -> list[dict[str, Any]]:
+    raw = [run_dqn(spec, batch[0])] if spec.is_dqn else run_tabular(spec, batch, workers=1)
+    return [
+        {**t.settings, "seed": t.seed, **m, "trial": t.index, "key": t.key}
+        for t, m in zip(batch, raw, strict=True)
+    ]
+
+
+def _local(
+    spec: SweepSpec, batches: list[list[Trial]], workers: int
+) -> Iterator[list[dict[str, Any]]]:
+    """A process a core, each running whole batches: a trial's measuring is NumPy that
+    holds the GIL, so threads would share one core for it (measured: 1,000 Taxi trials
+    in 28-33 s on 2 threads, 38 s on 1). One core: this process."""
+    if workers == 1:
+        for b in batches:
+            yield _run_batch(spec, b)
+        return
+    if not spec.is_dqn and batches:  # load the model and the kernels once, before the
+        warm_up(spec)  # processes fork, so that each starts with them in memory
+    with ProcessPoolExecutor(workers) as pool:
+        yield from pool.map(_run_batch, [spec] * len(batches), batches)
+
+
+def sweep(
+    spec: SweepSpec | str | os.PathLike[str],
+    *,
+    out: str | os.PathLike[str] | None = None,
+    backend: str = "local",
+    address: str | None = None,
+    resume: bool = False,
+    workers: int | None = None,
+    progress: bool | None = None,
+) -> SweepResult:
+    """Run every trial of ``spec`` (a SweepSpec or a TOML file) and return the table.
+
+    ``out`` is the folder for results.csv (and results.parquet with pyarrow),
+    curves.json and summary.csv; a folder with another run's table is refused unless
+    ``resume``, which runs only the trials the table lacks. ``backend`` "local" runs on
+    this machine's cores, "ray" on a Ray cluster (``address``, or a local one started
+    for the sweep). The same spec and seeds give the same numbers on both.
+
+    Example:
+        >>> from qlearn.sweep.spec import parse_spec
+        >>> spec = parse_spec({"env": "taxi", "algo": "q", "episodes": 2000, "seeds": 2,
+        ...                    "grid": {"alpha": [0.1, 0.5]}})
+        >>> result = sweep(spec)
+        >>> len(result.rows), result.ran, [s["alpha"] for s in result.summary()]
+        (4, 4, [0.1, 0.5])
+    """
+    if not isinstance(spec, SweepSpec):
+        spec = load_spec(Path(spec))
+    if backend not in ("local", "ray"):
+        raise UserError(f"backend must be 'local' or 'ray', got {backend!r}")
+    if address is not None and backend != "ray":
+        raise UserError("--address is for --backend ray")
+    folder = None if out is None else Path(out)
+    trials = spec.trials()
+    done: list[dict[str, Any]] = []
+    curves: dict[str, list[float]] = {}
+    if folder is not None:
+        if folder.exists() and not folder.is_dir():
+            raise UserError(f"{folder} is not a folder")
+        if (folder / "results.csv").exists() and not resume:
+            raise UserError(f"{folder} holds a sweep's results: --resume continues it")
+        folder.mkdir(parents=True, exist_ok=True)
+        done = _read_table(folder, spec, trials) if resume else []
+        if resume and (folder / "curves.json").exists():
+            curves = json.loads((folder / "curves.json").read_text())
+    have = {r["key"] for r in done}
+    todo = [t for t in trials if t.key not in have]
+    rows = list(done)
+    n = (
+        workers or len(os.sched_getaffinity(0))
+        if hasattr(os, "sched_getaffinity")
+        else os.cpu_count() or 1
+    )
+    batches = _batches(spec, todo)
+    if backend == "ray":
+        try:
+            from qlearn.sweep.ray_backend import run_on_ray  # the ray extra's gate
+        except ImportError as e:
+            raise UserError(
+                f"--backend ray needs the ray extra: pip install 'qlearn[ray]' ({e})"
+            ) from None
+        stream: Iterator[list[dict[str, Any]]] = run_on_ray(spec, batches, address, _run_batch)
+    else:
+        stream = _local(spec, batches, int(n))
+
+    def save() -> None:
+        if folder is None:
+            return
+        _write_table(folder / "results.csv", spec, rows)
+        _write_parquet(folder / "results.parquet", rows)
+        atomic_write_bytes(folder / "curves.json", json.dumps(curves).encode())
+
+    with TrialBar(len(todo), progress, f"sweep of {len(trials):,} trials") as bar:
+        for part in stream:
+            for r in part:
+                curves[r["key"]] = r.pop("curve")
+            rows.extend(part)
+            save()
+            bar.advance(len(part))
+    save()
+    rows.sort(key=lambda r: r["trial"])
+    result = SweepResult(spec, rows, curves, len(todo), folder)
+    if folder is not None:
+        _write_summary(folder / "summary.csv", spec, rows)
+        _draw(result, folder)
+    return result
+
+
+def _draw(result: SweepResult, folder: Path) -> None:
+    """heatmap.png (the first two settings of the grid; policy agreement, or the
+    evaluation return without a model) and curves.png, where matplotlib is installed."""
+    summary = result.summary()
+    names = list(result.spec.grid)
+    try:
+        if len(names) >= 2:
+            metric = (
+                "policy_agreement"
+                if summary[0]["policy_agreement"] is not None
+                else "eval_mean_return"
+            )
+            heatmap(summary, names[0], names[1], metric, folder / "heatmap.png")
+        curves_figure(result, folder / "curves.png")
+    except UserError:  # no matplotlib: the table is the result, the pictures extras
+        return
+
+
+def bootstrap(
+    values: Sequence[float], *, resamples: int = 2_000, seed: int = 0
+) -> tuple[float, float]:
+    """A 95% interval for the mean of ``values`` by the percentile bootstrap.
+
+    Example:
+        >>> low, high = bootstrap([1.0, 2.0, 3.0, 4.0])
+        >>> 1.0 <= low < 2.5 < high <= 4.0
+        True
+    """
+    x = np.asarray([v for v in values if v is not None], dtype=np.float64)
+    if len(x) == 0:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    means = x[rng.integers(len(x), size=(resamples, len(x)))].mean(axis=1)
+    return float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+
+
+def summarize(spec: SweepSpec, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per setting of the grid: each metric's mean over seeds and its 95%
+    bootstrap interval; ``best`` marks the setting of smallest optimality gap, ties
+    going to the higher agreement (of highest evaluation return where the problem has
+    no model)."""
+    names = list(spec.grid)
+    groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(tuple(str(r[k]) for k in names), []).append(r)
+    out = []
+    for values, members in groups.items():
+        s: dict[str, Any] = {k: _typed(v) for k, v in zip(names, values, strict=True)}
+        s["seeds"] = len(members)
+        for m in METRICS:
+            xs = [r[m] for r in members if r[m] is not None]
+            s[m] = float(np.mean(xs)) if xs else None
+            s[m + "_low"], s[m + "_high"] = bootstrap(xs) if xs else (None, None)
+        out.append(s)
+    use_gap = any(s["optimality_gap"] is not None for s in out)
+
+    def key(s: dict[str, Any]) -> tuple[float, float]:
+        if use_gap:  # gaps equal to rounding are ties, which agreement breaks
+            return round(s["optimality_gap"], 9), -(s["policy_agreement"] or 0.0)
+        return -(s["eval_mean_return"] or -np.inf), 0.0
+
+    best = min(out, key=key) if out else None
+    for s in out:
+        s["best"] = s is best
+    return out
+
+
+def _typed(v: str) -> Any:
+    try:
+        return float(v) if "." in v or "e" in v else int(v)
+    except ValueError:
+        return v
+
+
+def _write_summary(path: Path, spec: SweepSpec, rows: list[dict[str, Any]]) -> None:
+    summary = summarize(spec, rows)
+    if not summary:
+        return
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(summary[0]), lineterminator="\n")
+    w.writeheader()
+    for s in summary:
+        w.writerow({k: _cell(v) for k, v in s.items()})
+    atomic_write_bytes(path, buf.getvalue().encode())

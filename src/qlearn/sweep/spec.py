@@ -1,0 +1,203 @@
+"""A sweep's specification, read from TOML: the environment, the algorithm, the settings
+to vary (a grid), those to fix, the seeds and the budget; and the trials it expands to.
+
+    env = "taxi"
+    algo = "q"                 # q, sarsa, expected-sarsa, double-q, or dqn
+    episodes = 100000          # tabular; dqn takes steps = ...
+    seeds = 10                 # 0..9, or a list
+    [grid]
+    alpha = [0.05, 0.1, 0.2]
+    epsilon = [0.05, 0.1]
+    [fixed]
+    gamma = 0.6
+    [metrics]
+    eval_episodes = 100        # greedy episodes each trial is evaluated on
+    agreement_level = 0.99     # optional: episodes until agreement first reaches it
+    check_every = 1000         # ... checked this often (episodes)
+
+A setting is any field of the algorithm's config (TabularConfig or DQNConfig); a
+value may be a schedule written as in the CLI ("linear:1:0.05:50000").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from qlearn.agents.config import TabularConfig
+from qlearn.agents.dqn import DQNConfig
+from qlearn.agents.tabular import ALGORITHMS
+from qlearn.errors import UserError
+from qlearn.schedules import as_schedule
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore[import-not-found]
+
+KEYS = {"env", "algo", "episodes", "steps", "seeds", "grid", "fixed", "metrics"}
+METRIC_KEYS = {"eval_episodes", "agreement_level", "check_every"}
+TRIALS_MOST = 1_000_000
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One run: its settings and its seed. ``key`` names it in the results table."""
+
+    index: int
+    settings: dict[str, Any]
+    seed: int
+
+    @property
+    def key(self) -> str:
+        return json.dumps({**self.settings, "seed": self.seed}, sort_keys=True, default=str)
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    env: str
+    algo: str
+    budget: int  # episodes (tabular) or steps (dqn)
+    seeds: tuple[int, ...]
+    grid: dict[str, tuple[Any, ...]]
+    fixed: dict[str, Any] = field(default_factory=dict)
+    eval_episodes: int = 100
+    agreement_level: float | None = None
+    check_every: int = 1_000
+
+    @property
+    def is_dqn(self) -> bool:
+        return self.algo == "dqn"
+
+    def trials(self) -> list[Trial]:
+        """Every combination of the grid, for every seed, in a stable order."""
+        names = list(self.grid)
+        out: list[Trial] = []
+        for values in itertools.product(*(self.grid[n] for n in names)):
+            settings = {**self.fixed, **dict(zip(names, values, strict=True))}
+            for seed in self.seeds:
+                out.append(Trial(len(out), settings, seed))
+        return out
+
+    def config(self, settings: dict[str, Any]) -> Any:
+        """The algorithm's config with these settings (schedules parsed)."""
+        values = {k: _value(k, v) for k, v in settings.items()}
+        try:
+            return (DQNConfig if self.is_dqn else TabularConfig)(**values)
+        except TypeError as e:
+            raise UserError(f"sweep: {e}") from None
+
+
+def _value(name: str, v: Any) -> Any:
+    if isinstance(v, str) and ":" in v:
+        return as_schedule(v)
+    if isinstance(v, list):
+        return tuple(v)  # hidden = [64, 64]
+    return v
+
+
+def _fields(cls: Any) -> set[str]:
+    return {f.name for f in dataclasses.fields(cls)}
+
+
+def _whole(key: str, v: Any, low: int = 1) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < low:
+        raise UserError(f"{key} must be a whole number >= {low}, got {v!r}")
+    return v
+
+
+def parse_spec(data: dict[str, Any]) -> SweepSpec:
+    """A SweepSpec from a parsed TOML table, every key checked.
+
+    Example:
+        >>> spec = parse_spec({"env": "taxi", "algo": "q", "episodes": 1000, "seeds": 2,
+        ...                    "grid": {"alpha": [0.1, 0.2]}, "fixed": {"gamma": 0.6}})
+        >>> len(spec.trials()), spec.trials()[1].settings, spec.trials()[1].seed
+        (4, {'gamma': 0.6, 'alpha': 0.1}, 1)
+    """
+    unknown = set(data) - KEYS
+    if unknown:
+        raise UserError(
+            f"unknown key {sorted(unknown)[0]!r} in the spec; valid: {', '.join(sorted(KEYS))}"
+        )
+    for key in ("env", "algo"):
+        if not isinstance(data.get(key), str):
+            raise UserError(f'the spec needs {key} = "..." (a string)')
+    algo = data["algo"]
+    if algo not in (*ALGORITHMS, "dqn"):
+        raise UserError(f"algo {algo!r} is unknown; valid: {', '.join([*ALGORITHMS, 'dqn'])}")
+    budget_key = "steps" if algo == "dqn" else "episodes"
+    other = "episodes" if algo == "dqn" else "steps"
+    if other in data:
+        raise UserError(f"{other} is not a budget of {algo}: give {budget_key}")
+    if budget_key not in data:
+        raise UserError(f"the spec needs {budget_key} = N")
+    budget = _whole(budget_key, data[budget_key])
+    seeds_raw = data.get("seeds", 1)
+    if isinstance(seeds_raw, list):
+        seeds = tuple(_whole("seeds", s, 0) for s in seeds_raw)
+        if not seeds or len(set(seeds)) != len(seeds):
+            raise UserError("seeds must be a non-empty list of distinct whole numbers")
+    else:
+        seeds = tuple(range(_whole("seeds", seeds_raw)))
+    valid = _fields(DQNConfig if algo == "dqn" else TabularConfig)
+    grid, fixed = data.get("grid", {}), data.get("fixed", {})
+    for name, table in (("grid", grid), ("fixed", fixed)):
+        if not isinstance(table, dict):
+            raise UserError(f"[{name}] must be a table of settings")
+        for key in table:
+            if key not in valid:
+                raise UserError(
+                    f"[{name}] {key}: not a setting of {algo}; valid: {', '.join(sorted(valid))}"
+                )
+    for key, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise UserError(f"[grid] {key} must be a non-empty list of values")
+        if key in fixed:
+            raise UserError(f"{key} is in both [grid] and [fixed]")
+    metrics = data.get("metrics", {})
+    if not isinstance(metrics, dict) or set(metrics) - METRIC_KEYS:
+        raise UserError(f"[metrics] takes only {', '.join(sorted(METRIC_KEYS))}")
+    level = metrics.get("agreement_level")
+    if level is not None and not (isinstance(level, (int, float)) and 0 < level <= 1):
+        raise UserError(f"[metrics] agreement_level must be in (0, 1], got {level!r}")
+    spec = SweepSpec(
+        data["env"],
+        algo,
+        budget,
+        seeds,
+        {k: tuple(v) for k, v in grid.items()},
+        dict(fixed),
+        _whole("[metrics] eval_episodes", metrics.get("eval_episodes", 100)),
+        None if level is None else float(level),
+        _whole("[metrics] check_every", metrics.get("check_every", 1_000)),
+    )
+    n = len(seeds)
+    for v in spec.grid.values():
+        n *= len(v)
+    if n > TRIALS_MOST:
+        raise UserError(f"the spec makes {n:,} trials, more than {TRIALS_MOST:,}")
+    for settings in ({**fixed, **{k: v[0] for k, v in grid.items()}},
+                     {**fixed, **{k: v[-1] for k, v in grid.items()}}):  # fmt: skip
+        spec.config(settings)  # bad values are refused now, not mid-sweep
+    for key, values in grid.items():
+        for v in values:
+            spec.config({**fixed, **{k: vs[0] for k, vs in grid.items()}, key: v})
+    return spec
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and check a TOML sweep spec."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text())
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise UserError(f"{path}: not TOML ({e})") from None
+    return parse_spec(data)

@@ -1,0 +1,148 @@
+"""Running a sweep's trials and measuring them (run.py spreads the batches over
+processes; each trial ends as its own ``fit`` would); every trial's numbers
+depend on its settings and seed alone, so any backend gives the same table."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from qlearn.agents import dqn  # its DQN loads torch (the dqn extra) on first use
+from qlearn.agents.tabular import ALGORITHMS, TabularAgent, TrainingRun
+from qlearn.envs.adapters import as_problem
+from qlearn.evaluate import agreement, evaluate
+from qlearn.mdp import FiniteMDP
+from qlearn.planning import PlanResult, evaluate_policy, value_iteration
+from qlearn.sweep.spec import SweepSpec, Trial
+
+CURVE_POINTS = 100  # a trial's learning curve, as means of this many stretches
+
+
+@lru_cache(maxsize=8)
+def _model(env: str) -> Any:
+    return as_problem(env)
+
+
+@lru_cache(maxsize=64)
+def _plan(env: str, gamma: float) -> PlanResult:
+    return value_iteration(_model(env), gamma, progress=False)
+
+
+def curve(returns: Any) -> list[float]:
+    """A run's returns as the means of CURVE_POINTS equal stretches (fewer if short)."""
+    r = np.asarray(returns, dtype=np.float64)
+    parts = np.array_split(r, min(CURVE_POINTS, len(r)))
+    return [float(p.mean()) for p in parts]
+
+
+@lru_cache(maxsize=64)
+def _best_return(env: str, gamma: float) -> float:
+    mdp = _model(env)
+    return evaluate_policy(
+        mdp, _plan(env, gamma).policy, gamma=_score_gamma(mdp, gamma)
+    ).expected_return
+
+
+def _score_gamma(mdp: FiniteMDP, gamma: float) -> float:
+    """As the certificate scores: undiscounted where episodes end or are cut."""
+    return 1.0 if mdp.max_steps is not None or mdp.episodes_end() else gamma
+
+
+def _measure(spec: SweepSpec, trial: Trial, agent: TabularAgent, returns: Any) -> dict[str, Any]:
+    """The trial's metrics: a greedy evaluation of eval_episodes episodes, and on a
+    model the certificate (``qlearn.optimality``'s numbers, the optimum's own solved
+    once per discount)."""
+    mdp = _model(spec.env)
+    report = evaluate(agent, mdp, episodes=spec.eval_episodes, seed=trial.seed + 1, certify=False)
+    gap = agree = None
+    if isinstance(mdp, FiniteMDP):
+        gamma = float(agent.config.gamma)
+        mine = evaluate_policy(mdp, agent.policy(), gamma=_score_gamma(mdp, gamma))
+        gap = _best_return(spec.env, gamma) - mine.expected_return
+        agree = agreement(mdp, agent.policy(), _plan(spec.env, gamma))
+    return {
+        "eval_mean_return": report.mean_return,
+        "eval_mean_steps": report.mean_steps,
+        "optimality_gap": gap,
+        "policy_agreement": agree,
+        "train_mean_return": float(np.mean(returns)),
+        "curve": curve(returns),
+    }
+
+
+def _to_agreement(spec: SweepSpec, trial: Trial, agent: TabularAgent) -> tuple[int | None, Any]:
+    """Train in pieces of check_every; the episodes when agreement first reached the
+    level (None if never), and every return."""
+    mdp = _model(spec.env)
+    plan = _plan(spec.env, float(agent.config.gamma))
+    run = TrainingRun(agent, mdp, seed=trial.seed)
+    returns, reached = [], None
+    while run.done < spec.budget:
+        part = run.run(min(spec.check_every, spec.budget - run.done))
+        returns.append(part.returns)
+        assert spec.agreement_level is not None
+        if reached is None and agreement(mdp, agent.policy(), plan) >= spec.agreement_level:
+            reached = run.done
+    return reached, np.concatenate(returns)
+
+
+def warm_up(spec: SweepSpec) -> None:
+    """Build the model and load the kernels a tabular trial needs (one short fit and
+    evaluation of a throwaway agent), so that processes forked next have them."""
+    mdp = _model(spec.env)
+    agent = ALGORITHMS[spec.algo](spec.config(spec.trials()[0].settings))
+    agent.fit(mdp, episodes=1, seed=0, progress=False)
+    evaluate(agent, mdp, episodes=1, seed=0, certify=False)
+
+
+def run_tabular(
+    spec: SweepSpec, trials: Sequence[Trial], workers: int | None = None
+) -> list[dict[str, Any]]:
+    """Train and measure a batch of tabular trials at once (threads over the kernel).
+
+    Example:
+        >>> from qlearn.sweep.spec import parse_spec
+        >>> spec = parse_spec({"env": "taxi", "algo": "q", "episodes": 2000, "seeds": 2})
+        >>> rows = run_tabular(spec, spec.trials())
+        >>> len(rows), sorted(rows[0])[:3]
+        (2, ['curve', 'episodes_to_agreement', 'eval_mean_return'])
+    """
+    mdp = _model(spec.env)
+    agents = [ALGORITHMS[spec.algo](spec.config(t.settings)) for t in trials]
+
+    def one(i: int) -> dict[str, Any]:  # train and measure on a thread: the kernel frees the GIL
+        t, agent = trials[i], agents[i]
+        if spec.agreement_level is None:
+            result = agent.fit(mdp, episodes=spec.budget, seed=t.seed, progress=False)
+            return {**_measure(spec, t, agent, result.returns), "episodes_to_agreement": None}
+        reached, returns = _to_agreement(spec, t, agent)
+        return {**_measure(spec, t, agent, returns), "episodes_to_agreement": reached}
+
+    n = workers or os.cpu_count() or 1
+    if n == 1:
+        return [one(i) for i in range(len(trials))]
+    with ThreadPoolExecutor(n) as pool:
+        return list(pool.map(one, range(len(trials))))
+
+
+def run_dqn(spec: SweepSpec, trial: Trial) -> dict[str, Any]:
+    """Train and measure one DQN trial (DQNConfig's one torch thread by default, so
+    trials run side by side)."""
+    agent = dqn.DQN(spec.config(trial.settings))
+    result = agent.fit(spec.env, steps=spec.budget, seed=trial.seed, progress=False)
+    report = agent.evaluate(spec.env, episodes=spec.eval_episodes, seed=trial.seed + 1000)
+    opt = report.optimality
+    return {
+        "eval_mean_return": report.mean_return,
+        "eval_mean_steps": report.mean_steps,
+        "optimality_gap": None if opt is None else opt.gap,
+        "policy_agreement": None if opt is None else opt.agreement,
+        "train_mean_return": float(np.mean(result.returns)) if len(result.returns) else None,
+        "episodes_to_agreement": None,
+        "curve": curve(result.returns) if len(result.returns) else [],
+    }
