@@ -226,3 +226,50 @@ def test_the_pictures_are_the_summary_s_numbers(tmp_path):
     assert cell["policy_agreement_low"] <= mean <= cell["policy_agreement_high"]
     assert curves(result, tmp_path / "c.png") == 4
     assert_looks_like(tmp_path / "h.png", "sweep_heatmap.png")
+
+
+def test_random_samples_are_seeded_valid_and_crossed_with_the_grid(tmp_path):
+    spec = parse_spec(
+        {
+            "env": "taxi",
+            "algo": "q",
+            "episodes": 2000,
+            "seeds": 2,
+            "grid": {"epsilon": [0.05, 0.1]},
+            "random": {"samples": 3, "seed": 7, "alpha": {"low": 0.01, "high": 0.5, "log": True}},
+            "fixed": {"gamma": 0.6},
+        }
+    )
+    trials = spec.trials()
+    assert len(trials) == 2 * 3 * 2
+    alphas = [t.settings["alpha"] for t in trials]
+    assert all(0.01 <= a <= 0.5 for a in alphas) and len(set(alphas)) == 3
+    assert (
+        parse_spec(
+            {
+                **{"env": "taxi", "algo": "q", "episodes": 2000, "seeds": 2},
+                "random": {
+                    "samples": 3,
+                    "seed": 7,
+                    "alpha": {"low": 0.01, "high": 0.5, "log": True},
+                },
+            }
+        ).draws()
+        == spec.draws()
+    )
+    result = sweep(spec, out=tmp_path / "r")
+    assert (
+        len(result.summary()) == 6
+        and "alpha" in (tmp_path / "r" / "results.csv").read_text().splitlines()[0]
+    )
+    for bad, message in (
+        ({"samples": 2}, "at least one setting"),
+        ({"samples": 2, "alpha": {"low": 0.5, "high": 0.1}}, "low < high"),
+        ({"samples": 2, "lr": {"low": 0.1, "high": 0.5}}, "[random] lr: not a setting of q"),
+        ({"samples": 2, "alpha": {"low": 0, "high": 0.5, "log": True}}, "low > 0 with log"),
+        ({"samples": 2, "alpha": {"low": 0.5, "high": 3.0}}, "alpha must be in (0, 1]"),
+        ({"alpha": {"choices": [0.1]}}, "[random] samples must be a whole number"),
+    ):
+        with pytest.raises(qlearn.UserError) as e:
+            parse_spec({"env": "taxi", "algo": "q", "episodes": 10, "random": bad})
+        assert message in str(e.value)

@@ -72,7 +72,7 @@ def sweep(
         f"{len(result.rows):,} trials ({result.ran:,} run now) -> {folder / 'results.csv'}, "
         f"{folder / 'summary.csv'}"
     )
-    names = list(s.grid)
+    names = s.varied
     metrics = [
         m for m in ("optimality_gap", "policy_agreement", "eval_mean_return") if m in METRICS
     ]

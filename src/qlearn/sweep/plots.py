@@ -46,7 +46,7 @@ def heatmap(
 def curves(result: Any, path: str | os.PathLike[str]) -> int:
     """Each setting's learning curve over its seeds (mean and 95% band), a PNG;
     returns how many settings are drawn."""
-    names = list(result.spec.grid)
+    names = result.spec.varied
     groups: dict[tuple[Any, ...], list[list[float]]] = {}
     for r in result.rows:
         c = result.curves.get(r["key"])

@@ -49,7 +49,7 @@ class SweepResult:
 
 
 def columns(spec: SweepSpec) -> list[str]:
-    return [*sorted({*spec.grid, *spec.fixed}), "seed", *METRICS]
+    return [*sorted({*spec.grid, *spec.fixed, *spec.random}), "seed", *METRICS]
 
 
 def _cell(v: Any) -> str:
@@ -82,7 +82,7 @@ def _write_parquet(path: Path, rows: list[dict[str, Any]]) -> None:
 
 def _key_of_row(spec: SweepSpec, row: dict[str, str]) -> str:
     settings = {}
-    for k in sorted({*spec.grid, *spec.fixed}):
+    for k in sorted({*spec.grid, *spec.fixed, *spec.random}):
         settings[k] = row[k]
     return json.dumps({**settings, "seed": row["seed"]}, sort_keys=True, default=str)
 
@@ -245,7 +245,7 @@ def _draw(result: SweepResult, folder: Path) -> None:
     """heatmap.png (the first two settings of the grid; policy agreement, or the
     evaluation return without a model) and curves.png, where matplotlib is installed."""
     summary = result.summary()
-    names = list(result.spec.grid)
+    names = list(result.spec.grid)  # a heatmap needs a grid: drawn settings do not line up
     try:
         if len(names) >= 2:
             metric = (
@@ -282,7 +282,7 @@ def summarize(spec: SweepSpec, rows: list[dict[str, Any]]) -> list[dict[str, Any
     bootstrap interval; ``best`` marks the setting of smallest optimality gap, ties
     going to the higher agreement (of highest evaluation return where the problem has
     no model)."""
-    names = list(spec.grid)
+    names = spec.varied
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(tuple(str(r[k]) for k in names), []).append(r)

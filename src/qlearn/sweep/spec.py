@@ -10,6 +10,14 @@ to vary (a grid), those to fix, the seeds and the budget; and the trials it expa
     epsilon = [0.05, 0.1]
     [fixed]
     gamma = 0.6
+    [random]                   # optional: settings drawn at random, each for every seed
+    samples = 20               # (and every point of the grid, if there is one)
+    seed = 0                   # the draws' own seed
+    [random.alpha]
+    low = 0.01
+    high = 0.5
+    log = true                 # uniform in log space; integer = true rounds
+    [random.hidden_units]      # or choices = [...]
     [metrics]
     eval_episodes = 100        # greedy episodes each trial is evaluated on
     agreement_level = 0.99     # optional: episodes until agreement first reaches it
@@ -29,6 +37,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from qlearn.agents.config import TabularConfig
 from qlearn.agents.dqn import DQNConfig
 from qlearn.agents.tabular import ALGORITHMS
@@ -40,7 +50,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib  # type: ignore[import-not-found]
 
-KEYS = {"env", "algo", "episodes", "steps", "seeds", "grid", "fixed", "metrics"}
+KEYS = {"env", "algo", "episodes", "steps", "seeds", "grid", "fixed", "metrics", "random"}
+RANGE_KEYS = {"low", "high", "log", "integer", "choices"}
 METRIC_KEYS = {"eval_episodes", "agreement_level", "check_every"}
 TRIALS_MOST = 1_000_000
 
@@ -69,6 +80,35 @@ class SweepSpec:
     eval_episodes: int = 100
     agreement_level: float | None = None
     check_every: int = 1_000
+    random: dict[str, dict[str, Any]] = field(default_factory=dict)
+    samples: int = 0
+    random_seed: int = 0
+
+    @property
+    def varied(self) -> list[str]:
+        """The settings a trial's row is told apart by: the grid's, then the drawn."""
+        return [*self.grid, *self.random]
+
+    def draws(self) -> list[dict[str, Any]]:
+        """The random settings, ``samples`` of them, from their own seeded stream."""
+        if not self.random:
+            return [{}]
+        rng = np.random.default_rng(self.random_seed)
+        out = []
+        for _ in range(self.samples):
+            d: dict[str, Any] = {}
+            for name, r in self.random.items():
+                if "choices" in r:
+                    d[name] = r["choices"][int(rng.integers(len(r["choices"])))]
+                    continue
+                lo, hi = float(r["low"]), float(r["high"])
+                if r.get("log"):
+                    v = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+                else:
+                    v = float(rng.uniform(lo, hi))
+                d[name] = int(round(v)) if r.get("integer") else float(f"{v:.6g}")
+            out.append(d)
+        return out
 
     @property
     def is_dqn(self) -> bool:
@@ -78,10 +118,12 @@ class SweepSpec:
         """Every combination of the grid, for every seed, in a stable order."""
         names = list(self.grid)
         out: list[Trial] = []
+        draws = self.draws()
         for values in itertools.product(*(self.grid[n] for n in names)):
-            settings = {**self.fixed, **dict(zip(names, values, strict=True))}
-            for seed in self.seeds:
-                out.append(Trial(len(out), settings, seed))
+            for drawn in draws:
+                settings = {**self.fixed, **dict(zip(names, values, strict=True)), **drawn}
+                for seed in self.seeds:
+                    out.append(Trial(len(out), settings, seed))
         return out
 
     def config(self, settings: dict[str, Any]) -> Any:
@@ -160,6 +202,7 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
             raise UserError(f"[grid] {key} must be a non-empty list of values")
         if key in fixed:
             raise UserError(f"{key} is in both [grid] and [fixed]")
+    random, samples, random_seed = _random(data.get("random"), valid, grid, fixed, algo)
     metrics = data.get("metrics", {})
     if not isinstance(metrics, dict) or set(metrics) - METRIC_KEYS:
         raise UserError(f"[metrics] takes only {', '.join(sorted(METRIC_KEYS))}")
@@ -176,8 +219,11 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
         _whole("[metrics] eval_episodes", metrics.get("eval_episodes", 100)),
         None if level is None else float(level),
         _whole("[metrics] check_every", metrics.get("check_every", 1_000)),
+        random,
+        samples,
+        random_seed,
     )
-    n = len(seeds)
+    n = len(seeds) * max(1, samples)
     for v in spec.grid.values():
         n *= len(v)
     if n > TRIALS_MOST:
@@ -188,7 +234,43 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
     for key, values in grid.items():
         for v in values:
             spec.config({**fixed, **{k: vs[0] for k, vs in grid.items()}, key: v})
+    for drawn in spec.draws():  # every drawn setting must be a valid value too
+        spec.config({**fixed, **{k: vs[0] for k, vs in grid.items()}, **drawn})
     return spec
+
+
+def _random(
+    table: Any, valid: set[str], grid: dict[str, Any], fixed: dict[str, Any], algo: str
+) -> tuple[dict[str, dict[str, Any]], int, int]:
+    if table is None:
+        return {}, 0, 0
+    if not isinstance(table, dict):
+        raise UserError("[random] must be a table")
+    samples = _whole("[random] samples", table.get("samples"))
+    seed = _whole("[random] seed", table.get("seed", 0), 0)
+    ranges = {k: v for k, v in table.items() if k not in ("samples", "seed")}
+    if not ranges:
+        raise UserError("[random] needs at least one setting to draw ([random.NAME])")
+    for name, r in ranges.items():
+        if name not in valid:
+            raise UserError(
+                f"[random] {name}: not a setting of {algo}; valid: {', '.join(sorted(valid))}"
+            )
+        if name in grid or name in fixed:
+            raise UserError(f"{name} is drawn in [random] and also in [grid] or [fixed]")
+        if not isinstance(r, dict) or set(r) - RANGE_KEYS:
+            raise UserError(f"[random.{name}] takes low, high, log, integer, or choices")
+        if "choices" in r:
+            if not isinstance(r["choices"], list) or not r["choices"]:
+                raise UserError(f"[random.{name}] choices must be a non-empty list")
+            continue
+        bounds = (r.get("low"), r.get("high"))
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in bounds):
+            raise UserError(f"[random.{name}] needs low and high numbers, or choices")
+        lo, hi = float(bounds[0]), float(bounds[1])  # type: ignore[arg-type]
+        if not lo < hi or (r.get("log") and lo <= 0):
+            raise UserError(f"[random.{name}] needs low < high (and low > 0 with log)")
+    return ranges, samples, seed
 
 
 def load_spec(path: str | Path) -> SweepSpec:
