@@ -56,6 +56,7 @@ EXTRAS = {
     "fastapi": "qlearn.web",
     "uvicorn": "qlearn.cli.serve",
     "ray": "qlearn.sweep.ray_backend",
+    "optuna": "qlearn.sweep.search",
 }
 LAZY = {
     "qlearn.agents.dqn": {"qlearn.agents.dqn.agent"},  # loads torch on first use of DQN
@@ -64,7 +65,12 @@ LAZY = {
     "qlearn.apps.tictactoe.pettingzoo_env": {"pettingzoo", "pettingzoo.classic"},
     "qlearn.bench.planning": {"quantecon.markov"},
     "qlearn.cli.serve": {"uvicorn", "qlearn.web.app"},  # the web extra, on `qlearn serve`
-    "qlearn.sweep.run": {"qlearn.sweep.ray_backend", "pyarrow", "pyarrow.parquet"},
+    "qlearn.sweep.run": {
+        "qlearn.sweep.ray_backend",
+        "qlearn.sweep.search",
+        "pyarrow",
+        "pyarrow.parquet",
+    },
 }
 
 

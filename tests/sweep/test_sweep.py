@@ -273,3 +273,57 @@ def test_random_samples_are_seeded_valid_and_crossed_with_the_grid(tmp_path):
         with pytest.raises(qlearn.UserError) as e:
             parse_spec({"env": "taxi", "algo": "q", "episodes": 10, "random": bad})
         assert message in str(e.value)
+
+
+OPTUNA = {
+    "env": "taxi",
+    "algo": "q",
+    "episodes": 3000,
+    "seeds": 2,
+    "search": "optuna",
+    "optuna": {"trials": 6, "batch": 3, "metric": "policy_agreement", "seed": 1},
+    "random": {
+        "alpha": {"low": 0.01, "high": 0.9, "log": True},
+        "epsilon": {"low": 0.01, "high": 0.5},
+    },
+    "fixed": {"gamma": 0.6},
+}
+
+
+def test_optuna_search_is_seeded_resumable_and_the_same_on_ray(ray_cluster, tmp_path):
+    spec = parse_spec(OPTUNA)
+    local = sweep(spec, out=tmp_path / "a")
+    assert len(local.rows) == 12 and local.ran == 12
+    assert sweep(spec, workers=1).rows == local.rows  # seeded sampler, same results
+    again = sweep(spec, out=tmp_path / "a", resume=True)
+    assert again.ran == 0 and (tmp_path / "a" / "results.csv").read_text().count("\n") == 13
+    remote = sweep(spec, backend="ray")
+    assert remote.rows == local.rows
+    settings = {(r["alpha"], r["epsilon"]) for r in local.rows}
+    assert len(settings) == 6 and all(0.01 <= a <= 0.9 for a, _ in settings)
+    for bad, message in (
+        ({"grid": {"alpha": [0.1]}}, "give no [grid]"),
+        ({"random": {}}, "search space as [random.NAME]"),
+        ({"optuna": {"metric": "speed"}}, "[optuna] metric must be one of"),
+        ({"search": "bayes"}, "search must be 'grid' or 'optuna'"),
+    ):
+        with pytest.raises(qlearn.UserError) as e:
+            parse_spec({**OPTUNA, **bad})
+        assert message in str(e.value)
+
+
+def test_parquet_is_the_csv_s_table(tmp_path):
+    import pyarrow.parquet as pq
+
+    spec = parse_spec(
+        {"env": "taxi", "algo": "q", "episodes": 2000, "seeds": 2, "grid": {"alpha": [0.1, 0.4]}}
+    )
+    sweep(spec, out=tmp_path / "p")
+    table = pq.read_table(tmp_path / "p" / "results.parquet").to_pylist()
+    with open(tmp_path / "p" / "results.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(table) == len(rows) == 4
+    by_trial = sorted(table, key=lambda r: r["trial"])
+    for csv_row, pq_row in zip(rows, by_trial, strict=True):
+        assert float(csv_row["policy_agreement"]) == pq_row["policy_agreement"]
+        assert int(csv_row["seed"]) == pq_row["seed"] and "curve" not in pq_row

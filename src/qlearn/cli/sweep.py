@@ -43,7 +43,15 @@ def sweep(
 ) -> None:
     """Run SPEC (a TOML file): every setting of its grid, for every seed."""
     s = load_spec(spec)
-    trials = s.trials()
+    if dry_run and s.search == "optuna":
+        o = s.optuna
+        click.echo(
+            f"search = optuna: {o['trials']} settings of {', '.join(s.random)}, chosen "
+            f"{o['batch']} at a time as results come ({o['direction']} {o['metric']}), each "
+            f"for {len(s.seeds)} seeds: {o['trials'] * len(s.seeds):,} trials"
+        )
+        return
+    trials = s.trials() if s.search == "grid" else []
     if dry_run:
         if as_json:
             print_json({"trials": [{**t.settings, "seed": t.seed} for t in trials]})

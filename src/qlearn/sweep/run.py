@@ -70,8 +70,8 @@ def _write_table(path: Path, spec: SweepSpec, rows: list[dict[str, Any]]) -> Non
 
 def _write_parquet(path: Path, rows: list[dict[str, Any]]) -> None:
     try:
-        import pyarrow as pa  # type: ignore[import-not-found]  # optional: Parquet
-        import pyarrow.parquet as pq  # type: ignore[import-not-found]
+        import pyarrow as pa  # optional: Parquet where pyarrow is installed
+        import pyarrow.parquet as pq
     except ImportError:
         return
     table = pa.Table.from_pylist([{k: v for k, v in r.items() if k != "curve"} for r in rows])
@@ -95,21 +95,16 @@ def _key_str(trial: Trial) -> str:
     )
 
 
-def _read_table(folder: Path, spec: SweepSpec, trials: Sequence[Trial]) -> list[dict[str, Any]]:
+def _stored(folder: Path, spec: SweepSpec) -> dict[str, dict[str, Any]]:
+    """The rows of the folder's table, by the key their trial's CSV values make."""
     path = folder / "results.csv"
     if not path.exists():
-        return []
+        return {}
     with path.open(newline="") as f:
         reader = csv.DictReader(f)
         if reader.fieldnames != columns(spec):
             raise UserError(f"{path}: its columns are another sweep's; give another --out")
-        stored = {_key_of_row(spec, r): r for r in reader}
-    rows = []
-    for t in trials:
-        r = stored.get(_key_str(t))
-        if r is not None:
-            rows.append({**_parse_row(spec, r), "trial": t.index, "key": t.key})
-    return rows
+        return {_key_of_row(spec, r): _parse_row(spec, r) for r in reader}
 
 
 def _parse_row(spec: SweepSpec, r: dict[str, str]) -> dict[str, Any]:
@@ -119,14 +114,34 @@ def _parse_row(spec: SweepSpec, r: dict[str, str]) -> dict[str, Any]:
             out[k] = int(v)
         elif k in METRICS:
             out[k] = None if v == "" else (int(v) if k == "episodes_to_agreement" else float(v))
-        else:
-            out[k] = v
+        else:  # a setting: the type it had before the CSV, so resumed rows match fresh ones
+            out[k] = _typed(v)
     return out
 
 
 def _batches(spec: SweepSpec, todo: list[Trial]) -> list[list[Trial]]:
     size = 1 if spec.is_dqn else BATCH
     return [todo[i : i + size] for i in range(0, len(todo), size)]
+
+
+def _cores() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def _stream(
+    spec: SweepSpec, backend: str, address: str | None, batches: list[list[Trial]], n: int
+) -> Iterator[list[dict[str, Any]]]:
+    if not batches:
+        return iter(())
+    if backend == "ray":
+        try:
+            from qlearn.sweep.ray_backend import run_on_ray  # the ray extra's gate
+        except ImportError as e:
+            raise UserError(
+                f"--backend ray needs the ray extra: pip install 'qlearn[ray]' ({e})"
+            ) from None
+        return run_on_ray(spec, batches, address, _run_batch)
+    return _local(spec, batches, n)
 
 
 def _run_batch(spec: SweepSpec, batch: list[Trial]) -> list[dict[str, Any]]:
@@ -186,8 +201,7 @@ def sweep(
     if address is not None and backend != "ray":
         raise UserError("--address is for --backend ray")
     folder = None if out is None else Path(out)
-    trials = spec.trials()
-    done: list[dict[str, Any]] = []
+    stored: dict[str, dict[str, Any]] = {}
     curves: dict[str, list[float]] = {}
     if folder is not None:
         if folder.exists() and not folder.is_dir():
@@ -195,28 +209,12 @@ def sweep(
         if (folder / "results.csv").exists() and not resume:
             raise UserError(f"{folder} holds a sweep's results: --resume continues it")
         folder.mkdir(parents=True, exist_ok=True)
-        done = _read_table(folder, spec, trials) if resume else []
+        stored = _stored(folder, spec) if resume else {}
         if resume and (folder / "curves.json").exists():
             curves = json.loads((folder / "curves.json").read_text())
-    have = {r["key"] for r in done}
-    todo = [t for t in trials if t.key not in have]
-    rows = list(done)
-    n = (
-        workers or len(os.sched_getaffinity(0))
-        if hasattr(os, "sched_getaffinity")
-        else os.cpu_count() or 1
-    )
-    batches = _batches(spec, todo)
-    if backend == "ray":
-        try:
-            from qlearn.sweep.ray_backend import run_on_ray  # the ray extra's gate
-        except ImportError as e:
-            raise UserError(
-                f"--backend ray needs the ray extra: pip install 'qlearn[ray]' ({e})"
-            ) from None
-        stream: Iterator[list[dict[str, Any]]] = run_on_ray(spec, batches, address, _run_batch)
-    else:
-        stream = _local(spec, batches, int(n))
+    n = workers or _cores()
+    rows: list[dict[str, Any]] = []
+    ran = 0
 
     def save() -> None:
         if folder is None:
@@ -225,16 +223,41 @@ def sweep(
         _write_parquet(folder / "results.parquet", rows)
         atomic_write_bytes(folder / "curves.json", json.dumps(curves).encode())
 
-    with TrialBar(len(todo), progress, f"sweep of {len(trials):,} trials") as bar:
-        for part in stream:
-            for r in part:
-                curves[r["key"]] = r.pop("curve")
-            rows.extend(part)
-            save()
-            bar.advance(len(part))
+    def execute(trials: list[Trial], label: str) -> None:
+        """Run the trials the table lacks; take the others from it."""
+        nonlocal ran
+        todo = []
+        for t in trials:
+            old = stored.get(_key_str(t))
+            if old is None:
+                todo.append(t)
+            else:
+                rows.append({**old, "trial": t.index, "key": t.key})
+        ran += len(todo)
+        with TrialBar(len(todo), progress, label) as bar:
+            for part in _stream(spec, backend, address, _batches(spec, todo), n):
+                for r in part:
+                    curves[r["key"]] = r.pop("curve")
+                rows.extend(part)
+                save()
+                bar.advance(len(part))
+
+    if spec.search == "optuna":
+        try:
+            from qlearn.sweep.search import optuna_rounds  # the optuna extra's gate
+        except ImportError as e:
+            raise UserError(
+                f"search = optuna needs optuna: pip install 'qlearn[optuna]' ({e})"
+            ) from None
+        for trials, tell in optuna_rounds(spec):
+            execute(trials, f"optuna round of {len(trials):,} trials")
+            tell(rows)
+    else:
+        trials = spec.trials()
+        execute(trials, f"sweep of {len(trials):,} trials")
     save()
     rows.sort(key=lambda r: r["trial"])
-    result = SweepResult(spec, rows, curves, len(todo), folder)
+    result = SweepResult(spec, rows, curves, ran, folder)
     if folder is not None:
         _write_summary(folder / "summary.csv", spec, rows)
         _draw(result, folder)
@@ -309,6 +332,8 @@ def summarize(spec: SweepSpec, rows: list[dict[str, Any]]) -> list[dict[str, Any
 
 
 def _typed(v: str) -> Any:
+    if v in ("True", "False"):
+        return v == "True"
     try:
         return float(v) if "." in v or "e" in v else int(v)
     except ValueError:

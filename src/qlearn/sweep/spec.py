@@ -48,9 +48,12 @@ from qlearn.schedules import as_schedule
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib  # type: ignore[import-not-found]
+    import tomli as tomllib
 
-KEYS = {"env", "algo", "episodes", "steps", "seeds", "grid", "fixed", "metrics", "random"}
+KEYS = {"env", "algo", "episodes", "steps", "seeds", "grid", "fixed", "metrics", "random",
+        "search", "optuna"}  # fmt: skip
+OPTUNA_KEYS = {"trials", "batch", "metric", "direction", "seed"}
+OPTIMIZED = ("policy_agreement", "optimality_gap", "eval_mean_return", "train_mean_return")
 RANGE_KEYS = {"low", "high", "log", "integer", "choices"}
 METRIC_KEYS = {"eval_episodes", "agreement_level", "check_every"}
 TRIALS_MOST = 1_000_000
@@ -83,6 +86,8 @@ class SweepSpec:
     random: dict[str, dict[str, Any]] = field(default_factory=dict)
     samples: int = 0
     random_seed: int = 0
+    search: str = "grid"  # or "optuna": [random]'s ranges are its search space
+    optuna: dict[str, Any] = field(default_factory=dict)  # trials, batch, metric, direction, seed
 
     @property
     def varied(self) -> list[str]:
@@ -202,6 +207,18 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
             raise UserError(f"[grid] {key} must be a non-empty list of values")
         if key in fixed:
             raise UserError(f"{key} is in both [grid] and [fixed]")
+    search = data.get("search", "grid")
+    if search not in ("grid", "optuna"):
+        raise UserError(f"search must be 'grid' or 'optuna', got {search!r}")
+    optuna = _optuna(data.get("optuna"), search)
+    if search == "optuna":
+        if grid:
+            raise UserError("search = optuna draws from [random]'s ranges: give no [grid]")
+        table = dict(data.get("random") or {})
+        if not table or set(table) <= {"samples", "seed"}:
+            raise UserError("search = optuna needs its search space as [random.NAME] ranges")
+        table.setdefault("samples", 1)
+        data = {**data, "random": table}
     random, samples, random_seed = _random(data.get("random"), valid, grid, fixed, algo)
     metrics = data.get("metrics", {})
     if not isinstance(metrics, dict) or set(metrics) - METRIC_KEYS:
@@ -222,6 +239,8 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
         random,
         samples,
         random_seed,
+        search,
+        optuna,
     )
     n = len(seeds) * max(1, samples)
     for v in spec.grid.values():
@@ -237,6 +256,28 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
     for drawn in spec.draws():  # every drawn setting must be a valid value too
         spec.config({**fixed, **{k: vs[0] for k, vs in grid.items()}, **drawn})
     return spec
+
+
+def _optuna(table: Any, search: str) -> dict[str, Any]:
+    if table is None:
+        table = {}
+    if table and search != "optuna":
+        raise UserError('[optuna] is for search = "optuna"')
+    if not isinstance(table, dict) or set(table) - OPTUNA_KEYS:
+        raise UserError(f"[optuna] takes only {', '.join(sorted(OPTUNA_KEYS))}")
+    metric = table.get("metric", "policy_agreement")
+    if metric not in OPTIMIZED:
+        raise UserError(f"[optuna] metric must be one of {', '.join(OPTIMIZED)}, got {metric!r}")
+    direction = table.get("direction", "minimize" if metric == "optimality_gap" else "maximize")
+    if direction not in ("minimize", "maximize"):
+        raise UserError(f"[optuna] direction must be minimize or maximize, got {direction!r}")
+    return {
+        "trials": _whole("[optuna] trials", table.get("trials", 20)),
+        "batch": _whole("[optuna] batch", table.get("batch", 4)),
+        "metric": metric,
+        "direction": direction,
+        "seed": _whole("[optuna] seed", table.get("seed", 0), 0),
+    }
 
 
 def _random(
