@@ -262,9 +262,13 @@ def evaluate_live(
     return _summary(log, success_known=False)
 
 
-def optimality(mdp: FiniteMDP, policy: Any, *, gamma: float) -> Optimality:
+def optimality(
+    mdp: FiniteMDP, policy: Any, *, gamma: float, plan: PlanResult | None = None
+) -> Optimality:
     """Certify a policy (an array of actions or a TableAgent) against value
-    iteration's optimum on the same MDP, discounted with ``gamma``.
+    iteration's optimum on the same MDP, discounted with ``gamma``. ``plan``: that
+    optimum, where the caller has solved it already (a page that certifies after
+    every piece of training solves it once).
 
     Example:
         >>> import qlearn
@@ -276,9 +280,8 @@ def optimality(mdp: FiniteMDP, policy: Any, *, gamma: float) -> Optimality:
     """
     raw = policy.policy() if isinstance(policy, TableAgent) else policy
     pi = _check_policy_shape(np.asarray(raw, dtype=np.int64), mdp)
-    plan = value_iteration(mdp, gamma)
-    # Episodes that end (or are cut) are scored undiscounted, as they are played.
-    eval_gamma = 1.0 if mdp.max_steps is not None or mdp.episodes_end() else gamma
+    plan = value_iteration(mdp, gamma) if plan is None else plan
+    eval_gamma = score_gamma(mdp, gamma)
     mine = evaluate_policy(mdp, pi, gamma=eval_gamma)
     best = evaluate_policy(mdp, plan.policy, gamma=eval_gamma)
     live = mdp.reachable()
@@ -293,6 +296,18 @@ def optimality(mdp: FiniteMDP, policy: Any, *, gamma: float) -> Optimality:
         agreement=agreement(mdp, pi, plan),
         states_checked=int(live.sum()),
     )
+
+
+def score_gamma(mdp: FiniteMDP, gamma: float) -> float:
+    """The discount a certificate scores returns with: episodes that end (or are cut)
+    are scored undiscounted, as they are played; a continuing task with ``gamma``.
+
+    Example:
+        >>> import qlearn
+        >>> score_gamma(qlearn.from_gymnasium("taxi"), 0.6)
+        1.0
+    """
+    return 1.0 if mdp.max_steps is not None or mdp.episodes_end() else gamma
 
 
 def agreement(mdp: FiniteMDP, policy: Any, plan: PlanResult) -> float:

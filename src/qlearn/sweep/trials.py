@@ -15,7 +15,7 @@ import numpy as np
 from qlearn.agents import dqn  # its DQN loads torch (the dqn extra) on first use
 from qlearn.agents.tabular import ALGORITHMS, TabularAgent, TrainingRun
 from qlearn.envs.adapters import as_problem
-from qlearn.evaluate import agreement, evaluate
+from qlearn.evaluate import agreement, evaluate, score_gamma
 from qlearn.mdp import FiniteMDP
 from qlearn.planning import PlanResult, evaluate_policy, value_iteration
 from qlearn.sweep.spec import SweepSpec, Trial
@@ -44,13 +44,8 @@ def curve(returns: Any) -> list[float]:
 def _best_return(env: str, gamma: float) -> float:
     mdp = _model(env)
     return evaluate_policy(
-        mdp, _plan(env, gamma).policy, gamma=_score_gamma(mdp, gamma)
+        mdp, _plan(env, gamma).policy, gamma=score_gamma(mdp, gamma)
     ).expected_return
-
-
-def _score_gamma(mdp: FiniteMDP, gamma: float) -> float:
-    """As the certificate scores: undiscounted where episodes end or are cut."""
-    return 1.0 if mdp.max_steps is not None or mdp.episodes_end() else gamma
 
 
 def _measure(spec: SweepSpec, trial: Trial, agent: TabularAgent, returns: Any) -> dict[str, Any]:
@@ -62,7 +57,7 @@ def _measure(spec: SweepSpec, trial: Trial, agent: TabularAgent, returns: Any) -
     gap = agree = None
     if isinstance(mdp, FiniteMDP):
         gamma = float(agent.config.gamma)
-        mine = evaluate_policy(mdp, agent.policy(), gamma=_score_gamma(mdp, gamma))
+        mine = evaluate_policy(mdp, agent.policy(), gamma=score_gamma(mdp, gamma))
         gap = _best_return(spec.env, gamma) - mine.expected_return
         agree = agreement(mdp, agent.policy(), _plan(spec.env, gamma))
     return {

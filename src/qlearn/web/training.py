@@ -111,7 +111,7 @@ class Run:
         plan = _plan(self.name, gamma)
         q = self.agent.q
         greedy = self.agent.policy()
-        cert = optimality(mdp, greedy, gamma=gamma) if self.training.done else None
+        cert = optimality(mdp, greedy, gamma=gamma, plan=plan) if self.training.done else None
         optimal = plan.optimal_actions()
         wrong = ~optimal[np.arange(mdp.n_states), greedy] & mdp.reachable()
         grid = grid_of(mdp.env_id, mdp.env_kwargs)
