@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 RUN_STAMP := $(VENV)/.installed-run
 DEV_STAMP := $(VENV)/.installed-dev
 
-.PHONY: demo test lint bench bench-dqn bench-planning bench-serve clean
+.PHONY: demo test lint bench bench-dqn bench-planning bench-scale bench-serve clean
 
 # The demo needs the package and its runtime extras; the tests also the dev tools.
 $(RUN_STAMP): pyproject.toml constraints.txt
@@ -42,6 +42,9 @@ bench-dqn: $(RUN_STAMP)
 bench-planning: $(RUN_STAMP)
 	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[bench]'
 	$(BIN)/python benchmarks/bench_planning.py
+
+bench-scale: $(RUN_STAMP)
+	$(BIN)/python benchmarks/bench_scale.py
 
 bench-serve: $(DEV_STAMP)
 	$(BIN)/python benchmarks/bench_serve.py

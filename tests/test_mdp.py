@@ -1,9 +1,12 @@
 """FiniteMDP builders and their refusals."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from qlearn import FiniteMDP, UserError
+from qlearn.mdp import outcome_table
 
 
 def test_from_arrays_compresses_outcomes_and_keeps_order():
@@ -92,6 +95,65 @@ def test_flat_view_is_the_kernels_layout(taxi):
     assert flat.next_state[6 * 17 + 2, 0] == taxi.next_state[17, 2, 0]
     assert flat.max_steps == 200 and flat.initial_cdf[-1] == pytest.approx(1.0)
     assert taxi.flat is flat  # built once
+
+
+def test_outcomes_are_one_packed_table_whose_fields_are_the_arrays(taxi):
+    """prob, next_state, reward and terminated are views of one (S, A, K) table of 25-byte
+    records: the same bytes as four arrays, no copy, read-only, the kernels' rows too."""
+    t = taxi.outcomes
+    assert t.shape == taxi.prob.shape and t.itemsize == 25 and not t.flags.writeable
+    for name in ("prob", "next_state", "reward", "terminated"):
+        a = getattr(taxi, name)
+        assert a.base is t and np.shares_memory(a, t) and not a.flags.writeable
+        assert np.shares_memory(getattr(taxi.flat, name), t)  # the kernels' (S*A, K) rows
+    separate = sum(getattr(taxi, n).nbytes for n in ("prob", "next_state", "reward", "terminated"))
+    assert t.nbytes == separate  # no padding: no more bytes than four separate arrays
+    assert taxi.next_state.dtype == np.int64 and taxi.reward.dtype == np.float64
+    with pytest.raises(ValueError, match="read-only"):
+        taxi.reward[0, 0, 0] = 1.0
+
+
+def test_a_builder_fills_the_table_and_the_mdp_keeps_it_without_a_copy(taxi):
+    t = outcome_table(2, 1, 2)
+    t["prob"] = 0.5
+    t["next_state"] = [[[0, 1]], [[1, 1]]]
+    t["reward"] = [[[1.0, 2.0]], [[0.0, 0.0]]]
+    mdp = FiniteMDP(
+        t["prob"],
+        t["next_state"],
+        t["reward"],
+        t["terminated"],
+        np.ones((2, 1), bool),
+        np.array([1.0, 0.0]),
+        max_steps=5,
+    )
+    assert mdp.outcomes is t and not t.flags.writeable
+    assert dataclasses.replace(mdp, max_steps=9).outcomes is t  # shared, not copied
+    # Arrays from anywhere else are packed into a new table, values and dtypes kept.
+    copy = FiniteMDP(
+        taxi.prob.copy(),
+        taxi.next_state.astype(np.int32),
+        taxi.reward.copy(),
+        taxi.terminated.copy(),
+        taxi.allowed,
+        taxi.initial,
+    )
+    assert copy.outcomes is not taxi.outcomes and np.array_equal(copy.outcomes, taxi.outcomes)
+    assert copy.next_state.dtype == np.int64
+    # A view of some other table's field (here a reordered one) is not taken for the table.
+    other = np.zeros(
+        (2, 1, 2), [("reward", "f8"), ("prob", "f8"), ("next_state", "i8"), ("terminated", "?")]
+    )
+    other["prob"] = 0.5
+    mixed = FiniteMDP(
+        other["prob"],
+        other["next_state"],
+        other["reward"],
+        other["terminated"],
+        np.ones((2, 1), bool),
+        np.array([1.0, 0.0]),
+    )
+    assert mixed.outcomes.base is None and mixed.outcomes.dtype == t.dtype
 
 
 def test_masked_action_may_have_empty_row():

@@ -30,7 +30,7 @@ from qlearn.envs.adapters import as_problem, from_gymnasium
 from qlearn.errors import ModelFileError, UserError
 from qlearn.evaluate import EvalReport, Optimality, evaluate, evaluate_live, optimality
 from qlearn.longrun import long_run_average, stationary_distribution
-from qlearn.mdp import FiniteMDP
+from qlearn.mdp import FiniteMDP, outcome_table
 from qlearn.planning import (
     PlanResult,
     PolicyValue,
@@ -77,6 +77,7 @@ __all__ = [
     "long_run_average",
     "modified_policy_iteration",
     "optimality",
+    "outcome_table",
     "policy_iteration",
     "solve",
     "stationary_distribution",

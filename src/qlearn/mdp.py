@@ -18,7 +18,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from qlearn.errors import UserError
-from qlearn.kernels.model import BackupModel, FlatMDP, backup_model, flat_mdp
+from qlearn.kernels.model import (
+    OUTCOME,
+    OUTCOME_FIELDS,
+    BackupModel,
+    FlatMDP,
+    backup_model,
+    flat_mdp,
+)
 
 PROB_TOL = 1e-9
 
@@ -27,6 +34,53 @@ def _readonly(a: NDArray[Any]) -> NDArray[Any]:
     a = np.ascontiguousarray(a)
     a.setflags(write=False)
     return a
+
+
+def _check_shapes(prob: NDArray[Any], *others: NDArray[Any]) -> None:
+    if prob.ndim != 3:
+        raise UserError(f"prob must have shape (S, A, K), got {prob.shape}")
+    S, A, _ = prob.shape
+    if S == 0 or A == 0:
+        raise UserError(f"an MDP needs at least one state and one action, got S={S}, A={A}")
+    for name, a in zip(OUTCOME_FIELDS[1:], others, strict=True):
+        if a.shape != prob.shape:
+            raise UserError(f"{name} must have shape {prob.shape}, got {a.shape}")
+
+
+def _outcome_table_of(arrays: Sequence[NDArray[Any]]) -> NDArray[np.void] | None:
+    """The table whose four fields ``arrays`` are, exactly (``outcome_table``'s views, or
+    another FiniteMDP's), so that it is used as it is; None if they are anything else."""
+    table = arrays[0].base
+    if not isinstance(table, np.ndarray) or table.dtype != OUTCOME:
+        return None
+    for name, a in zip(OUTCOME_FIELDS, arrays, strict=True):
+        field = table[name]  # the view this field would be: compare it, not a copy
+        if not (
+            a.base is table
+            and a.dtype == field.dtype
+            and a.shape == field.shape
+            and a.strides == field.strides
+            and a.__array_interface__["data"][0] == field.__array_interface__["data"][0]
+        ):
+            return None
+    return table
+
+
+def outcome_table(n_states: int, n_actions: int, n_outcomes: int) -> NDArray[np.void]:
+    """An empty (S, A, K) table of outcome records, for a builder to fill field by field
+    and hand to FiniteMDP as ``table["prob"]``, ``table["next_state"]``, ...: the MDP then
+    keeps the table itself, with no copy (a big model is built in its own memory once).
+
+    Example:
+        >>> t = outcome_table(2, 1, 1)
+        >>> t["prob"] = 1.0; t["next_state"] = [[[1]], [[1]]]; t["reward"] = 0.0
+        >>> t["terminated"] = [[[False]], [[True]]]
+        >>> mdp = FiniteMDP(t["prob"], t["next_state"], t["reward"], t["terminated"],
+        ...                 np.ones((2, 1), bool), np.array([1.0, 0.0]))
+        >>> mdp.outcomes is t, mdp.outcomes.itemsize
+        (True, 25)
+    """
+    return np.zeros((n_states, n_actions, n_outcomes), OUTCOME)
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,13 +110,23 @@ class FiniteMDP:
     action_names: tuple[str, ...] | None = None
     env_id: str | None = None
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    # The four outcome arrays above are fields of this one (S, A, K) table of packed
+    # records (kernels.model.OUTCOME): one outcome's numbers sit together in memory.
+    outcomes: NDArray[np.void] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "prob", _readonly(np.asarray(self.prob, dtype=np.float64)))
-        set_(self, "next_state", _readonly(np.asarray(self.next_state, dtype=np.int64)))
-        set_(self, "reward", _readonly(np.asarray(self.reward, dtype=np.float64)))
-        set_(self, "terminated", _readonly(np.asarray(self.terminated, dtype=np.bool_)))
+        arrays = [np.asarray(getattr(self, name)) for name in OUTCOME_FIELDS]
+        _check_shapes(*arrays)
+        table = _outcome_table_of(arrays)
+        if table is None:
+            table = np.empty(arrays[0].shape, OUTCOME)
+            for name, a in zip(OUTCOME_FIELDS, arrays, strict=True):
+                table[name] = a
+        table.setflags(write=False)
+        set_(self, "outcomes", table)
+        for name in OUTCOME_FIELDS:  # views of the one table: no copy
+            set_(self, name, table[name])
         set_(self, "allowed", _readonly(np.asarray(self.allowed, dtype=np.bool_)))
         set_(self, "initial", _readonly(np.asarray(self.initial, dtype=np.float64)))
         if self.state_names is not None:
@@ -111,15 +175,7 @@ class FiniteMDP:
 
     # ------------------------------------------------------------ validation
     def _validate(self) -> None:
-        if self.prob.ndim != 3:
-            raise UserError(f"prob must have shape (S, A, K), got {self.prob.shape}")
         S, A, _ = self.prob.shape
-        if S == 0 or A == 0:
-            raise UserError(f"an MDP needs at least one state and one action, got S={S}, A={A}")
-        for name in ("next_state", "reward", "terminated"):
-            shape = getattr(self, name).shape
-            if shape != self.prob.shape:
-                raise UserError(f"{name} must have shape {self.prob.shape}, got {shape}")
         if self.allowed.shape != (S, A):
             raise UserError(f"allowed must have shape {(S, A)}, got {self.allowed.shape}")
         if self.initial.shape != (S,):

@@ -158,6 +158,7 @@ def test_corrupt_model_file(tmp_path):
         ["webconfig"],
         ["bench", "taxi"],
         ["bench", "planning"],
+        ["bench", "scale"],
         ["dqn", "train"],
         ["tictactoe", "train"],
         ["tictactoe", "verify"],
@@ -176,6 +177,41 @@ def test_bench_small():
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert data["speedup"] > 1 and data["many_seeds"]["runs"] == 4
+
+
+def test_bench_scale_small():
+    """Both layouts learn the same table (checked inside), on a model big enough (2.4 MB)
+    that the packed side prefetches; the bytes of the model do not grow."""
+    r = qlearn(
+        "bench",
+        "scale",
+        "--sizes",
+        "300,12000",
+        "--rules",
+        "q,double-q",
+        "--episodes",
+        "30",
+        "--repeats",
+        "1",
+        "--json",
+    )
+    assert r.returncode == 0, r.stderr
+    rows = json.loads(r.stdout)["cases"]
+    assert [(x["case"], x["rule"]) for x in rows] == [
+        ("taxi", "q"),
+        ("300", "q"),
+        ("300", "double-q"),
+        ("12000", "q"),
+        ("12000", "double-q"),
+    ]
+    for x in rows:
+        assert x["identical"] and x["steps"] > 0 and x["separate_ns_per_step"] > 0
+        assert x["model_mb_packed"] == x["model_mb_separate"]
+    big = rows[-1]
+    assert big["model_mb_packed"] == pytest.approx(12_000 * 4 * 2 * 25 / 2**20)
+    assert big["peak_build_mb"] >= big["model_mb_packed"] and big["peak_fit_mb"] > 0
+    r = qlearn("bench", "scale", "--rules", "q,nope")
+    assert r.returncode == 2 and "unknown rule 'nope'; valid: q, sarsa" in r.stderr
 
 
 # ------------------------------------------------------------------ tic-tac-toe

@@ -1,5 +1,7 @@
 """Every kernel against a plain NumPy reference of the same update on the same seed."""
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -9,9 +11,12 @@ import qlearn
 from qlearn import FiniteMDP, fit_many
 from qlearn.agents.tabular import ALGORITHMS
 from qlearn.apps.factory import factory_mdp
+from qlearn.envs.generated import random_mdp
 from qlearn.kernels.greedy import choose, greedy_cache, refresh
 from qlearn.kernels.model import U
 from qlearn.kernels.pcg import pcg_state
+from qlearn.kernels.prefetch import worth_prefetching
+from qlearn.kernels.rollout import walk
 from qlearn.seeding import streams
 from reference import choose as reference_choose
 from reference import sample
@@ -26,6 +31,13 @@ def _mdps():
     yield "slipgrid", qlearn.from_gymnasium("slipgrid"), 200
     # Masked actions and truncation after every step (the factory robot's scheme).
     yield "factory", factory_mdp("L9"), 500
+    # Big enough (2.4 MB of outcomes) that the kernel prefetches each s''s rows.
+    yield "random-12k", BIG, 40
+
+
+BIG = dataclasses.replace(
+    random_mdp(12_000, 4, 2, seed=1, terminal_probability=0.05), max_steps=300
+)
 
 
 MDPS = list(_mdps())
@@ -45,6 +57,46 @@ def test_kernel_matches_numpy_reference(rule, name, mdp, episodes):
     assert np.array_equal(result.returns, returns)
     assert np.array_equal(result.lengths, lengths)
     assert result.steps == lengths.sum()
+
+
+def test_more_actions_than_the_narrow_cache_counts():
+    """70,000 actions: more than a 16-bit count holds, so the kernel keeps the wide
+    record; still the reference's numbers."""
+    A = 70_000
+    prob = np.ones((2, A, 1))
+    next_state = np.ones((2, A, 1), np.int64)
+    reward = (np.arange(2 * A, dtype=np.float64).reshape(2, A, 1) % 7) - 3.0
+    mdp = FiniteMDP(
+        prob, next_state, reward, next_state == 1, np.ones((2, A), bool), np.array([1.0, 0.0])
+    )
+    assert greedy_cache(2, A).dtype.itemsize == 32 and greedy_cache(2, 4).dtype.itemsize == 16
+    agent = qlearn.QLearning(alpha=0.5, gamma=0.9, epsilon=0.3)
+    agent.fit(mdp, episodes=60, seed=2)
+    rs = streams(2)
+    Q, _, _ = reference_train(mdp, "q", 60, 0.5, 0.9, 0.3, rs.env_rng, rs.agent_rng)
+    assert np.array_equal(agent.tables, Q) and np.count_nonzero(Q) > 0
+
+
+def test_the_floor_walk_follows_the_rows_and_restarts_where_they_end():
+    """A cycle 0 -> 1 -> 2 -> 0 (one action): n steps from 0 end in n mod 3; with
+    1 -> 2 terminating instead, the walk restarts at the start, 0: n mod 2."""
+    nxt = np.array([1, 2, 0]).reshape(3, 1, 1)
+    for ends, period in ((np.zeros((3, 1, 1), bool), 3), (nxt == 2, 2)):
+        mdp = FiniteMDP(
+            np.ones((3, 1, 1)),
+            nxt,
+            np.zeros((3, 1, 1)),
+            ends,
+            np.ones((3, 1), bool),
+            np.array([1.0, 0.0, 0.0]),
+        )
+        for n in (0, 1, 2, 3, 7, 1000):
+            assert walk(mdp.flat, n, pcg_state(np.random.default_rng(0))) == n % period
+
+
+def test_the_big_model_is_prefetched_and_taxi_is_not():
+    assert worth_prefetching(BIG.outcomes.nbytes)
+    assert not worth_prefetching(qlearn.from_gymnasium("taxi").outcomes.nbytes)
 
 
 class NoTable(gym.Wrapper):

@@ -24,8 +24,9 @@ from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_npz, save_npz
 from qlearn.kernels.codes import Rule
 from qlearn.kernels.greedy import greedy_cache
-from qlearn.kernels.model import episode_log, log_slice
+from qlearn.kernels.model import FlatMDP, episode_log, log_slice
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
+from qlearn.kernels.prefetch import worth_prefetching
 from qlearn.kernels.td import TRAIN, TDParams
 from qlearn.mdp import FiniteMDP
 from qlearn.progress import run_in_chunks
@@ -177,8 +178,17 @@ class TabularAgent:
         self.allowed = np.array(allowed, dtype=bool)
 
     def _fit_mdp(
-        self, mdp: FiniteMDP, episodes: int, rs: Streams, progress: bool | None, first: int = 0
+        self,
+        mdp: FiniteMDP,
+        episodes: int,
+        rs: Streams,
+        progress: bool | None,
+        first: int = 0,
+        layout: tuple[FlatMDP, bool] | None = None,
     ) -> TrainResult:
+        """``fit`` on a model. ``layout``: the same numbers in other arrays and whether to
+        prefetch, instead of the model's own table (``qlearn bench scale`` runs the
+        layout before the packed table this way, side by side with it)."""
         if mdp.max_steps is None and not mdp.episodes_end():
             raise UserError("episodes of this MDP never end: give it max_steps")
         _check_value_range(mdp, self.config.gamma)
@@ -189,13 +199,15 @@ class TabularAgent:
             as_schedule(c.epsilon).args,
             c.signed_gamma,
             c.penalty_threshold,
+            worth_prefetching(mdp.outcomes.nbytes) if layout is None else layout[1],
         )
         # The agent's own mask (a warm start keeps the one it was trained with).
-        model = mdp.flat._replace(allowed=self.allowed.reshape(-1))
+        flat = mdp.flat if layout is None else layout[0]
+        model = flat._replace(allowed=self.allowed.reshape(-1))
         self.tables = np.ascontiguousarray(self.tables)
         Q = self.tables.reshape(self.n_tables, -1)  # a view: updates land in place
         log = episode_log(episodes)
-        cache = greedy_cache(mdp.n_states)
+        cache = greedy_cache(mdp.n_states, mdp.n_actions)
         env_st, agent_st = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
         train = TRAIN[self.rule]
         steps = 0

@@ -1,6 +1,7 @@
 """``qlearn bench taxi``: the seminar's plain-Python loop against the kernel, and many
-seeds at once; ``qlearn bench planning``: exact planning against QuantEcon. Each side
-by side in one process."""
+seeds at once; ``qlearn bench planning``: exact planning against QuantEcon;
+``qlearn bench scale``: the TD kernel on big models, the layout before the packed
+table against it. Each side by side in one process."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from typing import Any
 import click
 
 from qlearn.bench.planning import run_planning_benchmark
+from qlearn.bench.scale import RULES, run_scale_benchmark
 from qlearn.bench.taxi import run_taxi_benchmark
 from qlearn.console import (
     SizesType,
@@ -19,6 +21,14 @@ from qlearn.console import (
     seed_option,
     tol_option,
 )
+
+
+def _check_sizes(sizes: list[int]) -> None:
+    if not sizes or min(sizes) < 2 or max(sizes) > 10_000_000:
+        raise click.BadParameter(
+            f"{','.join(map(str, sizes)) or 'nothing'}: give state counts from 2 to 10000000",
+            param_hint="'--sizes'",
+        )
 
 
 @click.group()
@@ -107,13 +117,77 @@ def planning(sizes: list[int], frozen_lake: int, tol: float, seed: int, as_json:
             f"{row['max_relative_difference']:.1e} (relative)"
         )
 
-    if not sizes or min(sizes) < 2 or max(sizes) > 10_000_000:
-        raise click.BadParameter(
-            f"{','.join(map(str, sizes)) or 'nothing'}: give state counts from 2 to 10000000",
-            param_hint="'--sizes'",
-        )
+    _check_sizes(sizes)
     rows = run_planning_benchmark(
         sizes=sizes, frozen_lake_size=frozen_lake, tol=tol, seed=seed, report=line
+    )
+    if as_json:
+        print_json({"cases": rows})
+
+
+@bench.command("scale")
+@option(
+    "--sizes",
+    type=SizesType(),
+    default="500,10000,100000,1000000",
+    show_default=True,
+    help="states of the random MDPs (4 actions, 2 outcomes), comma-separated",
+)
+@option(
+    "--rules",
+    type=click.STRING,
+    default=",".join(RULES),
+    show_default=True,
+    section="Options",
+    help="TD rules, comma-separated: q, sarsa, expected-sarsa, double-q",
+)
+@positive_int_option(
+    "--episodes", section="Options", default=20_000, maximum=10_000_000, help="episodes a run"
+)
+@positive_int_option(
+    "--repeats", section="Options", default=3, maximum=100, help="runs a side; the fastest counts"
+)
+@option(
+    "--taxi/--no-taxi",
+    default=True,
+    show_default=True,
+    section="Options",
+    help="also Taxi under Q-learning",
+)
+@seed_option(section="Options")
+@json_option(section="Options")
+def scale(
+    sizes: list[int],
+    rules: str,
+    episodes: int,
+    repeats: int,
+    taxi: bool,
+    seed: int,
+    as_json: bool,
+) -> None:
+    """The TD kernel as the model grows: four separate arrays against the packed table."""
+
+    def line(row: dict[str, Any]) -> None:
+        if as_json:
+            return
+        click.echo(
+            f"{row['case']:>9} {row['rule']:<15} {row['separate_ns_per_step']:7.1f} ns/step -> "
+            f"{row['packed_ns_per_step']:7.1f} ns/step ({row['speedup']:.2f}x), same table "
+            f"(memory floor {row['floor_ns_per_step']:.1f}); "
+            f"model {row['model_mb_separate']:.1f} MB -> {row['model_mb_packed']:.1f} MB, "
+            f"peak building {row['peak_build_mb']:.0f} MB, fitting {row['peak_fit_mb']:.0f} MB"
+        )
+
+    _check_sizes(sizes)
+    names = [r.strip() for r in rules.split(",") if r.strip()]
+    rows = run_scale_benchmark(
+        sizes=sizes,
+        rules=names,
+        episodes=episodes,
+        repeats=repeats,
+        taxi=taxi,
+        seed=seed,
+        report=line,
     )
     if as_json:
         print_json({"cases": rows})

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from qlearn.errors import UserError, positive_int
-from qlearn.mdp import FiniteMDP
+from qlearn.mdp import FiniteMDP, outcome_table
 
 # FrozenLake's actions, as Gymnasium numbers them.
 LEFT, DOWN, RIGHT, UP = 0, 1, 2, 3
@@ -41,17 +41,23 @@ def random_mdp(
     if not 0.0 <= terminal_probability <= 1.0:
         raise UserError(f"terminal_probability must be in [0, 1], got {terminal_probability!r}")
     rng = np.random.default_rng(seed)
+    # Drawn field by field into the model's own table: one temporary at a time.
+    table = outcome_table(S, A, K)
     prob = rng.random((S, A, K))
     prob /= prob.sum(axis=2, keepdims=True)
-    next_state = rng.integers(0, S, (S, A, K))
-    reward = rng.random((S, A, K))
-    terminated = (
-        rng.random((S, A, K)) < terminal_probability
-        if terminal_probability > 0
-        else np.zeros((S, A, K), bool)
-    )
+    table["prob"] = prob
+    del prob
+    table["next_state"] = rng.integers(0, S, (S, A, K))
+    table["reward"] = rng.random((S, A, K))
+    if terminal_probability > 0:
+        table["terminated"] = rng.random((S, A, K)) < terminal_probability
     return FiniteMDP(
-        prob, next_state, reward, terminated, np.ones((S, A), bool), np.full(S, 1.0 / S)
+        table["prob"],
+        table["next_state"],
+        table["reward"],
+        table["terminated"],
+        np.ones((S, A), bool),
+        np.full(S, 1.0 / S),
     )
 
 
@@ -111,10 +117,14 @@ def frozen_lake(
     else:
         tried, p = actions[:, None], np.ones(1)
     K = tried.shape[1]
-    next_state = moved[:, tried]  # (S, A, K)
-    prob = np.broadcast_to(p, (S, 4, K)).copy()
-    reward = pays[next_state]
-    terminated = ends[next_state]
+    table = outcome_table(S, 4, K)  # filled in place: no second copy of a big model
+    prob, next_state, reward, terminated = (
+        table[name] for name in ("prob", "next_state", "reward", "terminated")
+    )
+    next_state[...] = moved[:, tried]
+    prob[...] = p
+    reward[...] = pays[next_state]
+    terminated[...] = ends[next_state]
     # In G and H an episode has ended: Gymnasium lists one outcome, stay, reward 0.
     prob[ends] = 0.0
     prob[ends, :, 0] = 1.0

@@ -17,6 +17,21 @@ from qlearn.kernels.jit import inline, jit
 
 U = np.uint64  # the kernels' index type: unsigned, so no wrap-around code on each access
 
+# One outcome of an (s, a), packed (25 bytes, no padding): a FiniteMDP keeps its
+# outcomes as one (S, A, K) table of these, and its prob, next_state, reward and
+# terminated are the table's fields. A TD step reads an outcome's four numbers, and
+# the outcomes of an (s, a) are adjacent, so on a model too big for the caches a
+# step waits for one or two cache lines where four separate arrays cost four.
+OUTCOME = np.dtype(
+    [
+        ("prob", np.float64),
+        ("next_state", np.int64),
+        ("reward", np.float64),
+        ("terminated", np.bool_),
+    ]
+)
+OUTCOME_FIELDS = ("prob", "next_state", "reward", "terminated")
+
 
 class FlatMDP(NamedTuple):
     """A FiniteMDP as the kernels read it (``FiniteMDP.flat`` builds it once)."""
@@ -52,7 +67,7 @@ def flat_mdp(
     S, A = prob.shape[:2]
 
     def rows(a: NDArray[Any]) -> NDArray[Any]:
-        return np.ascontiguousarray(a).reshape(S * A, -1)
+        return a.reshape(S * A, -1)  # a view, also of a table's field (its strides allow it)
 
     return FlatMDP(
         rows(prob),

@@ -46,3 +46,21 @@ def rollout(  # type: ignore[no-untyped-def]
         log.lengths[i] = t
         log.penalties[i] = n_penalties
         log.endings[i] = ending
+
+
+@jit
+def walk(model, n_steps, env_st):  # type: ignore[no-untyped-def]
+    """Follow ``model`` for ``n_steps`` steps with an action computed from s alone
+    (a multiplicative hash), restarting where an outcome terminates; returns the last
+    state. Each step reads one row and nothing else, so its time is the memory's floor
+    for any learner that must find s' in that row (``qlearn bench scale``)."""
+    A = U(model.n_actions)
+    s = U(sample_cdf(model.initial_cdf, random(env_st)))
+    for _ in range(n_steps):
+        sa = s * A + (s * U(2654435761)) % A
+        k = sample(model.prob, sa, random(env_st))
+        if model.terminated[sa, k]:
+            s = U(sample_cdf(model.initial_cdf, random(env_st)))
+        else:
+            s = U(model.next_state[sa, k])
+    return s

@@ -18,6 +18,7 @@ from qlearn.kernels.greedy import action_value, choose, recache, refresh
 from qlearn.kernels.jit import inline, jit
 from qlearn.kernels.model import U, sample, sample_cdf
 from qlearn.kernels.pcg import output, random, step
+from qlearn.kernels.prefetch import prefetch
 from qlearn.kernels.schedule import ScheduleArgs, value_at
 
 
@@ -28,6 +29,9 @@ class TDParams(NamedTuple):
     epsilon: ScheduleArgs
     gamma: float  # -gamma in zero-sum self-play: s' is the opponent's turn
     penalty_threshold: float
+    # Ask for s''s model rows as soon as s' is known (kernels/prefetch.py): worth it
+    # where the model does not fit in the caches, a few instructions wasted where it does.
+    prefetch: bool = False
 
 
 @inline
@@ -125,11 +129,14 @@ def _make_train(rule: Rule) -> Any:
                 else:
                     k = sample(model.prob, sa, random(env_st))
                 s_next = U(model.next_state[sa, k])
+                base_next = s_next * A
+                if params.prefetch:
+                    for b in range(A):  # (s''s Q row too: measured, no gain)
+                        prefetch(model.prob, base_next + U(b), U(0))
                 r = model.reward[sa, k]
                 terminated = model.terminated[sa, k]
                 t += 1
                 truncated = model.max_steps > 0 and t >= model.max_steps
-                base_next = s_next * A
                 a_next = U(0)
                 if rule == Rule.SARSA and not terminated:  # SARSA picks a' before the update
                     a_next = choose(Q, s_next, A, allowed, double, epsilon, agent_st, cache)
