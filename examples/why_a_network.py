@@ -27,7 +27,7 @@ def main() -> None:
     table = QLearning()
     table.fit("taxi", episodes=100_000, seed=0)
     network = DQN(gamma=0.99)
-    network.fit("taxi", steps=60_000, seed=0)
+    network.fit("taxi", steps=100_000, seed=0)
     for name, agent in (("Q-table", table), ("DQN", network)):
         opt = evaluate(agent, "taxi", episodes=100, seed=1).optimality
         assert opt is not None

@@ -1,6 +1,9 @@
 """DQN: it learns (CartPole solved, Taxi against value iteration), it is reproducible,
 it resumes exactly, and its files are safe."""
 
+import dataclasses
+
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -10,16 +13,59 @@ import qlearn  # noqa: E402
 from qlearn import ModelFileError, UserError, evaluate  # noqa: E402
 from qlearn.agents.dqn import DQN  # noqa: E402
 from qlearn.agents.dqn.replay import ReplayBuffer  # noqa: E402
+from qlearn.agents.dqn.selection import selection_seed  # noqa: E402
+from qlearn.evaluate import evaluate_live  # noqa: E402
 
 
 def test_cartpole_is_solved_in_50k_steps():
-    """Where the table cannot go (continuous state): mean return >= 475 of 500."""
+    """Where the table cannot go (continuous state): mean return >= 475 of 500, with the
+    evaluation episodes of training counted apart from its steps."""
     agent = DQN()
     result = agent.fit("CartPole-v1", steps=50_000, seed=0, progress=False)
-    assert result.steps == 50_000 and result.episodes > 100
+    assert result.steps <= 50_000 and result.episodes > 100
+    # The training steps are the episodes' own (the last one may be cut short).
+    assert result.lengths.sum() <= result.steps < result.lengths.sum() + 500
+    assert result.eval_episodes == 10 * len(result.eval_steps) and result.eval_env_steps > 0
+    if result.reached_threshold:  # stopped at the evaluation that reached 475 in each episode
+        assert result.best_step == result.steps == result.eval_steps[-1]
     early = result.returns[:20].mean()
     report = agent.evaluate("CartPole-v1", episodes=100, seed=1)
     assert early < 50 and report.mean_return >= 475
+
+
+def test_fit_keeps_the_weights_of_the_best_evaluation():
+    """The agent fit leaves plays the selection episodes exactly as the best evaluation
+    did; with selection off it is the last network, and nothing is evaluated."""
+    agent = DQN(learning_starts=300, select_every=1000, select_episodes=4)
+    result = agent.fit("CartPole-v1", steps=6000, seed=5, progress=False)
+    assert list(result.eval_steps) == [1000, 2000, 3000, 4000, 5000, 6000]
+    best = int(np.flatnonzero(result.eval_returns == result.eval_returns.max())[-1])
+    assert result.best_step == result.eval_steps[best]  # equal means: the later one
+    replay = evaluate_live(
+        lambda obs, info: agent.act(obs),
+        gym.make("CartPole-v1"),
+        episodes=4,
+        seed=selection_seed(result.seed),
+    )
+    assert replay.mean_return == result.eval_returns.max()
+    last = DQN(learning_starts=300, select_every=0)
+    plain = last.fit("CartPole-v1", steps=6000, seed=5, progress=False)
+    assert plain.best_step is None and plain.eval_episodes == 0 and len(plain.eval_steps) == 0
+    assert np.array_equal(plain.returns, result.returns)  # evaluation touches no stream
+    if result.best_step != 6000:
+        obs = np.random.default_rng(0).normal(size=(20, 4)).astype(np.float32)
+        assert not np.array_equal(agent.q_values(obs), last.q_values(obs))
+
+
+def test_training_stops_where_the_env_says_it_is_solved():
+    """A spec whose reward threshold an evaluation reaches in every episode: fit stops
+    there and keeps those weights; the same without the threshold runs to the end."""
+    easy = dataclasses.replace(gym.spec("CartPole-v1"), reward_threshold=5.0)
+    agent = DQN(learning_starts=300, select_every=1000, select_episodes=3)
+    result = agent.fit(gym.make(easy), steps=5000, seed=1, progress=False)
+    assert result.reached_threshold and result.steps == 1000 == result.best_step
+    full = DQN(learning_starts=300, select_every=1000, select_episodes=3, stop_at_threshold=False)
+    assert full.fit(gym.make(easy), steps=5000, seed=1, progress=False).steps == 5000
 
 
 def test_taxi_one_hot_policy_against_value_iteration():
@@ -51,7 +97,8 @@ def test_same_seed_same_learning_curve_and_weights():
 
 
 def test_resume_after_a_crash_gives_the_uninterrupted_run(tmp_path):
-    cfg = dict(learning_starts=200, buffer_size=1000)  # the buffer wraps before the crash
+    # The buffer wraps before the crash; two evaluations (and a best) precede it.
+    cfg = dict(learning_starts=200, buffer_size=1000, select_every=1000, select_episodes=2)
     whole = DQN(**cfg)
     ref = whole.fit("CartPole-v1", steps=4000, seed=3, progress=False)
 
@@ -88,6 +135,9 @@ def test_resume_after_a_crash_gives_the_uninterrupted_run(tmp_path):
         resume=True,
     )
     assert np.array_equal(res.returns, ref.returns)
+    assert np.array_equal(res.eval_returns, ref.eval_returns) and res.best_step == ref.best_step
+    assert list(res.eval_steps) == [1000, 2000, 3000, 4000]
+    assert res.eval_episodes == ref.eval_episodes and res.eval_env_steps == ref.eval_env_steps
     for k, v in whole.online.state_dict().items():
         assert torch.equal(v, second.online.state_dict()[k])
     rows = csv.read_text().strip().splitlines()
@@ -154,6 +204,9 @@ def test_nstep_returns_and_truncation_in_the_buffer():
         ({"device": "tpu"}, "unknown device 'tpu'"),
         ({"n_step": 0}, "n_step must be a positive integer"),
         ({"layers": 3}, r"unknown hyperparameters \['layers'\]"),
+        ({"select_every": -5}, "select_every"),
+        ({"select_episodes": 0}, "select_episodes"),
+        ({"stop_at_threshold": "yes"}, "stop_at_threshold must be True or False, got 'yes'"),
     ],
 )
 def test_bad_hyperparameters(kwargs, message):

@@ -128,6 +128,17 @@ def test_the_dqn_benchmark_says_what_is_missing_at_once():
     assert time.perf_counter() - t0 < 60  # it did not train first
 
 
+def test_the_dqn_benchmark_refuses_to_report_on_its_tuning_seeds():
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_dqn_cartpole.py"
+    r = subprocess.run(
+        [sys.executable, str(script), "--first-seed", "30", "--seeds", "20", "--no-sb3"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "seeds 30-49 overlap the tuning seeds 0-39" in r.stderr
+
+
 def test_the_slip_grid_learns_its_planned_policy_by_default(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     result = CliRunner().invoke(main, ["train", "slipgrid", "--json"])

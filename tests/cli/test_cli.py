@@ -280,11 +280,18 @@ def test_train_dqn_run_folder_resume_and_plot(tmp_path):
         "1000",
         "--eval-episodes",
         "5",
+        "--select-every",
+        "1000",
+        "--select-episodes",
+        "3",
     ]
     r = qlearn(*args, "--json", "--plot", str(tmp_path / "curve.png"))
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert data["steps"] == 2500 and data["algo"] == "dqn" and data["eval"]["episodes"] == 5
+    sel = data["selection"]  # at 1000, 2000 and the end, 3 episodes each, apart from the 2500
+    assert sel["evaluations"] == 3 and sel["episodes"] == 9 and sel["env_steps"] >= 9
+    assert sel["best_step"] in (1000, 2000, 2500) and sel["reached_threshold"] is False
     for name in ("metrics.csv", "checkpoint.safetensors", "model.safetensors"):
         assert (run / name).is_file()
     assert (tmp_path / "curve.png").read_bytes()[:4] == b"\x89PNG"
@@ -294,6 +301,8 @@ def test_train_dqn_run_folder_resume_and_plot(tmp_path):
     r2 = qlearn(*args, "--json", "--resume")
     assert r2.returncode == 0, r2.stderr
     assert json.loads(r2.stdout)["final_returns"] == data["final_returns"]
+    assert json.loads(r2.stdout)["selection"] == sel
+    assert json.loads(r2.stdout)["eval"] == data["eval"]  # the same kept weights
     r3 = qlearn("eval", str(run / "model.safetensors"), "--episodes", "3", "--json")
     assert r3.returncode == 0, r3.stderr
     assert json.loads(r3.stdout)["algo"] == "dqn" and json.loads(r3.stdout)["episodes"] == 3

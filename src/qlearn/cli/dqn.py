@@ -127,6 +127,13 @@ def train(
             "train_seconds": result.seconds,
             "steps_per_second": result.steps_per_second,
             "final_returns": [float(x) for x in result.returns[-10:]],
+            "selection": {  # greedy evaluation during training, apart from the steps above
+                "evaluations": len(result.eval_steps),
+                "episodes": result.eval_episodes,
+                "env_steps": result.eval_env_steps,
+                "best_step": result.best_step,
+                "reached_threshold": result.reached_threshold,
+            },
             **report_fields(report),
             "run_dir": str(folder),
             "saved": str(saved),
@@ -151,6 +158,15 @@ def _print_run(data: dict[str, Any]) -> None:
         f"Greedy policy, {ev['episodes']} episodes: mean return {ev['mean_return']:.2f} "
         f"(std {ev['std_return']:.2f}), {ev['mean_steps']:.1f} steps"
     )
+    sel = data["selection"]
+    if sel["evaluations"]:
+        reached = sel["reached_threshold"]
+        stop = ", stopped: the env's reward threshold was reached" if reached else ""
+        click.echo(
+            f"Kept the weights of step {sel['best_step']:,}, the best of {sel['evaluations']} "
+            f"greedy evaluations during training ({sel['episodes']:,} episodes, "
+            f"{sel['env_steps']:,} env steps, not counted above){stop}"
+        )
     if "policy_agreement" in data:
         click.echo(
             f"Exact: optimal action in {data['policy_agreement']:.2%} of reachable states, "

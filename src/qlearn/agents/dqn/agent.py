@@ -21,6 +21,7 @@ from qlearn.agents.dqn.learner import Learner
 from qlearn.agents.dqn.logger import RunLog
 from qlearn.agents.dqn.network import QNetwork, observation_shape
 from qlearn.agents.dqn.replay import ReplayBuffer
+from qlearn.agents.dqn.selection import BestWeights, selection_seed
 from qlearn.envs.registry import make
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, evaluate
@@ -35,6 +36,13 @@ class DQNResult(RunResult):
 
     end_steps: NDArray[np.int64]  # the step at which each episode ended
     losses: NDArray[np.float64]  # mean loss of each episode (NaN before learning starts)
+    # Greedy evaluation during training (config.select_every), apart from the steps above:
+    eval_steps: NDArray[np.int64]  # the training step of each evaluation
+    eval_returns: NDArray[np.float64]  # its mean greedy return
+    eval_episodes: int  # evaluation episodes played in all
+    eval_env_steps: int  # the environment steps they took
+    best_step: int | None  # the evaluation whose weights fit kept (None: the last weights)
+    reached_threshold: bool  # stopped early: an evaluation reached the env's reward threshold
 
 
 def _device(name: str) -> torch.device:
@@ -187,14 +195,21 @@ class DQN:
         steps = positive_int("steps", steps)
         if resume and checkpoint is None:
             raise UserError("resume needs a checkpoint path")
-        made = isinstance(env, str)
+        made, c0 = isinstance(env, str), self.config
         if isinstance(env, str):
-            env, self.env_id = make(env)
+            name = env
+            env, self.env_id = make(name)
             self.env_kwargs = {}
+            second: Callable[[], Any] | None = (
+                (lambda: make(name)[0]) if self.config.select_every else None
+            )
         else:
             spec = getattr(env, "spec", None)
             self.env_id = spec.id if spec is not None else None
             self.env_kwargs = dict(spec.kwargs) if spec is not None else {}
+            # A second env to evaluate on needs a recipe: an env without a spec has none.
+            recipe = spec
+            second = (lambda: gym.make(recipe)) if recipe is not None and c0.select_every else None
         if not isinstance(env.action_space, gym.spaces.Discrete):
             raise UserError(
                 f"DQN needs a Discrete action space, got {type(env.action_space).__name__}"
@@ -233,7 +248,17 @@ class DQN:
             "losses": [],
         }
         step, elapsed = 0, 0.0
-        parts = RunParts(self, learner, buffer, rng, env)
+        best = None
+        if second is not None:
+            env_spec = getattr(env, "spec", None)
+            threshold = getattr(env_spec, "reward_threshold", None) if c.stop_at_threshold else None
+            best = BestWeights(
+                second(),
+                episodes=c.select_episodes,
+                seed=selection_seed(rs.seed),
+                threshold=threshold,
+            )
+        parts = RunParts(self, learner, buffer, rng, env, best)
         obs, info = env.reset(seed=rs.env_seed)
         if resume and checkpoint is not None and Path(checkpoint).is_file():
             step, elapsed, curves = load_checkpoint(checkpoint, parts)
@@ -253,7 +278,7 @@ class DQN:
         threads = torch.get_num_threads()
         torch.set_num_threads(c.threads)  # put back when the run ends
         try:
-            while step < steps:
+            while step < steps and not (best is not None and best.reached):
                 epsilon = c.epsilon_at(step, steps)
                 mask = info.get("action_mask") if c.use_action_mask else None
                 mask = None if mask is None else np.asarray(mask, bool)
@@ -283,6 +308,10 @@ class DQN:
                     lr = c.lr_at(step, steps)
                     for _ in range(c.gradient_steps):
                         losses.append(learner.step(buffer, buffer.sample(rng, c.batch_size), lr))
+                if best is not None and (step % c.select_every == 0 or step == steps):
+                    best.evaluate(self, step)
+                    if best.reached:  # as good as the env asks: more training can only lose it
+                        break
                 if step % 1000 == 0:
                     log.tick(step)
                 if terminated or truncated:
@@ -303,18 +332,29 @@ class DQN:
                         save_checkpoint(checkpoint, parts, step, time.perf_counter() - t0, curves)
                         last_checkpoint = step
                     if callback is not None:
-                        callback(step, self._result(step, t0, rs.seed, curves))
+                        callback(step, self._result(step, t0, rs.seed, curves, best))
                     obs, info = env.reset()
             if checkpoint is not None:
                 save_checkpoint(checkpoint, parts, step, time.perf_counter() - t0, curves)
+            if best is not None:
+                best.restore(self)
         finally:
             log.close()
             torch.set_num_threads(threads)
             if made:
                 env.close()
-        return self._result(step, t0, rs.seed, curves)
+            if best is not None:
+                best.env.close()
+        return self._result(step, t0, rs.seed, curves, best)
 
-    def _result(self, step: int, t0: float, seed: int, curves: dict[str, list[float]]) -> DQNResult:
+    def _result(
+        self,
+        step: int,
+        t0: float,
+        seed: int,
+        curves: dict[str, list[float]],
+        best: BestWeights | None = None,
+    ) -> DQNResult:
         return DQNResult(
             steps=step,
             episodes=len(curves["returns"]),
@@ -324,6 +364,12 @@ class DQN:
             lengths=np.array(curves["lengths"], np.int64),
             end_steps=np.array(curves["end_steps"], np.int64),
             losses=np.array(curves["losses"], np.float64),
+            eval_steps=np.array(best.steps if best else [], np.int64),
+            eval_returns=np.array(best.returns if best else [], np.float64),
+            eval_episodes=best.episodes_played if best else 0,
+            eval_env_steps=best.env_steps if best else 0,
+            best_step=best.best_step if best and best.best_state is not None else None,
+            reached_threshold=bool(best and best.reached),
         )
 
     # ------------------------------------------------------------- save, load

@@ -21,13 +21,15 @@ CURVES = ("returns", "lengths", "end_steps", "losses")
 
 class RunParts(NamedTuple):
     """What a checkpoint saves and restores: the agent (its config and mask table),
-    the learner (networks and Adam), the replay buffer, the agent's stream, the env."""
+    the learner (networks and Adam), the replay buffer, the agent's stream, the env,
+    and the evaluations so far with the best weights (``selection.BestWeights``)."""
 
     agent: Any
     learner: Any
     buffer: Any
     rng: np.random.Generator
     env: Any
+    best: Any = None
 
 
 def save_checkpoint(
@@ -38,8 +40,10 @@ def save_checkpoint(
     curves: dict[str, list[float]],
 ) -> None:
     """Write the whole state of a run at an episode's end, atomically."""
-    agent, learner, buffer, rng, env = parts
+    agent, learner, buffer, rng, env, best = parts
     arrays = dict(learner.state_arrays())
+    if best is not None:
+        arrays.update(best.arrays())
     arrays.update({f"buffer.{k}": v for k, v in buffer.arrays().items()})
     arrays.update({f"curve.{k}": np.asarray(curves[k], np.float64) for k in CURVES})
     if agent.mask_table is not None:
@@ -55,6 +59,7 @@ def save_checkpoint(
         "gradient_steps": learner.gradient_steps,
         "agent_rng": rng.bit_generator.state,
         "env_rng": env_rng.bit_generator.state if env_rng is not None else None,
+        "selection": best.meta() if best is not None else None,
     }
     save_safetensors(path, arrays, meta)
 
@@ -63,7 +68,7 @@ def load_checkpoint(
     path: str | os.PathLike[str], parts: RunParts
 ) -> tuple[int, float, dict[str, list[float]]]:
     """Restore a run in place; returns (step, elapsed seconds, curves)."""
-    agent, learner, buffer, rng, env = parts
+    agent, learner, buffer, rng, env, best = parts
     arrays, meta = load_safetensors(path, kind="dqn-checkpoint")
     if meta.get("config") != agent.config.to_json():
         raise ModelFileError(f"{path}: the checkpoint was written with other hyperparameters")
@@ -83,6 +88,8 @@ def load_checkpoint(
             env.unwrapped.np_random.bit_generator.state = meta["env_rng"]
         if "mask_table" in arrays:
             agent.mask_table = arrays["mask_table"].astype(bool)
+        if best is not None and meta.get("selection") is not None:
+            best.restore_state(arrays, meta["selection"])
         curves = {k: arrays[f"curve.{k}"].tolist() for k in CURVES}
         return int(meta["step"]), float(meta["elapsed"]), curves
     except (KeyError, TypeError, ValueError, RuntimeError) as e:

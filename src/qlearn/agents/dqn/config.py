@@ -16,7 +16,9 @@ def _is_real(v: Any) -> bool:
 
 @dataclass(frozen=True)
 class DQNConfig:
-    """Hyperparameters of a Deep Q-Network (defaults: tuned for CartPole-v1 in 50,000 steps)."""
+    """Hyperparameters of a Deep Q-Network. The defaults were chosen by measurement on
+    CartPole-v1 seeds 0-39 (50,000 steps) and reported on seeds 1000-1019, which no
+    choice looked at (benchmarks/bench_dqn_cartpole.py)."""
 
     hidden: tuple[int, ...] = field(
         default=(64, 64), metadata={"help": "hidden layer sizes of the Q-network"}
@@ -27,7 +29,13 @@ class DQNConfig:
         metadata={"help": "learning rate at the end, reached linearly; None: constant"},
     )
     gamma: float = field(default=0.99, metadata={"help": "discount factor gamma, in [0, 1]"})
-    batch_size: int = field(default=128, metadata={"help": "transitions per gradient step"})
+    batch_size: int = field(
+        default=64,
+        metadata={
+            "help": "transitions per gradient step (64: measured on CartPole's tuning seeds "
+            "0-39, all solved, where 128 left one of 0-19 unsolved)"
+        },
+    )
     buffer_size: int = field(default=50_000, metadata={"help": "replay buffer capacity"})
     learning_starts: int = field(
         default=1_000, metadata={"help": "steps of random play before learning starts"}
@@ -50,6 +58,24 @@ class DQNConfig:
     epsilon_end: float = field(default=0.02, metadata={"help": "exploration rate at the end"})
     exploration_fraction: float = field(
         default=0.2, metadata={"help": "share of the steps over which epsilon falls linearly"}
+    )
+    select_every: int = field(
+        default=5_000,
+        metadata={
+            "help": "every this many steps (and at the end) the greedy policy plays "
+            "select_episodes episodes on a second env with seeds of its own, and the best "
+            "weights are what fit leaves; 0: off, the last weights"
+        },
+    )
+    select_episodes: int = field(
+        default=10, metadata={"help": "episodes per evaluation during training"}
+    )
+    stop_at_threshold: bool = field(
+        default=True,
+        metadata={
+            "help": "stop once every episode of an evaluation reaches the env's reward "
+            "threshold (its spec's reward_threshold; CartPole-v1: 475), keeping those weights"
+        },
     )
     use_action_mask: bool = field(
         default=True, metadata={"help": "respect info['action_mask'] where the env gives one"}
@@ -83,6 +109,8 @@ class DQNConfig:
         ):
             whole_number(name, getattr(self, name))
         whole_number("learning_starts", self.learning_starts, minimum=0)
+        whole_number("select_every", self.select_every, minimum=0)
+        whole_number("select_episodes", self.select_episodes)
         if self.batch_size > self.buffer_size:
             raise UserError(
                 f"batch_size {self.batch_size} is larger than buffer_size {self.buffer_size}: "
@@ -103,8 +131,9 @@ class DQNConfig:
             self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:")
         ):
             raise UserError(f"unknown device {self.device!r}; valid: auto, cpu, cuda, cuda:N")
-        if not isinstance(self.double_dqn, bool) or not isinstance(self.use_action_mask, bool):
-            raise UserError("double_dqn and use_action_mask must be True or False")
+        for name in ("double_dqn", "use_action_mask", "stop_at_threshold"):
+            if not isinstance(getattr(self, name), bool):
+                raise UserError(f"{name} must be True or False, got {getattr(self, name)!r}")
 
     def to_json(self) -> dict[str, Any]:
         d = asdict(self)
