@@ -166,6 +166,23 @@ class FiniteMDP:
         use, at 12 bytes per outcome and 8 per (s, a)."""
         return backup_model(self.flat)
 
+    @cached_property
+    def live_reward_bound(self) -> float:
+        """max |reward| over the outcomes that can happen (allowed, probability > 0), or 0;
+        found once, without a copy of the rewards.
+
+        Example:
+            >>> P = np.array([[[0.0, 1.0]], [[0.0, 1.0]]])
+            >>> FiniteMDP.from_arrays(P, np.array([[-3.0], [2.0]]), terminal=[1]).live_reward_bound
+            3.0
+        """
+        live = self.allowed[:, :, None] & (self.prob > 0)
+        if not live.any():
+            return 0.0
+        top = float(self.reward.max(where=live, initial=-np.inf))
+        bottom = float(self.reward.min(where=live, initial=np.inf))
+        return max(abs(top), abs(bottom))
+
     def episodes_end(self) -> bool:
         """Whether some allowed action can end an episode (else only a time limit can)."""
         return bool((self.terminated & (self.prob > 0) & self.allowed[:, :, None]).any())

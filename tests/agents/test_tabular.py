@@ -253,3 +253,18 @@ def test_single_updates_then_pieces_are_one_fit_bit_for_bit(algo, env):
     u = updates[5]
     live = mdp.prob[u.s, u.a] > 0
     assert u.s_next in mdp.next_state[u.s, u.a][live]
+
+
+def test_rewards_that_would_carry_q_past_a_float_are_refused_counting_live_ones_only():
+    """|Q| <= max |r| / (1 - gamma): 1e299 with gamma 0.99 would pass 1e300. A huge reward
+    on a disallowed action, or on an outcome of probability 0, cannot happen: no refusal."""
+    P = np.zeros((2, 2, 2))
+    P[:, :, 1] = 1.0
+    R = np.array([[-1e299, 0.0], [0.0, 0.0]])
+    mdp = qlearn.FiniteMDP.from_arrays(P, R, terminal=[1])
+    assert mdp.live_reward_bound == 1e299
+    with pytest.raises(qlearn.UserError, match="rewards up to 1e[+]299 with gamma 0.99 give"):
+        qlearn.QLearning(gamma=0.99).fit(mdp, episodes=5, seed=0)
+    masked = qlearn.FiniteMDP.from_arrays(P, R, terminal=[1], allowed=[[False, True], [True, True]])
+    assert masked.live_reward_bound == 0.0
+    qlearn.QLearning(gamma=0.99).fit(masked, episodes=5, seed=0)  # no refusal

@@ -281,8 +281,7 @@ class TabularAgent:
 def _check_value_range(mdp: FiniteMDP, gamma: float) -> None:
     """A UserError when rewards this large would carry Q past the range of a float:
     |Q| <= max |r| / (1 - gamma), or max |r| * max_steps when gamma is 1."""
-    live = mdp.allowed[:, :, None] & (mdp.prob > 0)
-    r_max = float(np.abs(mdp.reward[live]).max()) if live.any() else 0.0
+    r_max = mdp.live_reward_bound
     horizon = 1.0 / (1.0 - gamma) if gamma < 1.0 else float(mdp.max_steps or 1)
     with np.errstate(over="ignore"):
         bound = r_max * horizon
