@@ -194,7 +194,6 @@ def run_scale_benchmark(
                 row = compare(mdp, rule, episodes=episodes, seed=seed, repeats=repeats, name=name)
                 row |= memory | {"peak_fit_mb": _peak_fit_mb(mdp, rule, seed)}
                 row["floor_ns_per_step"] = floor
-
                 rows.append(row)
                 if report is not None:
                     report(row)

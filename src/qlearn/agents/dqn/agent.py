@@ -195,21 +195,14 @@ class DQN:
         steps = positive_int("steps", steps)
         if resume and checkpoint is None:
             raise UserError("resume needs a checkpoint path")
-        made, c0 = isinstance(env, str), self.config
+        made = isinstance(env, str)
         if isinstance(env, str):
-            name = env
-            env, self.env_id = make(name)
+            env, self.env_id = make(env)
             self.env_kwargs = {}
-            second: Callable[[], Any] | None = (
-                (lambda: make(name)[0]) if self.config.select_every else None
-            )
         else:
             spec = getattr(env, "spec", None)
             self.env_id = spec.id if spec is not None else None
             self.env_kwargs = dict(spec.kwargs) if spec is not None else {}
-            # A second env to evaluate on needs a recipe: an env without a spec has none.
-            recipe = spec
-            second = (lambda: gym.make(recipe)) if recipe is not None and c0.select_every else None
         if not isinstance(env.action_space, gym.spaces.Discrete):
             raise UserError(
                 f"DQN needs a Discrete action space, got {type(env.action_space).__name__}"
@@ -248,15 +241,16 @@ class DQN:
             "losses": [],
         }
         step, elapsed = 0, 0.0
+        # Selection plays on a second env made from the first one's spec (an env without a
+        # spec has no recipe for one: its run keeps the last weights).
         best = None
-        if second is not None:
-            env_spec = getattr(env, "spec", None)
-            threshold = getattr(env_spec, "reward_threshold", None) if c.stop_at_threshold else None
+        env_spec = getattr(env, "spec", None)
+        if c.select_every and env_spec is not None:
             best = BestWeights(
-                second(),
+                gym.make(env_spec),
                 episodes=c.select_episodes,
                 seed=selection_seed(rs.seed),
-                threshold=threshold,
+                threshold=env_spec.reward_threshold if c.stop_at_threshold else None,
             )
         parts = RunParts(self, learner, buffer, rng, env, best)
         obs, info = env.reset(seed=rs.env_seed)
