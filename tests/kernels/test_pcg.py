@@ -8,7 +8,16 @@ import qlearn
 from qlearn.kernels.codes import Rule
 from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import episode_log
-from qlearn.kernels.pcg import pcg_state, random, set_pcg_state, step
+from qlearn.kernels.pcg import (
+    as_double,
+    below53,
+    pcg_state,
+    random,
+    set_pcg_state,
+    skip,
+    step,
+    top53,
+)
 from qlearn.kernels.schedule import ScheduleArgs
 from qlearn.kernels.td import TRAIN, TDParams
 from qlearn.seeding import streams
@@ -65,3 +74,38 @@ def test_kernel_draws_once_per_reset_and_step_from_the_env_stream():
 def test_refuses_other_bit_generators():
     with pytest.raises(ValueError, match="PCG64.*MT19937"):
         pcg_state(np.random.Generator(np.random.MT19937(0)))
+
+
+@njit
+def _skipped(st, n):
+    return skip(st[0], st[1], st[2], st[3], n)
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 254, 255, 256, 1000, 70_001])
+def test_skip_lands_where_n_draws_do(n):
+    rng = np.random.default_rng(9)
+    st = pcg_state(rng)
+    hi, lo = _skipped(st, n)
+    _skip(st, n)
+    assert (hi, lo) == (st[0], st[1])
+
+
+@njit
+def _is_below(hi, lo, p):
+    return top53(hi, lo) < below53(p), as_double(hi, lo) < p
+
+
+@pytest.mark.parametrize("p", [0.0, 2**-53, 0.1, 0.5, 1 / 3, 1 - 2**-53, 1.0])
+def test_below53_decides_as_the_double_does(p):
+    """On draws just below, at and above p (states made to give those bits)."""
+    rng = np.random.default_rng(2)
+    st = pcg_state(rng)
+    for _ in range(2000):
+        _skip(st, 1)
+        a, b = _is_below(st[0], st[1], p)
+        assert a == b
+    # the integer at p itself and its neighbours: below iff < p * 2^53
+    edge = int(np.ceil(p * 2**53))
+    for top in (edge - 1, edge, edge + 1):
+        if 0 <= top < 2**53:
+            assert (top < edge) == (top * 2.0**-53 < p)

@@ -14,7 +14,7 @@ from qlearn.apps.factory import factory_mdp
 from qlearn.envs.generated import random_mdp
 from qlearn.kernels.greedy import choose, greedy_cache, refresh
 from qlearn.kernels.model import U
-from qlearn.kernels.pcg import pcg_state
+from qlearn.kernels.pcg import below53, pcg_state
 from qlearn.kernels.prefetch import worth_prefetching
 from qlearn.kernels.rollout import walk
 from qlearn.seeding import streams
@@ -177,7 +177,9 @@ def test_schedules_in_kernel_match_python(taxi):
 @njit
 def _choose_in_state_0(Q, allowed, epsilon, st, cache):
     refresh(Q, U(0), U(4), allowed, False, cache)
-    return choose(Q, U(0), U(4), allowed, False, epsilon, st, cache)
+    rng = (st[0], st[1], st[2], st[3])
+    a, st[0], st[1] = choose(Q, U(0), U(4), allowed, False, below53(epsilon), rng, cache)
+    return a
 
 
 @pytest.mark.parametrize("epsilon", [0.0, 1.0])

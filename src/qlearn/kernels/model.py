@@ -44,6 +44,9 @@ class FlatMDP(NamedTuple):
     n_actions: int
     initial_cdf: NDArray[np.float64]  # (S,): np.cumsum of the start distribution
     max_steps: int  # 0: no time limit
+    # (m,), m a power of two: guide[j] is the first state whose cdf exceeds j / m, so a
+    # reset searches from there instead of bisecting (``start_state``).
+    initial_guide: NDArray[np.int32]
 
 
 def flat_mdp(
@@ -69,6 +72,7 @@ def flat_mdp(
     def rows(a: NDArray[Any]) -> NDArray[Any]:
         return a.reshape(S * A, -1)  # a view, also of a table's field (its strides allow it)
 
+    cdf = np.cumsum(initial)
     return FlatMDP(
         rows(prob),
         rows(next_state),
@@ -76,9 +80,27 @@ def flat_mdp(
         rows(terminated),
         np.ascontiguousarray(allowed).reshape(S * A),
         int(A),
-        np.cumsum(initial),
+        cdf,
         int(max_steps or 0),
+        cdf_guide(cdf),
     )
+
+
+GUIDE_AT_MOST = 1 << 20  # 4 MiB of guide for a model of a million start states
+
+
+def cdf_guide(cdf: NDArray[np.float64]) -> NDArray[np.int32]:
+    """The guide table of a cumulative distribution (Chen and Asau's indexed search):
+    entry j of m (a power of two, the first at or past len(cdf), at most 2^20) is the
+    first index whose cdf exceeds j / m, the last index where none does.
+
+    Example:
+        >>> cdf_guide(np.cumsum([0.5, 0.25, 0.25])).tolist()
+        [0, 0, 1, 2]
+    """
+    m = min(1 << max(0, int(len(cdf) - 1).bit_length()), GUIDE_AT_MOST)
+    first = np.searchsorted(cdf, np.arange(m) / m, side="right")  # j / m: exact
+    return np.minimum(first, len(cdf) - 1).astype(np.int32)
 
 
 class EpisodeLog(NamedTuple):
@@ -114,20 +136,20 @@ def sample(prob, sa, u):  # type: ignore[no-untyped-def]
     return U(0)
 
 
-@jit
-def sample_cdf(cdf, u):  # type: ignore[no-untyped-def]
-    """``sample`` on a precomputed ``np.cumsum(p)``: binary search, same answer."""
+@inline
+def start_state(model, u):  # type: ignore[no-untyped-def]
+    """``sample`` of the start distribution: the first state whose cumulative
+    probability exceeds ``u``, found from the guide. With j = floor(u m), every state
+    before guide[j] has cdf <= j / m <= u, so the search from there gives the same
+    answer as one from 0 (in one or two comparisons where the start is spread out)."""
+    cdf = model.initial_cdf
     if not u < cdf[-1]:
-        return 0
-    lo = 0
-    hi = cdf.shape[0] - 1
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if cdf[mid] > u:
-            hi = mid
-        else:
-            lo = mid + 1
-    return lo
+        return U(0)
+    guide = model.initial_guide
+    k = U(guide[U(u * guide.shape[0])])
+    while not cdf[k] > u:
+        k += U(1)
+    return k
 
 
 class BackupModel(NamedTuple):

@@ -20,6 +20,8 @@ from numpy.typing import NDArray
 
 from qlearn.kernels.jit import inline
 
+U = np.uint64
+
 _MULT_HI = np.uint64(0x2360ED051FC65DA4)  # PCG's default 128-bit multiplier
 _MULT_LO = np.uint64(0x4385DF649FCCF645)
 _MASK64 = (1 << 64) - 1
@@ -40,26 +42,59 @@ def _mulhi(typingctx, a, b):  # type: ignore[no-untyped-def]
 
 
 @inline
-def step(st):  # type: ignore[no-untyped-def]
-    """state <- state * MULT + inc (mod 2^128), on the (hi, lo) halves."""
-    hi = st[0]
-    lo = st[1]
-    new_hi = _mulhi(lo, _MULT_LO) + hi * _MULT_LO + lo * _MULT_HI
-    new_lo = lo * _MULT_LO
-    total_lo = new_lo + st[3]
+def advance(hi, lo, inc_hi, inc_lo):  # type: ignore[no-untyped-def]
+    """The state (hi, lo) one step on: state * MULT + inc (mod 2^128), as values.
+
+    The kernels' hot loops keep a stream's state in locals with this (an array
+    would be stored and reloaded around every write to Q, which might alias it).
+    """
+    return mul_add(hi, lo, _MULT_HI, _MULT_LO, inc_hi, inc_lo)
+
+
+@inline
+def mul_add(hi, lo, m_hi, m_lo, c_hi, c_lo):  # type: ignore[no-untyped-def]
+    """(hi, lo) * (m_hi, m_lo) + (c_hi, c_lo) mod 2^128, on 64-bit halves."""
+    new_hi = _mulhi(lo, m_lo) + hi * m_lo + lo * m_hi
+    new_lo = lo * m_lo
+    total_lo = new_lo + c_lo
     carry = np.uint64(1) if total_lo < new_lo else np.uint64(0)
-    st[0] = new_hi + st[2] + carry
-    st[1] = total_lo
+    return new_hi + c_hi + carry, total_lo
+
+
+@inline
+def top53(hi, lo):  # type: ignore[no-untyped-def]
+    """The 53 bits (XSL-RR output, top 53) that ``Generator.random()`` scales by 2^-53."""
+    xored = hi ^ lo
+    rot = hi >> np.uint64(58)
+    out = (xored >> rot) | (xored << ((np.uint64(64) - rot) & np.uint64(63)))
+    return out >> np.uint64(11)
+
+
+@inline
+def as_double(hi, lo):  # type: ignore[no-untyped-def]
+    """The double in [0, 1) that the state (hi, lo) stands for."""
+    return float(top53(hi, lo)) * (1.0 / 9007199254740992.0)
+
+
+@inline
+def below53(p):  # type: ignore[no-untyped-def]
+    """The integer t with ``top53 < t`` exactly when the draw is below p (0 <= p <= 1):
+    u = top53 / 2^53 < p iff top53 < p * 2^53 (exact: a power of two) iff top53 <
+    ceil(p * 2^53), top53 being an integer. A comparison of integers per step instead
+    of a conversion and a multiply."""
+    return np.uint64(np.ceil(p * 9007199254740992.0))
+
+
+@inline
+def step(st):  # type: ignore[no-untyped-def]
+    """Advance the stream whose state array is ``st`` by one draw."""
+    st[0], st[1] = advance(st[0], st[1], st[2], st[3])
 
 
 @inline
 def output(st):  # type: ignore[no-untyped-def]
     """The double that the current state stands for (XSL-RR, top 53 bits)."""
-    hi = st[0]
-    xored = hi ^ st[1]
-    rot = hi >> np.uint64(58)
-    out = (xored >> rot) | (xored << ((np.uint64(64) - rot) & np.uint64(63)))
-    return float(out >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    return as_double(st[0], st[1])
 
 
 @inline
@@ -67,6 +102,37 @@ def random(st):  # type: ignore[no-untyped-def]
     """The next ``Generator.random()`` of the stream whose state is ``st``."""
     step(st)
     return output(st)
+
+
+def _jump_table(n: int) -> NDArray[np.uint64]:
+    """Row j: MULT^j and 1 + MULT + ... + MULT^(j-1) (mod 2^128) as (hi, lo, hi, lo):
+    j steps of any stream are state * MULT^j + inc * that sum."""
+    mult = (int(_MULT_HI) << 64) | int(_MULT_LO)
+    full = (1 << 128) - 1
+    rows, power, total = [], 1, 0
+    for _ in range(n):
+        rows.append([power >> 64, power & _MASK64, total >> 64, total & _MASK64])
+        total = (total + power) & full
+        power = (power * mult) & full
+    return np.array(rows, dtype=np.uint64)
+
+
+# 8 KiB, frozen into the compiled code: a jump of up to 255 draws is two multiplies.
+_JUMP = _jump_table(256)
+
+
+@inline
+def skip(hi, lo, inc_hi, inc_lo, n):  # type: ignore[no-untyped-def]
+    """The state (hi, lo) n draws on, in O(1 + n / 255) multiplies: deterministic steps
+    leave their draws to be skipped at once (kernels/td.py)."""
+    top = U(_JUMP.shape[0] - 1)
+    n = U(n)
+    while n > U(0):
+        j = min(n, top)
+        c_hi, c_lo = mul_add(inc_hi, inc_lo, _JUMP[j, 2], _JUMP[j, 3], U(0), U(0))
+        hi, lo = mul_add(hi, lo, _JUMP[j, 0], _JUMP[j, 1], c_hi, c_lo)
+        n -= j
+    return hi, lo
 
 
 def pcg_state(rng: np.random.Generator) -> NDArray[np.uint64]:

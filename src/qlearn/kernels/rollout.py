@@ -5,7 +5,7 @@ from __future__ import annotations
 from qlearn.kernels.codes import Ending
 from qlearn.kernels.greedy import random_allowed
 from qlearn.kernels.jit import jit
-from qlearn.kernels.model import U, sample, sample_cdf
+from qlearn.kernels.model import U, sample, start_state
 from qlearn.kernels.pcg import random
 
 
@@ -20,7 +20,7 @@ def rollout(  # type: ignore[no-untyped-def]
     """
     A = U(model.n_actions)
     for i in range(log.returns.shape[0]):
-        s = U(sample_cdf(model.initial_cdf, random(env_st)))
+        s = start_state(model, random(env_st))
         G = 0.0
         n_penalties = 0
         t = 0
@@ -55,12 +55,12 @@ def walk(model, n_steps, env_st):  # type: ignore[no-untyped-def]
     state. Each step reads one row and nothing else, so its time is the memory's floor
     for any learner that must find s' in that row (``qlearn bench scale``)."""
     A = U(model.n_actions)
-    s = U(sample_cdf(model.initial_cdf, random(env_st)))
+    s = start_state(model, random(env_st))
     for _ in range(n_steps):
         sa = s * A + (s * U(2654435761)) % A
         k = sample(model.prob, sa, random(env_st))
         if model.terminated[sa, k]:
-            s = U(sample_cdf(model.initial_cdf, random(env_st)))
+            s = start_state(model, random(env_st))
         else:
             s = U(model.next_state[sa, k])
     return s

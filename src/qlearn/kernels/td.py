@@ -3,7 +3,8 @@
 Randomness comes from two explicit PCG64 streams, passed as state arrays
 (``kernels.pcg``): ``env_st`` samples the MDP exactly as Gymnasium's
 ``categorical_sample`` does (one ``random()`` per reset and per step),
-``agent_st`` drives exploration and tie-breaking. The kernels release the GIL,
+``agent_st`` drives exploration and tie-breaking. Inside, a stream's state lives
+in locals and goes back into its array at the end. The kernels release the GIL,
 so independent runs go in parallel on threads.
 """
 
@@ -16,8 +17,8 @@ import numpy as np
 from qlearn.kernels.codes import Ending, Rule
 from qlearn.kernels.greedy import action_value, choose, recache, refresh
 from qlearn.kernels.jit import inline, jit
-from qlearn.kernels.model import U, sample, sample_cdf
-from qlearn.kernels.pcg import output, random, step
+from qlearn.kernels.model import U, sample, start_state
+from qlearn.kernels.pcg import advance, as_double, below53, skip
 from qlearn.kernels.prefetch import prefetch
 from qlearn.kernels.schedule import ScheduleArgs, value_at
 
@@ -35,9 +36,11 @@ class TDParams(NamedTuple):
 
 
 @inline
-def random_argmax(Q, t, base, A, allowed, st):  # type: ignore[no-untyped-def]
+def random_argmax(Q, t, base, A, allowed, rng):  # type: ignore[no-untyped-def]
     """An allowed action with the highest Q[t, base + a], ties broken uniformly at
-    random (Double Q's a*): one draw from ``st``, turned into a number only on a tie."""
+    random (Double Q's a*): one draw from the stream rng = (hi, lo, inc_hi, inc_lo),
+    turned into a number only on a tie; returns (action, hi, lo)."""
+    hi, lo, inc_hi, inc_lo = rng
     best = -np.inf
     ties = 0
     first = U(0)
@@ -51,17 +54,17 @@ def random_argmax(Q, t, base, A, allowed, st):  # type: ignore[no-untyped-def]
                 first = U(b)
             elif q == best:
                 ties += 1
-    step(st)
+    hi, lo = advance(hi, lo, inc_hi, inc_lo)
     if ties == 1:
-        return first
-    n = int(output(st) * ties)
+        return first, hi, lo
+    n = int(as_double(hi, lo) * ties)
     for b in range(A):
         i = base + U(b)
         if allowed[i] and Q[t, i] == best:
             if n == 0:
-                return U(b)
+                return U(b), hi, lo
             n -= 1
-    return first
+    return first, hi, lo
 
 
 @inline
@@ -75,10 +78,14 @@ def allowed_mean(Q, base, A, allowed, n_allowed):  # type: ignore[no-untyped-def
     return total / n_allowed
 
 
+NO_LIMIT = np.iinfo(np.int64).max
+
+
 def _make_train(rule: Rule) -> Any:
     """The episode loop compiled for one TD rule: ``rule`` is a constant inside, so
     each of the four kernels keeps only its own branches."""
     double = rule == Rule.DOUBLE_Q
+    sarsa = rule == Rule.SARSA
 
     @jit
     def train(  # type: ignore[no-untyped-def]
@@ -109,25 +116,43 @@ def _make_train(rule: Rule) -> Any:
         A = U(model.n_actions)
         allowed = model.allowed
         gamma = params.gamma
+        threshold = params.penalty_threshold
+        limit = model.max_steps if model.max_steps > 0 else NO_LIMIT
+        # One outcome an action: no step's draw can matter, so they are counted and
+        # skipped at once at the next reset (pcg.skip), not computed one by one.
+        one_outcome = model.prob.shape[1] == 1
         for x in range(cache.shape[0]):
             refresh(Q, U(x), A, allowed, double, cache)
+        e_hi, e_lo, e_inc_hi, e_inc_lo = env_st[0], env_st[1], env_st[2], env_st[3]
+        a_hi, a_lo, a_inc_hi, a_inc_lo = agent_st[0], agent_st[1], agent_st[2], agent_st[3]
+        skipped = 0
         total = 0
         for i in range(log.returns.shape[0]):
             e = first_episode + i
             alpha = value_at(params.alpha, e)
             epsilon = value_at(params.epsilon, e)
-            s = U(sample_cdf(model.initial_cdf, random(env_st)))
-            a = choose(Q, s, A, allowed, double, epsilon, agent_st, cache)
+            below = below53(epsilon)
+            e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped)
+            skipped = 0
+            e_hi, e_lo = advance(e_hi, e_lo, e_inc_hi, e_inc_lo)
+            s = start_state(model, as_double(e_hi, e_lo))
             G = 0.0
             n_penalties = 0
             t = 0
+            a = U(0)
             while True:
+                if not sarsa or t == 0:  # SARSA's a was picked in the last step
+                    rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
+                    a, a_hi, a_lo = choose(Q, s, A, allowed, double, below, rng, cache)
                 sa = s * A + a
-                if model.prob[sa, 0] == 1.0:  # deterministic: the draw cannot matter
-                    step(env_st)
-                    k = U(0)
+                k = U(0)
+                if one_outcome:
+                    skipped += 1
+                elif model.prob[sa, 0] == 1.0:  # deterministic: the draw cannot matter
+                    e_hi, e_lo = advance(e_hi, e_lo, e_inc_hi, e_inc_lo)
                 else:
-                    k = sample(model.prob, sa, random(env_st))
+                    e_hi, e_lo = advance(e_hi, e_lo, e_inc_hi, e_inc_lo)
+                    k = sample(model.prob, sa, as_double(e_hi, e_lo))
                 s_next = U(model.next_state[sa, k])
                 base_next = s_next * A
                 if params.prefetch:
@@ -136,45 +161,46 @@ def _make_train(rule: Rule) -> Any:
                 r = model.reward[sa, k]
                 terminated = model.terminated[sa, k]
                 t += 1
-                truncated = model.max_steps > 0 and t >= model.max_steps
                 a_next = U(0)
-                if rule == Rule.SARSA and not terminated:  # SARSA picks a' before the update
-                    a_next = choose(Q, s_next, A, allowed, double, epsilon, agent_st, cache)
+                if sarsa and not terminated:  # SARSA picks a' before the update
+                    rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
+                    a_next, a_hi, a_lo = choose(Q, s_next, A, allowed, double, below, rng, cache)
                 table = 0
                 if double:
-                    table = 0 if random(agent_st) < 0.5 else 1
+                    a_hi, a_lo = advance(a_hi, a_lo, a_inc_hi, a_inc_lo)
+                    table = 0 if as_double(a_hi, a_lo) < 0.5 else 1
                 v_next = 0.0
                 if not terminated:
                     if rule == Rule.Q_LEARNING:
                         v_next = cache[s_next].best
-                    elif rule == Rule.SARSA:
+                    elif sarsa:
                         v_next = Q[0, base_next + a_next]
                     elif rule == Rule.EXPECTED_SARSA:  # epsilon spread evenly, the rest on the best
                         c = cache[s_next]
                         mean = allowed_mean(Q, base_next, A, allowed, c.n_allowed)
                         v_next = epsilon * mean + (1.0 - epsilon) * c.best
                     else:
-                        a_star = random_argmax(Q, table, base_next, A, allowed, agent_st)
+                        rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
+                        a_star, a_hi, a_lo = random_argmax(Q, table, base_next, A, allowed, rng)
                         v_next = Q[1 - table, base_next + a_star]
                 target = r + gamma * v_next
                 old = action_value(Q, sa, double)
                 Q[table, sa] += alpha * (target - Q[table, sa])
                 recache(Q, s, a, old, action_value(Q, sa, double), A, allowed, double, cache)
                 G += r
-                if r <= params.penalty_threshold:
-                    n_penalties += 1
-                if terminated or truncated:
+                n_penalties += r <= threshold
+                if terminated or t >= limit:
                     break
-                if rule == Rule.SARSA:
-                    a = a_next
-                else:  # the cache already holds the update, also when s' = s
-                    a = choose(Q, s_next, A, allowed, double, epsilon, agent_st, cache)
+                a = a_next  # (SARSA's; the others choose at the top)
                 s = s_next
             log.returns[i] = G
             log.lengths[i] = t
             log.penalties[i] = n_penalties
             log.endings[i] = Ending.TERMINATED if terminated else Ending.TRUNCATED
             total += t
+        e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped)
+        env_st[0], env_st[1] = e_hi, e_lo
+        agent_st[0], agent_st[1] = a_hi, a_lo
         return total
 
     return train
