@@ -172,11 +172,15 @@ def test_every_command_has_help_with_json(command):
 
 def test_bench_small():
     r = qlearn(
-        "bench", "taxi", "--episodes", "5000", "--python-episodes", "20", "--seeds", "4", "--json"
-    )
+        "bench", "taxi", "--episodes", "5000", "--python-episodes", "20", "--seeds", "4",
+        "--repeats", "2", "--json",
+    )  # fmt: skip
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     assert data["speedup"] > 1 and data["many_seeds"]["runs"] == 4
+    # each side's fastest of 2 runs: the ratio of the fastest lies within the runs' range
+    assert data["repeats"] == 2 and len(data["speedups"]) == 2
+    assert data["kernel"]["steps"] > 5000 and data["python_loop"]["steps"] > 20
 
 
 def test_bench_scale_small():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from qlearn.kernels.model import GUIDE_AT_MOST, cdf_guide, flat_mdp, start_state
+from qlearn.kernels.model import GUIDE_AT_MOST, bucket_shift, cdf_guide, flat_mdp, start_state
 
 
 def _model(p):
@@ -16,10 +16,11 @@ def _model(p):
 
 
 @njit
-def _starts(model, us):
-    out = np.empty(us.shape[0], np.int64)
-    for i in range(us.shape[0]):
-        out[i] = start_state(model, us[i])
+def _starts(model, bits):
+    shift = bucket_shift(model)
+    out = np.empty(bits.shape[0], np.int64)
+    for i in range(bits.shape[0]):
+        out[i] = start_state(model, bits[i], shift)
     return out
 
 
@@ -47,7 +48,8 @@ def test_the_guide_finds_the_searched_state(p):
     rng = np.random.default_rng(1)
     # random draws, the bucket edges j / m and the cdf's own values (ties of u and cdf)
     us = np.r_[rng.random(20_000), np.arange(m) / m, cdf[cdf < 1.0], 1 - 2**-53]
-    assert np.array_equal(_starts(model, us), _searched(cdf, us))
+    bits = np.floor(us * 2.0**53).astype(np.uint64)  # a draw's 53 bits; u = bits / 2^53
+    assert np.array_equal(_starts(model, bits), _searched(cdf, bits * 2.0**-53))
 
 
 def test_guide_size_is_a_power_of_two_at_most_the_cap():

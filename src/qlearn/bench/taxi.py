@@ -1,5 +1,6 @@
 """Speed, side by side in one process: the seminar's plain-Python Taxi loop, the
-kernel, and many seeds serial versus parallel. Reported as ratios."""
+kernel, and many seeds serial versus parallel. Reported as ratios, each side's
+fastest of a few runs taken in turn."""
 
 from __future__ import annotations
 
@@ -61,19 +62,33 @@ def seminar_python_loop(
 
 
 def run_taxi_benchmark(
-    *, episodes: int = 100_000, python_episodes: int = 2_000, seeds: int = 64, seed: int = 0
+    *,
+    episodes: int = 100_000,
+    python_episodes: int = 2_000,
+    seeds: int = 64,
+    seed: int = 0,
+    repeats: int = 3,
 ) -> dict[str, Any]:
     """Measure the three things in one process and return them as a dict.
 
+    The Python loop and the kernel are timed ``repeats`` times, one after the other
+    in turn, and each side's fastest run is kept (as ``timeit`` does: the slower
+    runs are the machine's noise, and a 20 ms kernel run can lose a quarter to one
+    interruption); every run's speed-up is in ``speedups``.
+
     Example:
-        >>> data = run_taxi_benchmark(episodes=1000, python_episodes=5, seeds=2)
-        >>> data["speedup"] > 1
+        >>> data = run_taxi_benchmark(episodes=1000, python_episodes=5, seeds=2, repeats=2)
+        >>> data["speedup"] > 1 and len(data["speedups"]) == 2
         True
     """
     mdp = from_gymnasium("taxi")
     QLearning().fit(mdp, episodes=10, seed=seed)  # load the compiled kernel before timing
-    py_steps, py_seconds = seminar_python_loop(python_episodes, seed=seed)
-    result = QLearning().fit(mdp, episodes=episodes, seed=seed, progress=False)
+    py_runs, kernel_runs = [], []
+    for _ in range(repeats):
+        py_runs.append(seminar_python_loop(python_episodes, seed=seed))
+        kernel_runs.append(QLearning().fit(mdp, episodes=episodes, seed=seed, progress=False))
+    py_steps, py_seconds = min(py_runs, key=lambda run: run[1])
+    result = min(kernel_runs, key=lambda run: run.seconds)
     workers = os.cpu_count() or 1
     agents = [QLearning() for _ in range(seeds)]
     run_seeds = list(range(seed, seed + seeds))
@@ -99,6 +114,11 @@ def run_taxi_benchmark(
             "ns_per_step": 1e9 * result.seconds / result.steps,
         },
         "speedup": result.steps_per_second / py_rate,
+        "repeats": repeats,
+        "speedups": [
+            (run.steps / run.seconds) / (steps / seconds)
+            for (steps, seconds), run in zip(py_runs, kernel_runs, strict=True)
+        ],
         "many_seeds": {
             "runs": seeds,
             "episodes": episodes,

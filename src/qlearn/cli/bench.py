@@ -54,12 +54,21 @@ def bench() -> None:
     maximum=10_000,
     help="independent runs for serial versus parallel",
 )
+@positive_int_option(
+    "--repeats",
+    section="Options",
+    default=3,
+    maximum=100,
+    help="runs of each side, taken in turn; each side's fastest is kept",
+)
 @seed_option(section="Options")
 @json_option(section="Options")
-def taxi(episodes: int, python_episodes: int, seeds: int, seed: int, as_json: bool) -> None:
+def taxi(
+    episodes: int, python_episodes: int, seeds: int, repeats: int, seed: int, as_json: bool
+) -> None:
     """Speed: the seminar's plain-Python loop against the kernel, and many seeds at once."""
     data = run_taxi_benchmark(
-        episodes=episodes, python_episodes=python_episodes, seeds=seeds, seed=seed
+        episodes=episodes, python_episodes=python_episodes, seeds=seeds, seed=seed, repeats=repeats
     )
     if as_json:
         print_json(data)
@@ -74,7 +83,11 @@ def taxi(episodes: int, python_episodes: int, seeds: int, seed: int, as_json: bo
         f"{k['seconds'] * 1000:.1f} ms: {k['steps_per_second']:,.0f} steps/s "
         f"({k['ns_per_step']:.1f} ns/step)"
     )
-    click.echo(f"Speed-up: {data['speedup']:,.0f}x steps per second")
+    runs = ", ".join(f"{x:,.0f}x" for x in data["speedups"])
+    click.echo(
+        f"Speed-up: {data['speedup']:,.0f}x steps per second "
+        f"(fastest of {data['repeats']} runs a side; run by run {runs})"
+    )
     click.echo(
         f"{m['runs']} seeds x {m['episodes']:,} episodes: serial {m['serial_seconds']:.2f} s, "
         f"parallel on {m['workers']} cores {m['parallel_seconds']:.2f} s: "

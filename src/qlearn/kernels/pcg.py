@@ -104,6 +104,13 @@ def random(st):  # type: ignore[no-untyped-def]
     return output(st)
 
 
+@inline
+def random_bits(st):  # type: ignore[no-untyped-def]
+    """The next draw of the stream ``st`` as its 53 bits (``random()`` times 2^53)."""
+    step(st)
+    return top53(st[0], st[1])
+
+
 def _jump_table(n: int) -> NDArray[np.uint64]:
     """Row j: MULT^j and 1 + MULT + ... + MULT^(j-1) (mod 2^128) as (hi, lo, hi, lo):
     j steps of any stream are state * MULT^j + inc * that sum."""

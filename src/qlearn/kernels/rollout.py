@@ -5,8 +5,8 @@ from __future__ import annotations
 from qlearn.kernels.codes import Ending
 from qlearn.kernels.greedy import random_allowed
 from qlearn.kernels.jit import jit
-from qlearn.kernels.model import U, sample, start_state
-from qlearn.kernels.pcg import random
+from qlearn.kernels.model import U, bucket_shift, sample, start_state
+from qlearn.kernels.pcg import random, random_bits
 
 
 @jit
@@ -19,8 +19,9 @@ def rollout(  # type: ignore[no-untyped-def]
     SUCCESS. ``env_st`` and ``agent_st`` are PCG64 states (``kernels.pcg``).
     """
     A = U(model.n_actions)
+    shift = bucket_shift(model)
     for i in range(log.returns.shape[0]):
-        s = start_state(model, random(env_st))
+        s = start_state(model, random_bits(env_st), shift)
         G = 0.0
         n_penalties = 0
         t = 0
@@ -55,12 +56,13 @@ def walk(model, n_steps, env_st):  # type: ignore[no-untyped-def]
     state. Each step reads one row and nothing else, so its time is the memory's floor
     for any learner that must find s' in that row (``qlearn bench scale``)."""
     A = U(model.n_actions)
-    s = start_state(model, random(env_st))
+    shift = bucket_shift(model)
+    s = start_state(model, random_bits(env_st), shift)
     for _ in range(n_steps):
         sa = s * A + (s * U(2654435761)) % A
         k = sample(model.prob, sa, random(env_st))
         if model.terminated[sa, k]:
-            s = start_state(model, random(env_st))
+            s = start_state(model, random_bits(env_st), shift)
         else:
             s = U(model.next_state[sa, k])
     return s

@@ -17,8 +17,8 @@ import numpy as np
 from qlearn.kernels.codes import Ending, Rule
 from qlearn.kernels.greedy import action_value, choose, recache, refresh
 from qlearn.kernels.jit import inline, jit
-from qlearn.kernels.model import U, sample, start_state
-from qlearn.kernels.pcg import advance, as_double, below53, skip
+from qlearn.kernels.model import U, bucket_shift, sample, start_state
+from qlearn.kernels.pcg import advance, as_double, below53, skip, top53
 from qlearn.kernels.prefetch import prefetch
 from qlearn.kernels.schedule import ScheduleArgs, value_at
 
@@ -125,6 +125,7 @@ def _make_train(rule: Rule) -> Any:
             refresh(Q, U(x), A, allowed, double, cache)
         e_hi, e_lo, e_inc_hi, e_inc_lo = env_st[0], env_st[1], env_st[2], env_st[3]
         a_hi, a_lo, a_inc_hi, a_inc_lo = agent_st[0], agent_st[1], agent_st[2], agent_st[3]
+        shift = bucket_shift(model)
         skipped = 0
         total = 0
         for i in range(log.returns.shape[0]):
@@ -132,10 +133,10 @@ def _make_train(rule: Rule) -> Any:
             alpha = value_at(params.alpha, e)
             epsilon = value_at(params.epsilon, e)
             below = below53(epsilon)
-            e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped)
+            # the skipped draws and the reset's own in one jump: a short wait at each reset
+            e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped + 1)
             skipped = 0
-            e_hi, e_lo = advance(e_hi, e_lo, e_inc_hi, e_inc_lo)
-            s = start_state(model, as_double(e_hi, e_lo))
+            s = start_state(model, top53(e_hi, e_lo), shift)
             G = 0.0
             n_penalties = 0
             t = 0
