@@ -169,6 +169,7 @@ def start_state(model, bits, shift):  # type: ignore[no-untyped-def]
     if not u < cdf[-1]:
         return U(0)
     k = U(model.initial_guide[bits >> shift])
+    k += U(not cdf[k] > u)  # the first step without a branch: a bucket rarely holds two
     while not cdf[k] > u:
         k += U(1)
     return k

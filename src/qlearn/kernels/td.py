@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from qlearn.kernels.codes import Ending, Rule
+from qlearn.kernels.codes import Ending, Rule, ScheduleKind
 from qlearn.kernels.greedy import action_value, choose, recache, refresh
 from qlearn.kernels.jit import inline, jit
 from qlearn.kernels.model import U, bucket_shift, sample, start_state
@@ -126,13 +126,19 @@ def _make_train(rule: Rule) -> Any:
         e_hi, e_lo, e_inc_hi, e_inc_lo = env_st[0], env_st[1], env_st[2], env_st[3]
         a_hi, a_lo, a_inc_hi, a_inc_lo = agent_st[0], agent_st[1], agent_st[2], agent_st[3]
         shift = bucket_shift(model)
+        constant = params.alpha.kind == ScheduleKind.CONSTANT
+        constant &= params.epsilon.kind == ScheduleKind.CONSTANT
+        alpha = value_at(params.alpha, first_episode)
+        epsilon = value_at(params.epsilon, first_episode)
+        below = below53(epsilon)
         skipped = 0
         total = 0
         for i in range(log.returns.shape[0]):
             e = first_episode + i
-            alpha = value_at(params.alpha, e)
-            epsilon = value_at(params.epsilon, e)
-            below = below53(epsilon)
+            if not constant:
+                alpha = value_at(params.alpha, e)
+                epsilon = value_at(params.epsilon, e)
+                below = below53(epsilon)
             # the skipped draws and the reset's own in one jump: a short wait at each reset
             e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped + 1)
             skipped = 0
@@ -148,7 +154,7 @@ def _make_train(rule: Rule) -> Any:
                 sa = s * A + a
                 k = U(0)
                 if one_outcome:
-                    skipped += 1
+                    pass  # this step's draw is skipped at the next reset
                 elif model.prob[sa, 0] == 1.0:  # deterministic: the draw cannot matter
                     e_hi, e_lo = advance(e_hi, e_lo, e_inc_hi, e_inc_lo)
                 else:
@@ -194,6 +200,8 @@ def _make_train(rule: Rule) -> Any:
                     break
                 a = a_next  # (SARSA's; the others choose at the top)
                 s = s_next
+            if one_outcome:
+                skipped = t  # a draw a step, none of them computed
             log.returns[i] = G
             log.lengths[i] = t
             log.penalties[i] = n_penalties
