@@ -145,6 +145,14 @@ def rescan(Q, s, A, allowed, double, cache):  # type: ignore[no-untyped-def]
 
 
 @inline
+def _sole_best(c, value, a):  # type: ignore[no-untyped-def]
+    """Record c: action a alone has the best value, ``value``."""
+    c.best = value
+    c.ties = 1
+    c.first = a
+
+
+@inline
 def recache(Q, s, a, old, new, A, allowed, double, cache):  # type: ignore[no-untyped-def]
     """Keep state s's record true after its action a's value went from old to new:
     an O(1) change, except when one of the best actions lost value (then a rescan).
@@ -157,15 +165,11 @@ def recache(Q, s, a, old, new, A, allowed, double, cache):  # type: ignore[no-un
     best = c.best
     if old == best:
         if new > best:
-            c.best = new
-            c.ties = 1
-            c.first = a
+            _sole_best(c, new, a)
         elif new < best:
             rescan(Q, s, A, allowed, double, cache)
     elif new > best:
-        c.best = new
-        c.ties = 1
-        c.first = a
+        _sole_best(c, new, a)
     elif new == best:  # a joins the tie
         c.ties += 1
         if a < c.first:

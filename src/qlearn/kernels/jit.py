@@ -1,9 +1,11 @@
-"""The one set of numba options every kernel is compiled with."""
+"""The one set of numba options every kernel is compiled with, and the index type
+they all use."""
 
 from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from numba import njit
 
 # cache: a second process loads the machine code instead of compiling again.
@@ -17,3 +19,5 @@ _OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"
 jit = njit(**_OPTIONS)
 # Small helpers are inlined by numba itself, so LLVM sees one loop.
 inline = njit(**_OPTIONS, inline="always")
+
+U = np.uint64  # the kernels' index type: unsigned, so no wrap-around code on each access

@@ -13,9 +13,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.kernels.jit import inline, jit
-
-U = np.uint64  # the kernels' index type: unsigned, so no wrap-around code on each access
+from qlearn.kernels.jit import U, inline, jit
+from qlearn.kernels.pcg import unit
 
 # One outcome of an (s, a), packed (25 bytes, no padding): a FiniteMDP keeps its
 # outcomes as one (S, A, K) table of these, and its prob, next_state, reward and
@@ -164,7 +163,7 @@ def start_state(model, bits, shift):  # type: ignore[no-untyped-def]
     With j = floor(u m) = bits >> shift, every state before guide[j] has cdf <= j / m
     <= u, so the search from there gives the same answer as one from 0 (in one or two
     comparisons where the start is spread out)."""
-    u = float(bits) * (1.0 / 9007199254740992.0)
+    u = unit(bits)
     cdf = model.initial_cdf
     if not u < cdf[-1]:
         return U(0)

@@ -18,9 +18,7 @@ from numba import types
 from numba.extending import intrinsic
 from numpy.typing import NDArray
 
-from qlearn.kernels.jit import inline
-
-U = np.uint64
+from qlearn.kernels.jit import U, inline
 
 _MULT_HI = np.uint64(0x2360ED051FC65DA4)  # PCG's default 128-bit multiplier
 _MULT_LO = np.uint64(0x4385DF649FCCF645)
@@ -70,10 +68,19 @@ def top53(hi, lo):  # type: ignore[no-untyped-def]
     return out >> np.uint64(11)
 
 
+_TWO_53 = 9007199254740992.0
+
+
+@inline
+def unit(bits):  # type: ignore[no-untyped-def]
+    """A draw's 53 bits (``top53``) as the double in [0, 1) they stand for."""
+    return float(bits) * (1.0 / _TWO_53)
+
+
 @inline
 def as_double(hi, lo):  # type: ignore[no-untyped-def]
     """The double in [0, 1) that the state (hi, lo) stands for."""
-    return float(top53(hi, lo)) * (1.0 / 9007199254740992.0)
+    return unit(top53(hi, lo))
 
 
 @inline
@@ -82,7 +89,7 @@ def below53(p):  # type: ignore[no-untyped-def]
     u = top53 / 2^53 < p iff top53 < p * 2^53 (exact: a power of two) iff top53 <
     ceil(p * 2^53), top53 being an integer. A comparison of integers per step instead
     of a conversion and a multiply."""
-    return np.uint64(np.ceil(p * 9007199254740992.0))
+    return U(np.ceil(p * _TWO_53))
 
 
 @inline

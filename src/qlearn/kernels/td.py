@@ -118,8 +118,8 @@ def _make_train(rule: Rule) -> Any:
         gamma = params.gamma
         threshold = params.penalty_threshold
         limit = model.max_steps if model.max_steps > 0 else NO_LIMIT
-        # One outcome an action: no step's draw can matter, so they are counted and
-        # skipped at once at the next reset (pcg.skip), not computed one by one.
+        # One outcome an action: no step's draw can matter, so none is computed; the
+        # episode's length counts them and the next reset skips them at once (pcg.skip).
         one_outcome = model.prob.shape[1] == 1
         for x in range(cache.shape[0]):
             refresh(Q, U(x), A, allowed, double, cache)
@@ -141,7 +141,6 @@ def _make_train(rule: Rule) -> Any:
                 below = below53(epsilon)
             # the skipped draws and the reset's own in one jump: a short wait at each reset
             e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped + 1)
-            skipped = 0
             s = start_state(model, top53(e_hi, e_lo), shift)
             G = 0.0
             n_penalties = 0
