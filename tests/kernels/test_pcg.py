@@ -7,7 +7,7 @@ from numba import njit
 import qlearn
 from qlearn.kernels.codes import Rule
 from qlearn.kernels.greedy import greedy_cache
-from qlearn.kernels.model import episode_log
+from qlearn.kernels.model import NO_STEPS, episode_log, step_table
 from qlearn.kernels.pcg import (
     as_double,
     below53,
@@ -19,7 +19,7 @@ from qlearn.kernels.pcg import (
     top53,
 )
 from qlearn.kernels.schedule import ScheduleArgs
-from qlearn.kernels.td import TRAIN, TDParams
+from qlearn.kernels.td import TRAIN, Layout, TDParams
 from qlearn.seeding import streams
 
 
@@ -54,7 +54,8 @@ def test_step_advances_like_a_discarded_draw():
     assert a.random() == b.random()
 
 
-def test_kernel_draws_once_per_reset_and_step_from_the_env_stream():
+@pytest.mark.parametrize("compact", [False, True], ids=["outcomes", "step-table"])
+def test_kernel_draws_once_per_reset_and_step_from_the_env_stream(compact):
     """Deterministic steps only advance the stream, so they still count one draw each."""
     taxi = qlearn.from_gymnasium("taxi")
     rs = streams(4)
@@ -65,7 +66,10 @@ def test_kernel_draws_once_per_reset_and_step_from_the_env_stream():
     constant = ScheduleArgs(0, 0.1, 0.1, 0.0)
     params = TDParams(constant, constant, 0.9, -10.0)
     cache = greedy_cache(taxi.n_states)
-    steps = TRAIN[Rule.Q_LEARNING](taxi.flat, params, Q, cache, 0, env_st, agent_st, log)
+    steps_table = step_table(taxi.flat) if compact else NO_STEPS
+    assert len(steps_table) == (taxi.n_states * taxi.n_actions if compact else 0)
+    train = TRAIN[Rule.Q_LEARNING, Layout(steps=compact)]
+    steps = train(taxi.flat, steps_table, params, Q, cache, 0, env_st, agent_st, log)
     assert steps == log.lengths.sum() > n
     rs.env_rng.random(n + steps)
     assert np.array_equal(env_st, pcg_state(rs.env_rng))

@@ -13,7 +13,7 @@ from qlearn.agents.tabular import ALGORITHMS
 from qlearn.apps.factory import factory_mdp
 from qlearn.envs.generated import random_mdp
 from qlearn.kernels.greedy import choose, greedy_cache, refresh
-from qlearn.kernels.model import U
+from qlearn.kernels.model import TERMINATES, U, step_table
 from qlearn.kernels.pcg import below53, pcg_state
 from qlearn.kernels.prefetch import worth_prefetching
 from qlearn.kernels.rollout import walk
@@ -33,11 +33,46 @@ def _mdps():
     yield "factory", factory_mdp("L9"), 500
     # Big enough (2.4 MB of outcomes) that the kernel prefetches each s''s rows.
     yield "random-12k", BIG, 40
+    # One outcome an action: rewards in [0, 1) that float32 cannot hold read the
+    # outcomes, the same rewards rounded to float32 the 8-byte step table. Both are
+    # past the prefetch threshold, so with taxi and the rest every layout is here.
+    yield "deterministic-float64", DETERMINISTIC, 40
+    yield "deterministic-float32", _float32_rewards(DETERMINISTIC), 40
 
 
 BIG = dataclasses.replace(
     random_mdp(12_000, 4, 2, seed=1, terminal_probability=0.05), max_steps=300
 )
+DETERMINISTIC = dataclasses.replace(
+    random_mdp(33_000, 4, 1, seed=2, terminal_probability=0.02), max_steps=300
+)
+
+
+def _float32_rewards(mdp):
+    reward = mdp.reward.astype(np.float32).astype(np.float64)
+    return FiniteMDP(
+        mdp.prob,
+        mdp.next_state,
+        reward,
+        mdp.terminated,
+        mdp.allowed,
+        mdp.initial,
+        max_steps=mdp.max_steps,
+    )
+
+
+def test_the_step_table_serves_exactly_the_models_it_can_hold():
+    assert len(step_table(DETERMINISTIC.flat)) == 0  # float64 rewards
+    assert len(step_table(BIG.flat)) == 0  # two outcomes an action
+    f = _float32_rewards(DETERMINISTIC).flat
+    table = step_table(f)
+    assert table.nbytes == 8 * f.reward.size  # a third of the 25-byte outcomes
+    assert worth_prefetching(table.nbytes) and worth_prefetching(DETERMINISTIC.outcomes.nbytes)
+    assert not worth_prefetching(step_table(qlearn.from_gymnasium("taxi").flat).nbytes)
+    assert np.array_equal(table["next_state"] & ~TERMINATES, f.next_state)
+    assert np.array_equal(table["next_state"] >= TERMINATES, f.terminated)
+    assert np.array_equal(table["reward"].astype(np.float64), f.reward)
+    assert f.terminated.any() and not f.terminated.all()
 
 
 MDPS = list(_mdps())

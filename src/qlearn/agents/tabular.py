@@ -24,10 +24,10 @@ from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_npz, save_npz
 from qlearn.kernels.codes import Rule
 from qlearn.kernels.greedy import greedy_cache
-from qlearn.kernels.model import FlatMDP, episode_log, log_slice
+from qlearn.kernels.model import FlatMDP, episode_log, log_slice, step_table
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
 from qlearn.kernels.prefetch import worth_prefetching
-from qlearn.kernels.td import TRAIN, TDParams
+from qlearn.kernels.td import TRAIN, Layout, TDParams
 from qlearn.mdp import FiniteMDP
 from qlearn.progress import run_in_chunks
 from qlearn.protocol import TableAgent
@@ -199,24 +199,25 @@ class TabularAgent:
             as_schedule(c.epsilon).args,
             c.signed_gamma,
             c.penalty_threshold,
-            worth_prefetching(mdp.outcomes.nbytes) if layout is None else layout[1],
         )
         # The agent's own mask (a warm start keeps the one it was trained with).
         flat = mdp.flat if layout is None else layout[0]
         model = flat._replace(allowed=self.allowed.reshape(-1))
+        records = step_table(flat)  # scratch, as the cache is
+        read = records if len(records) else mdp.outcomes  # what a step reads
+        prefetch = worth_prefetching(read.nbytes) if layout is None else layout[1]
         self.tables = np.ascontiguousarray(self.tables)
         Q = self.tables.reshape(self.n_tables, -1)  # a view: updates land in place
         log = episode_log(episodes)
         cache = greedy_cache(mdp.n_states, mdp.n_actions)
         env_st, agent_st = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
-        train = TRAIN[self.rule]
+        train = TRAIN[self.rule, Layout(len(records) > 0, prefetch)]
         steps = 0
 
         def run(lo: int, hi: int) -> None:
             nonlocal steps
-            steps += train(
-                model, params, Q, cache, first + lo, env_st, agent_st, log_slice(log, lo, hi)
-            )
+            chunk = log_slice(log, lo, hi)
+            steps += train(model, records, params, Q, cache, first + lo, env_st, agent_st, chunk)
 
         run(0, 0)  # loads the compiled kernel from numba's cache outside the timing
         t0 = time.perf_counter()

@@ -102,6 +102,45 @@ def cdf_guide(cdf: NDArray[np.float64]) -> NDArray[np.int32]:
     return np.minimum(first, len(cdf) - 1).astype(np.int32)
 
 
+# Where every action has one outcome and every reward is exact in float32, a TD step
+# needs 8 bytes of the model: the next state (its top bit: the step terminates) and
+# the reward. A fit builds this table for itself (``step_table``), as it does the
+# greedy cache, so the model keeps no second copy. Taxi's 3,000 records (24 kB
+# instead of 75) fit in the core's L1 cache beside its Q-table: measured, a step
+# 10.3 ns instead of 12.2, the same numbers.
+STEP = np.dtype([("next_state", np.uint32), ("reward", np.float32)])
+TERMINATES = np.uint32(1 << 31)
+NO_STEPS = np.empty((0, 1), STEP)  # the model does not qualify: read its outcomes
+
+
+def step_table(model: FlatMDP) -> NDArray[np.void]:
+    """The model's (S*A, 1) table of STEP records, or NO_STEPS (0 rows) where some
+    action has two outcomes, a reward is not exact in float32 (its float64 value
+    would change) or a state index needs more than 31 bits.
+
+    Example:
+        >>> p = np.ones((2, 1, 1))
+        >>> m = flat_mdp(p, np.array([[[1]], [[0]]]), np.array([[[-1.0]], [[20.0]]]),
+        ...              np.array([[[False]], [[True]]]), np.ones((2, 1), bool), p[:, 0, 0], None)
+        >>> t = step_table(m)
+        >>> (t["next_state"] & ~TERMINATES).ravel().tolist(), t["reward"].ravel().tolist()
+        ([1, 0], [-1.0, 20.0])
+        >>> step_table(m._replace(reward=m.reward + 0.1)).shape  # 19.9 is not a float32
+        (0, 1)
+    """
+    n_rows, K = model.prob.shape
+    if K != 1 or n_rows // model.n_actions > int(TERMINATES):
+        return NO_STEPS
+    reward = model.reward.astype(np.float32)
+    if not np.array_equal(reward, model.reward):  # compared as float64: exact
+        return NO_STEPS
+    table = np.empty((n_rows, 1), STEP)
+    table["reward"] = reward
+    table["next_state"] = model.next_state
+    table["next_state"] |= np.where(model.terminated, TERMINATES, np.uint32(0))
+    return table
+
+
 class EpisodeLog(NamedTuple):
     """What a kernel records per episode, into arrays the wrapper allocates."""
 

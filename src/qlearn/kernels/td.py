@@ -17,7 +17,7 @@ import numpy as np
 from qlearn.kernels.codes import Ending, Rule, ScheduleKind
 from qlearn.kernels.greedy import action_value, choose, recache, refresh
 from qlearn.kernels.jit import inline, jit
-from qlearn.kernels.model import U, bucket_shift, sample, start_state
+from qlearn.kernels.model import TERMINATES, U, bucket_shift, sample, start_state
 from qlearn.kernels.pcg import advance, as_double, below53, skip, top53
 from qlearn.kernels.prefetch import prefetch
 from qlearn.kernels.schedule import ScheduleArgs, value_at
@@ -30,9 +30,6 @@ class TDParams(NamedTuple):
     epsilon: ScheduleArgs
     gamma: float  # -gamma in zero-sum self-play: s' is the opponent's turn
     penalty_threshold: float
-    # Ask for s''s model rows as soon as s' is known (kernels/prefetch.py): worth it
-    # where the model does not fit in the caches, a few instructions wasted where it does.
-    prefetch: bool = False
 
 
 @inline
@@ -81,18 +78,32 @@ def allowed_mean(Q, base, A, allowed, n_allowed):  # type: ignore[no-untyped-def
 NO_LIMIT = np.iinfo(np.int64).max
 
 
-def _make_train(rule: Rule) -> Any:
-    """The episode loop compiled for one TD rule: ``rule`` is a constant inside, so
-    each of the four kernels keeps only its own branches."""
+class Layout(NamedTuple):
+    """How a kernel reads the model, fixed when it is compiled (as the rule is: a
+    flag tested inside the loop, never taken, still cost Taxi 0.5 ns of 11.5 a step)."""
+
+    # Read the step table (``model.step_table``) instead of the outcomes.
+    steps: bool = False
+    # Ask for s''s rows as soon as s' is known (kernels/prefetch.py): worth it where
+    # the model does not fit in the caches, a few instructions wasted where it does.
+    prefetch: bool = False
+
+
+def _make_train(rule: Rule, layout: Layout) -> Any:
+    """The episode loop compiled for one TD rule and layout: both are constants
+    inside, so each kernel keeps only its own branches."""
     double = rule == Rule.DOUBLE_Q
+    compact = layout.steps
+    prefetching = layout.prefetch
     sarsa = rule == Rule.SARSA
 
     @jit
     def train(  # type: ignore[no-untyped-def]
-        model, params, Q, cache, first_episode, env_st, agent_st, log
+        model, steps, params, Q, cache, first_episode, env_st, agent_st, log
     ):
         """Run ``len(log.returns)`` episodes of TD learning on ``model`` (a FlatMDP),
-        updating Q in place; returns the total steps.
+        updating Q in place; returns the total steps. ``steps`` is the model's
+        ``step_table`` where the layout reads it (else NO_STEPS: never read).
 
         Q has shape (1, S*A), or (2, S*A) for Double Q-learning. Schedules are
         evaluated at the global episode index ``first_episode + i``. ``cache``
@@ -159,13 +170,23 @@ def _make_train(rule: Rule) -> Any:
                 else:
                     e_hi, e_lo = advance(e_hi, e_lo, e_inc_hi, e_inc_lo)
                     k = sample(model.prob, sa, as_double(e_hi, e_lo))
-                s_next = U(model.next_state[sa, k])
+                if compact:
+                    step = steps[sa, 0]
+                    s_next = U(step.next_state & ~TERMINATES)
+                    r = np.float64(step.reward)
+                    terminated = step.next_state >= TERMINATES
+                else:
+                    s_next = U(model.next_state[sa, k])
+                    r = model.reward[sa, k]
+                    terminated = model.terminated[sa, k]
                 base_next = s_next * A
-                if params.prefetch:
-                    for b in range(A):  # (s''s Q row too: measured, no gain)
-                        prefetch(model.prob, base_next + U(b), U(0))
-                r = model.reward[sa, k]
-                terminated = model.terminated[sa, k]
+                if prefetching:  # (s''s Q row too: measured, no gain)
+                    if compact:  # its records share a line or two
+                        prefetch(steps, base_next, U(0))
+                        prefetch(steps, base_next + A - U(1), U(0))
+                    else:
+                        for b in range(A):
+                            prefetch(model.prob, base_next + U(b), U(0))
                 t += 1
                 a_next = U(0)
                 if sarsa and not terminated:  # SARSA picks a' before the update
@@ -214,5 +235,9 @@ def _make_train(rule: Rule) -> Any:
     return train
 
 
-# One kernel per rule; each is compiled on first use and cached on disk.
-TRAIN = {rule: _make_train(rule) for rule in Rule}
+# One kernel per rule and layout; each is compiled on first use and cached on disk.
+TRAIN = {
+    (rule, layout): _make_train(rule, layout)
+    for rule in Rule
+    for layout in (Layout(steps, prefetch) for steps in (False, True) for prefetch in (False, True))
+}
