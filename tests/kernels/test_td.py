@@ -1,6 +1,7 @@
 """Every kernel against a plain NumPy reference of the same update on the same seed."""
 
 import dataclasses
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -73,6 +74,9 @@ def test_the_step_table_serves_exactly_the_models_it_can_hold():
     assert np.array_equal(table["next_state"] >= TERMINATES, f.terminated)
     assert np.array_equal(table["reward"].astype(np.float64), f.reward)
     assert f.terminated.any() and not f.terminated.all()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # past float32's range: no table, and no warning
+        assert len(step_table(f._replace(reward=f.reward * 1e300))) == 0
 
 
 MDPS = list(_mdps())

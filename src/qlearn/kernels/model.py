@@ -131,7 +131,8 @@ def step_table(model: FlatMDP) -> NDArray[np.void]:
     n_rows, K = model.prob.shape
     if K != 1 or n_rows // model.n_actions > int(TERMINATES):
         return NO_STEPS
-    reward = model.reward.astype(np.float32)
+    with np.errstate(over="ignore"):  # a reward past float32's range becomes inf: no table
+        reward = model.reward.astype(np.float32)
     if not np.array_equal(reward, model.reward):  # compared as float64: exact
         return NO_STEPS
     table = np.empty((n_rows, 1), STEP)
