@@ -24,7 +24,7 @@ from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_npz, save_npz
 from qlearn.kernels.codes import Rule
 from qlearn.kernels.greedy import greedy_cache
-from qlearn.kernels.model import FlatMDP, episode_log, log_slice, step_table
+from qlearn.kernels.model import NO_STEPS, FlatMDP, episode_log, log_slice, step_table
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
 from qlearn.kernels.prefetch import worth_prefetching
 from qlearn.kernels.td import TRAIN, Layout, TDParams
@@ -186,9 +186,10 @@ class TabularAgent:
         first: int = 0,
         layout: tuple[FlatMDP, bool] | None = None,
     ) -> TrainResult:
-        """``fit`` on a model. ``layout``: the same numbers in other arrays and whether to
-        prefetch, instead of the model's own table (``qlearn bench scale`` runs the
-        layout before the packed table this way, side by side with it)."""
+        """``fit`` on a model. ``layout``: the same numbers in other arrays, read as they
+        are (no step table), and whether to prefetch, instead of the model's own table
+        (``qlearn bench scale`` runs the layout before the packed table this way, side
+        by side with it)."""
         if mdp.max_steps is None and not mdp.episodes_end():
             raise UserError("episodes of this MDP never end: give it max_steps")
         _check_value_range(mdp, self.config.gamma)
@@ -203,7 +204,7 @@ class TabularAgent:
         # The agent's own mask (a warm start keeps the one it was trained with).
         flat = mdp.flat if layout is None else layout[0]
         model = flat._replace(allowed=self.allowed.reshape(-1))
-        records = step_table(flat)  # scratch, as the cache is
+        records = step_table(flat) if layout is None else NO_STEPS  # scratch, as the cache is
         read = records if len(records) else mdp.outcomes  # what a step reads
         prefetch = worth_prefetching(read.nbytes) if layout is None else layout[1]
         self.tables = np.ascontiguousarray(self.tables)

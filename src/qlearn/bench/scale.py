@@ -7,8 +7,9 @@ terminal and a 1,000-step limit (the shape issue 14 measured), learned with epsi
 
 - ``separate``: prob, next_state, reward and terminated as four contiguous arrays and
   no prefetching: the kernel as it ran before the packed table;
-- ``packed``: ``fit`` itself, on the model's table, with the prefetch hints where the
-  model is big enough (``kernels/prefetch.py``).
+- ``packed``: ``fit`` itself, on the model's table (on Taxi, whose actions have one
+  outcome each, its 8-byte step table: ``kernels.model.step_table``), with the
+  prefetch hints where the model is big enough (``kernels/prefetch.py``).
 
 Their Q-tables must be equal bit for bit (a ``RuntimeError`` otherwise). Each side is
 timed as the fastest of ``repeats`` runs, alternating, since this machine's speed
