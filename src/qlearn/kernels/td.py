@@ -181,9 +181,12 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
                     terminated = model.terminated[sa, k]
                 base_next = s_next * A
                 if prefetching:  # (s''s Q row too: measured, no gain)
-                    if compact:  # its records share a line or two
-                        prefetch(steps, base_next, U(0))
-                        prefetch(steps, base_next + A - U(1), U(0))
+                    if compact:  # a line holds 8 records: each line of the row once
+                        b = U(0)
+                        while b < A:
+                            prefetch(steps, base_next + b, U(0))
+                            b += U(8)
+                        prefetch(steps, base_next + A - U(1), U(0))  # (a row's end may cross)
                     else:
                         for b in range(A):
                             prefetch(model.prob, base_next + U(b), U(0))
