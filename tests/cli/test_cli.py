@@ -214,6 +214,23 @@ def test_bench_scale_small():
     big = rows[-1]
     assert big["model_mb_packed"] == pytest.approx(12_000 * 4 * 2 * 25 / 2**20)
     assert big["peak_build_mb"] >= big["model_mb_packed"] and big["peak_fit_mb"] > 0
+    assert [x["packed_reads"] for x in rows] == ["step table"] + ["outcomes"] * 4
+    # no floor where an action has one outcome: a walk from s alone circles in the caches
+    assert rows[0]["floor_ns_per_step"] is None and all(
+        x["floor_ns_per_step"] > 0 for x in rows[1:]
+    )
+    assert big["step_table_mb"] == 0
+    # One outcome an action: float32 rewards, so the packed side reads the step table.
+    r = qlearn(
+        "bench", "scale", "--sizes", "2000", "--outcomes", "1", "--rules", "sarsa",
+        "--episodes", "30", "--repeats", "1", "--no-taxi", "--json",
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    (row,) = json.loads(r.stdout)["cases"]
+    assert row["identical"] and row["packed_reads"] == "step table"
+    assert row["floor_ns_per_step"] is None
+    assert row["step_table_mb"] == pytest.approx(2000 * 4 * 8 / 2**20)
+    assert row["model_mb_packed"] == pytest.approx(2000 * 4 * 25 / 2**20)
     r = qlearn("bench", "scale", "--rules", "q,nope")
     assert r.returncode == 2 and "unknown rule 'nope'; valid: q, sarsa" in r.stderr
 

@@ -69,5 +69,11 @@ def test_random_mdp_is_seeded_and_valid():
     assert not np.array_equal(a.reward, random_mdp(500, 3, 2, seed=6).reward)
     ends = random_mdp(2000, 2, 2, seed=0, terminal_probability=0.25)
     assert 0.2 < ends.terminated.mean() < 0.3
+    f32 = random_mdp(500, 3, 1, seed=5, float32_rewards=True)
+    assert (
+        f32.reward.dtype == np.float64
+        and f32.reward.astype(np.float32).astype(float).tolist() == f32.reward.tolist()
+    )
+    assert 0 <= f32.reward.min() and f32.reward.max() < 1 and len(np.unique(f32.reward)) > 1000
     with pytest.raises(qlearn.UserError, match="n_states must be a positive integer"):
         random_mdp(0, 2, 2, seed=0)

@@ -3,7 +3,9 @@ the packed table) against the FiniteMDP's own table of outcome records, side by 
 
 Each size is a random MDP of 4 actions and 2 outcomes per action, 1% of outcomes
 terminal and a 1,000-step limit (the shape issue 14 measured), learned with epsilon
-0.1 for ``episodes`` episodes from the same seed on both layouts:
+0.1 for ``episodes`` episodes from the same seed on both layouts. With
+``outcomes=1`` the rewards are float32 draws, so the packed side reads the 8-byte
+step table instead (a big deterministic map's case):
 
 - ``separate``: prob, next_state, reward and terminated as four contiguous arrays and
   no prefetching: the kernel as it ran before the packed table;
@@ -16,7 +18,9 @@ timed as the fastest of ``repeats`` runs, alternating, since this machine's spee
 drifts by a third between moments. Memory: the model's bytes in each layout, and the
 peak that tracemalloc saw while building the model and fitting it. And the floor: a
 walk through the same table that only finds each s' in its row (one row a step, no
-learning), what no learner on this layout can beat on this machine.
+learning), what no learner on this layout can beat on this machine. Not where every
+action has one outcome (Taxi, ``outcomes=1``): there a walk that picks its action
+from s alone follows one short cycle through the caches, which is no floor.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ from qlearn.agents.tabular import ALGORITHMS
 from qlearn.envs.adapters import from_gymnasium
 from qlearn.envs.generated import random_mdp
 from qlearn.errors import UserError
-from qlearn.kernels.model import OUTCOME_FIELDS
+from qlearn.kernels.model import OUTCOME_FIELDS, step_table
 from qlearn.kernels.pcg import pcg_state
 from qlearn.kernels.rollout import walk
 from qlearn.mdp import FiniteMDP
@@ -45,16 +49,24 @@ RULES = ("q", "sarsa", "double-q")
 ACTIONS, OUTCOMES, TERMINAL_PROBABILITY, MAX_STEPS = 4, 2, 0.01, 1_000
 
 
-def scale_mdp(n_states: int, *, seed: int = 0) -> FiniteMDP:
-    """The benchmark's random MDP of ``n_states`` states.
+def scale_mdp(n_states: int, *, outcomes: int = OUTCOMES, seed: int = 0) -> FiniteMDP:
+    """The benchmark's random MDP of ``n_states`` states (float32 rewards where each
+    action has one outcome).
 
     Example:
         >>> mdp = scale_mdp(1000)
         >>> mdp.prob.shape, mdp.max_steps
         ((1000, 4, 2), 1000)
+        >>> len(step_table(scale_mdp(1000, outcomes=1).flat))  # one record per (s, a)
+        4000
     """
     mdp = random_mdp(
-        n_states, ACTIONS, OUTCOMES, seed=seed, terminal_probability=TERMINAL_PROBABILITY
+        n_states,
+        ACTIONS,
+        outcomes,
+        seed=seed,
+        terminal_probability=TERMINAL_PROBABILITY,
+        float32_rewards=outcomes == 1,
     )
     return dataclasses.replace(mdp, max_steps=MAX_STEPS)
 
@@ -86,7 +98,8 @@ def _fit(
 def compare(
     mdp: FiniteMDP, rule: str, *, episodes: int, seed: int, repeats: int, name: str
 ) -> dict[str, Any]:
-    """One row: ns per step on each layout, and the ratio.
+    """One row: ns per step on each layout, the ratio, and what the packed side reads
+    (its step table, or the outcomes) with that table's bytes.
 
     Example:
         >>> row = compare(scale_mdp(500), "q", episodes=50, seed=0, repeats=1, name="500")
@@ -94,6 +107,7 @@ def compare(
         True
     """
     separate = _separate(mdp)
+    records = step_table(mdp.flat)
     best = {"separate": np.inf, "packed": np.inf}
     tables: dict[str, np.ndarray] = {}
     steps = 0
@@ -113,6 +127,8 @@ def compare(
         "packed_ns_per_step": best["packed"],
         "speedup": best["separate"] / best["packed"],
         "identical": True,
+        "packed_reads": "step table" if len(records) else "outcomes",
+        "step_table_mb": records.nbytes / 2**20,  # the fit's scratch, beside the cache
     }
 
 
@@ -162,6 +178,7 @@ def run_scale_benchmark(
     *,
     sizes: Sequence[int] = (500, 10_000, 100_000, 1_000_000),
     rules: Sequence[str] = RULES,
+    outcomes: int = OUTCOMES,
     episodes: int = 20_000,
     repeats: int = 3,
     taxi: bool = True,
@@ -181,7 +198,7 @@ def run_scale_benchmark(
     if unknown:
         raise UserError(f"unknown rule {unknown[0]!r}; valid: {', '.join(ALGORITHMS)}")
     cases: list[tuple[str, Callable[[], FiniteMDP], Sequence[str]]] = [
-        (str(n), partial(scale_mdp, n, seed=seed), rules) for n in sizes
+        (str(n), partial(scale_mdp, n, outcomes=outcomes, seed=seed), rules) for n in sizes
     ]
     if taxi:
         cases.insert(0, ("taxi", lambda: from_gymnasium("taxi"), ["q"]))
@@ -190,7 +207,9 @@ def run_scale_benchmark(
     with TrialBar(sum(len(r) for _, _, r in cases), progress, "bench scale") as bar:
         for name, build, case_rules in cases:
             mdp, memory = _measured_build(build)
-            floor = floor_ns_per_step(mdp, steps=2_000_000, seed=seed, repeats=repeats)
+            floor = None  # one outcome an action: a walk from s alone is a short cycle
+            if mdp.prob.shape[2] > 1:
+                floor = floor_ns_per_step(mdp, steps=2_000_000, seed=seed, repeats=repeats)
             for rule in case_rules:
                 row = compare(mdp, rule, episodes=episodes, seed=seed, repeats=repeats, name=name)
                 row |= memory | {"peak_fit_mb": _peak_fit_mb(mdp, rule, seed)}

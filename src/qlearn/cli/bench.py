@@ -144,7 +144,14 @@ def planning(sizes: list[int], frozen_lake: int, tol: float, seed: int, as_json:
     type=SizesType(),
     default="500,10000,100000,1000000",
     show_default=True,
-    help="states of the random MDPs (4 actions, 2 outcomes), comma-separated",
+    help="states of the random MDPs (4 actions), comma-separated",
+)
+@positive_int_option(
+    "--outcomes",
+    section="Options",
+    default=2,
+    maximum=16,
+    help="outcomes an action; 1: float32 rewards, so fit reads the 8-byte step table",
 )
 @option(
     "--rules",
@@ -171,6 +178,7 @@ def planning(sizes: list[int], frozen_lake: int, tol: float, seed: int, as_json:
 @json_option(section="Options")
 def scale(
     sizes: list[int],
+    outcomes: int,
     rules: str,
     episodes: int,
     repeats: int,
@@ -183,10 +191,13 @@ def scale(
     def line(row: dict[str, Any]) -> None:
         if as_json:
             return
+        floor = row["floor_ns_per_step"]
+        floor = "no floor: one outcome" if floor is None else f"memory floor {floor:.1f}"
         click.echo(
             f"{row['case']:>9} {row['rule']:<15} {row['separate_ns_per_step']:7.1f} ns/step -> "
-            f"{row['packed_ns_per_step']:7.1f} ns/step ({row['speedup']:.2f}x), same table "
-            f"(memory floor {row['floor_ns_per_step']:.1f}); "
+            f"{row['packed_ns_per_step']:7.1f} ns/step ({row['speedup']:.2f}x, reading the "
+            f"{row['packed_reads']}), same table "
+            f"({floor}); "
             f"model {row['model_mb_separate']:.1f} MB -> {row['model_mb_packed']:.1f} MB, "
             f"peak building {row['peak_build_mb']:.0f} MB, fitting {row['peak_fit_mb']:.0f} MB"
         )
@@ -196,6 +207,7 @@ def scale(
     rows = run_scale_benchmark(
         sizes=sizes,
         rules=names,
+        outcomes=outcomes,
         episodes=episodes,
         repeats=repeats,
         taxi=taxi,

@@ -24,10 +24,14 @@ def random_mdp(
     *,
     seed: int,
     terminal_probability: float = 0.0,
+    float32_rewards: bool = False,
 ) -> FiniteMDP:
     """A random MDP: each (s, a) has ``n_outcomes`` next states drawn uniformly, with
     probabilities from normalised uniform draws and rewards uniform on [0, 1); each
     outcome ends the episode with ``terminal_probability``. The start is uniform.
+    ``float32_rewards``: the rewards are drawn as float32 (held as float64, exactly),
+    as a map's few round rewards are: with one outcome an action, the TD kernels then
+    read the model's 8-byte step table (``kernels.model.step_table``).
 
     Example:
         >>> mdp = random_mdp(1000, 4, 3, seed=0)
@@ -48,7 +52,7 @@ def random_mdp(
     table["prob"] = prob
     del prob
     table["next_state"] = rng.integers(0, S, (S, A, K))
-    table["reward"] = rng.random((S, A, K))
+    table["reward"] = rng.random((S, A, K), np.float32 if float32_rewards else np.float64)
     if terminal_probability > 0:
         table["terminated"] = rng.random((S, A, K)) < terminal_probability
     return FiniteMDP(
