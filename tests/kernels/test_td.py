@@ -35,10 +35,10 @@ def _mdps():
     # Big enough (2.4 MB of outcomes) that the kernel prefetches each s''s rows.
     yield "random-12k", BIG, 40
     # One outcome an action: rewards in [0, 1) that float32 cannot hold read the
-    # outcomes, the same rewards rounded to float32 the 8-byte step table. Both are
+    # outcomes, rewards drawn as float32 the 8-byte step table. Both are
     # past the prefetch threshold, so with taxi and the rest every layout is here.
     yield "deterministic-float64", DETERMINISTIC, 40
-    yield "deterministic-float32", _float32_rewards(DETERMINISTIC), 40
+    yield "deterministic-float32", DETERMINISTIC_FLOAT32, 40
 
 
 BIG = dataclasses.replace(
@@ -47,25 +47,16 @@ BIG = dataclasses.replace(
 DETERMINISTIC = dataclasses.replace(
     random_mdp(33_000, 4, 1, seed=2, terminal_probability=0.02), max_steps=300
 )
-
-
-def _float32_rewards(mdp):
-    reward = mdp.reward.astype(np.float32).astype(np.float64)
-    return FiniteMDP(
-        mdp.prob,
-        mdp.next_state,
-        reward,
-        mdp.terminated,
-        mdp.allowed,
-        mdp.initial,
-        max_steps=mdp.max_steps,
-    )
+DETERMINISTIC_FLOAT32 = dataclasses.replace(
+    random_mdp(33_000, 4, 1, seed=2, terminal_probability=0.02, float32_rewards=True),
+    max_steps=300,
+)
 
 
 def test_the_step_table_serves_exactly_the_models_it_can_hold():
     assert len(step_table(DETERMINISTIC.flat)) == 0  # float64 rewards
     assert len(step_table(BIG.flat)) == 0  # two outcomes an action
-    f = _float32_rewards(DETERMINISTIC).flat
+    f = DETERMINISTIC_FLOAT32.flat
     table = step_table(f)
     assert table.nbytes == 8 * f.reward.size  # a third of the 25-byte outcomes
     assert worth_prefetching(table.nbytes) and worth_prefetching(DETERMINISTIC.outcomes.nbytes)
