@@ -1,8 +1,9 @@
 """The plain-Python training loop, for Gymnasium envs whose dynamics are not in a table.
 
-It applies the kernel's update with the kernel's random draws, step for step,
-so on an env where both paths apply it gives the same Q-table bit for bit.
-It reads like the book's boxed pseudo-code; the kernel is its fast twin.
+Each step runs the episode loop's own compiled step (``StepLearner``: the same
+choice, the rule's one unit, the same draws), so on an env where both paths apply
+it gives the same Q-table bit for bit. The loop around it reads like the book's
+boxed pseudo-code; the env is whatever Gymnasium env the user has.
 """
 
 from __future__ import annotations
@@ -15,95 +16,91 @@ from numpy.typing import NDArray
 
 from qlearn.agents.config import TabularConfig, TrainResult
 from qlearn.kernels.codes import Rule
+from qlearn.kernels.greedy import greedy_cache
+from qlearn.kernels.pcg import pcg_state, set_pcg_state
+from qlearn.kernels.td import act_step, learn_step, refresh_step
 from qlearn.progress import run_in_chunks
 from qlearn.schedules import as_schedule
-from qlearn.seeding import Streams, uniform_pick
+from qlearn.seeding import Streams
 
 
-def epsilon_greedy(
-    q: NDArray[np.float64], allowed: NDArray[np.bool_], epsilon: float, u: float, v: float
-) -> int:
-    """As the kernel: u < epsilon explores (v picks the action), else greedy with
-    ties broken by v.
-
-    Example:
-        >>> epsilon_greedy(np.array([0.0, 2.0, 2.0]), np.ones(3, bool), 0.1, 0.5, 0.9)
-        2
-    """
-    if u < epsilon:
-        return uniform_pick(np.flatnonzero(allowed), v)
-    return random_argmax(q, allowed, v)
-
-
-def random_argmax(q: NDArray[np.float64], allowed: NDArray[np.bool_], v: float) -> int:
-    """An allowed action of highest q, ties broken by the draw v (as the kernels do).
+class StepLearner:
+    """A tabular agent's tables learning one transition at a time, through the episode
+    loop's own compiled step (``kernels.td.act_step``, ``learn_step``: the rule's unit
+    in ``kernels.rules``), so every path makes the same choices and the same updates
+    from the same draws. ``Q`` (tables, S, A) is updated in place; the agent's stream
+    lives in an array while the learner works and goes back with ``close``.
 
     Example:
-        >>> random_argmax(np.array([1.0, 3.0, 3.0]), np.ones(3, bool), 0.2)
-        1
+        >>> Q, allowed = np.zeros((1, 2, 2)), np.ones((2, 2), bool)
+        >>> rng = np.random.default_rng(0)
+        >>> learner = StepLearner(Q, allowed, Rule.Q_LEARNING, rng)
+        >>> a = learner.act(0, 0.1)
+        >>> _ = learner.learn(0, a, 1.0, 1, True, gamma=0.9, alpha=0.5, epsilon=0.1)
+        >>> learner.close(); float(Q[0, 0, a])
+        0.5
     """
-    best = np.max(q[allowed])
-    return uniform_pick(np.flatnonzero(allowed & (q == best)), v)
 
+    def __init__(
+        self,
+        Q: NDArray[np.float64],
+        allowed: NDArray[np.bool_],
+        rule: Rule,
+        agent_rng: np.random.Generator,
+    ) -> None:
+        self.Q, self.rule, self.rng = Q, rule, agent_rng
+        self.n_actions = Q.shape[2]
+        self.double = rule == Rule.DOUBLE_Q
+        self.flat_q = Q.reshape(Q.shape[0], -1)  # a view: updates land in Q
+        self.allowed = np.ascontiguousarray(allowed, dtype=bool).reshape(-1)
+        self.cache = greedy_cache(Q.shape[1], self.n_actions)
+        refresh_step(self.flat_q, self.n_actions, self.allowed, self.double, self.cache)
+        self.state = pcg_state(agent_rng)
 
-def value_next(
-    rule: Rule,
-    Q: NDArray[np.float64],
-    table: int,
-    s_next: int,
-    a_next: int,
-    epsilon: float,
-    allowed: NDArray[np.bool_],
-    u: float,
-) -> float:
-    """v_next, the value of s' that each rule bootstraps from (s' not terminal); ``u``
-    breaks Double Q's ties in argmax_a' Q_A(s', a')."""
-    q_next = Q[table, s_next]
-    mask = allowed[s_next]
-    if rule == Rule.Q_LEARNING:
-        return float(np.max(q_next[mask]))
-    if rule == Rule.SARSA:
-        return float(Q[0, s_next, a_next])
-    if rule == Rule.EXPECTED_SARSA:
-        n, total = 0, 0.0
-        for a in np.flatnonzero(mask):  # the kernel's summation order
-            n += 1
-            total += q_next[a]
-        return epsilon * (total / n) + (1.0 - epsilon) * float(np.max(q_next[mask]))
-    return float(Q[1 - table, s_next, random_argmax(q_next, mask, u)])
+    def act(self, s: int, epsilon: float) -> int:
+        """The epsilon-greedy action in state s, ties broken at random."""
+        args = (self.flat_q, self.cache, self.n_actions, self.allowed, int(s), self.double)
+        return int(act_step(*args, float(epsilon), self.state))
 
+    def learn(
+        self,
+        s: int,
+        a: int,
+        r: float,
+        s_next: int,
+        terminated: bool,
+        *,
+        gamma: float,
+        alpha: float,
+        epsilon: float,
+    ) -> int:
+        """The TD update of Q(s, a) from (s, a, r, s'), after SARSA's pick of a' (its
+        epsilon-greedy action in s', returned; 0 for the other rules)."""
+        a_next = 0
+        if self.rule == Rule.SARSA and not terminated:
+            a_next = self.act(s_next, epsilon)
+        learn_step(
+            self.rule,
+            self.flat_q,
+            self.cache,
+            self.n_actions,
+            self.allowed,
+            int(s),
+            int(a),
+            float(r),
+            int(s_next),
+            a_next,
+            bool(terminated),
+            float(gamma),
+            float(alpha),
+            float(epsilon),
+            self.state,
+        )
+        return a_next
 
-def td_update(
-    Q: NDArray[np.float64],
-    allowed: NDArray[np.bool_],
-    rule: Rule,
-    gamma: float,
-    alpha: float,
-    epsilon: float,
-    s: int,
-    a: int,
-    r: float,
-    s_next: int,
-    terminated: bool,
-    behaviour: Any,
-    agent_rng: np.random.Generator,
-) -> int:
-    """One TD update of Q[., s, a], with the kernel's draws in the kernel's order:
-    SARSA's a' (``behaviour(s_next, epsilon)``) first, Double Q's coin, then its argmax
-    tie-break. Returns SARSA's a' (-1 for the other rules)."""
-    a_next = -1
-    if rule == Rule.SARSA and not terminated:
-        a_next = behaviour(s_next, epsilon)
-    table = 0
-    if rule == Rule.DOUBLE_Q:
-        table = 0 if agent_rng.random() < 0.5 else 1
-    v_next = 0.0
-    if not terminated:
-        u = agent_rng.random() if rule == Rule.DOUBLE_Q else 0.0
-        v_next = value_next(rule, Q, table, s_next, a_next, epsilon, allowed, u)
-    target = r + gamma * v_next
-    Q[table, s, a] += alpha * (target - Q[table, s, a])
-    return a_next
+    def close(self) -> None:
+        """Hand the agent's stream back to its Generator."""
+        set_pcg_state(self.rng, self.state)
 
 
 def fit_env(
@@ -122,14 +119,10 @@ def fit_env(
     schedules are read at ``first_episode`` + the episode's index."""
     alpha_s, eps_s = as_schedule(config.alpha), as_schedule(config.epsilon)
     gamma, threshold = config.signed_gamma, config.penalty_threshold
-    agent_rng = rs.agent_rng
+    learner = StepLearner(Q, allowed, rule, rs.agent_rng)
     returns = np.zeros(episodes)
     lengths = np.zeros(episodes, np.int64)
     penalties = np.zeros(episodes, np.int64)
-
-    def behaviour(s: int, epsilon: float) -> int:
-        q = Q[0, s] if Q.shape[0] == 1 else Q[0, s] + Q[1, s]
-        return epsilon_greedy(q, allowed[s], epsilon, agent_rng.random(), agent_rng.random())
 
     def run(lo: int, hi: int) -> None:
         for i in range(lo, hi):
@@ -137,35 +130,25 @@ def fit_env(
             # info["action_mask"] (Taxi's) is a hint of which moves change the state,
             # not a rule: every action stays allowed, as in the FiniteMDP path.
             s, _ = env.reset(seed=rs.env_seed if i == 0 else None)
-            a = behaviour(s, epsilon)
+            a = learner.act(s, epsilon)
             G, n_pen, t = 0.0, 0, 0
             while True:
                 s_next, r, terminated, truncated, _ = env.step(a)
                 r, t = float(r), t + 1
-                a_next = td_update(
-                    Q,
-                    allowed,
-                    rule,
-                    gamma,
-                    alpha,
-                    epsilon,
-                    s,
-                    a,
-                    r,
-                    s_next,
-                    terminated,
-                    behaviour,
-                    agent_rng,
-                )
+                hp = {"gamma": gamma, "alpha": alpha, "epsilon": epsilon}
+                a_next = learner.learn(s, a, r, s_next, terminated, **hp)
                 G += r
                 n_pen += r <= threshold
                 if terminated or truncated:
                     break
                 s = s_next
-                a = a_next if rule == Rule.SARSA else behaviour(s, epsilon)
+                a = a_next if rule == Rule.SARSA else learner.act(s, epsilon)
             returns[i], lengths[i], penalties[i] = G, t, n_pen
 
     t0 = time.perf_counter()
-    run_in_chunks(run, episodes, progress, label)
+    try:
+        run_in_chunks(run, episodes, progress, label)
+    finally:
+        learner.close()
     seconds = time.perf_counter() - t0
     return TrainResult(episodes, int(lengths.sum()), seconds, rs.seed, returns, lengths, penalties)

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.agents.config import TabularConfig, TrainResult, make_config
-from qlearn.agents.loop import epsilon_greedy, fit_env, td_update
+from qlearn.agents.loop import StepLearner, fit_env
 from qlearn.envs.adapters import as_problem, spaces_of
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, evaluate
@@ -27,7 +27,7 @@ from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import NO_STEPS, FlatMDP, episode_log, log_slice, step_table
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
 from qlearn.kernels.prefetch import worth_prefetching
-from qlearn.kernels.td import TRAIN, Layout, TDParams
+from qlearn.kernels.td import TRAIN, Layout, TDParams, env_step, reset_step
 from qlearn.mdp import FiniteMDP
 from qlearn.progress import run_in_chunks
 from qlearn.protocol import TableAgent
@@ -140,13 +140,13 @@ class TabularAgent:
         problem = as_problem(env)
         rs = streams(seed)
         if isinstance(problem, FiniteMDP):
-            self._prepare(problem.n_states, problem.n_actions, problem.allowed, warm_start)
+            self.setup_tables(problem.n_states, problem.n_actions, problem.allowed, warm_start)
             self.env_id, self.env_kwargs = problem.env_id, dict(problem.env_kwargs)
-            result = self._fit_mdp(problem, episodes, rs, progress, first_episode)
+            result = self.learn_model(problem, episodes, rs, progress, first_episode)
         else:
             S, A = spaces_of(problem)
             mask = getattr(problem.unwrapped, "action_mask_table", None)  # legal moves, if listed
-            self._prepare(S, A, np.ones((S, A), bool) if mask is None else mask, warm_start)
+            self.setup_tables(S, A, np.ones((S, A), bool) if mask is None else mask, warm_start)
             spec = problem.spec
             self.env_id = spec.id if spec is not None else None
             self.env_kwargs = dict(spec.kwargs) if spec is not None else {}
@@ -166,7 +166,10 @@ class TabularAgent:
         self.seed = rs.seed
         return result
 
-    def _prepare(self, S: int, A: int, allowed: NDArray[np.bool_], warm_start: bool) -> None:
+    def setup_tables(self, S: int, A: int, allowed: NDArray[np.bool_], warm_start: bool) -> None:
+        """``fit``'s setup: tables of zeros for S states x A actions (or, with
+        ``warm_start``, the current ones, which must have that shape) and the mask the
+        agent keeps. ``TrainingRun`` and ``qlearn bench scale`` call it as fit does."""
         if warm_start and self.tables is not None:
             if self.tables.shape[1:] != (S, A):
                 raise UserError(
@@ -177,7 +180,7 @@ class TabularAgent:
             self.tables = np.zeros((self.n_tables, S, A))
         self.allowed = np.array(allowed, dtype=bool)
 
-    def _fit_mdp(
+    def learn_model(
         self,
         mdp: FiniteMDP,
         episodes: int,
@@ -186,10 +189,11 @@ class TabularAgent:
         first: int = 0,
         layout: tuple[FlatMDP, bool] | None = None,
     ) -> TrainResult:
-        """``fit`` on a model. ``layout``: the same numbers in other arrays, read as they
-        are (no step table), and whether to prefetch, instead of the model's own table
-        (``qlearn bench scale`` runs the layout before the packed table this way, side
-        by side with it)."""
+        """``fit``'s training on a model, from the streams ``rs``, after ``setup_tables``
+        (``first``: the first episode in the schedules). ``layout``: the same numbers in
+        other arrays, read as they are (no step table), and whether to prefetch, instead
+        of the model's own table (``qlearn bench scale`` runs the layout before the
+        packed table this way, side by side with it)."""
         if mdp.max_steps is None and not mdp.episodes_end():
             raise UserError("episodes of this MDP never end: give it max_steps")
         _check_value_range(mdp, self.config.gamma)
@@ -315,11 +319,12 @@ class TrainingRun:
         if not isinstance(problem, FiniteMDP):
             raise UserError("a training run in pieces needs a model (a FiniteMDP or a P table)")
         self.agent, self.problem, self.streams = agent, problem, streams(seed)
-        agent._prepare(problem.n_states, problem.n_actions, problem.allowed, False)
+        agent.setup_tables(problem.n_states, problem.n_actions, problem.allowed, False)
         agent.env_id, agent.env_kwargs = problem.env_id, dict(problem.env_kwargs)
         agent.seed = self.streams.seed
         self.done = 0  # episodes run so far
         self._episode: tuple[int, int, int] | None = None  # step's (s, a, t) mid-episode
+        self._learner: StepLearner | None = None  # step's, while no piece runs between
 
     def run(self, episodes: int) -> TrainResult:
         """Train ``episodes`` more episodes (the piece's own TrainResult). An episode
@@ -329,6 +334,7 @@ class TrainingRun:
         while self._episode is not None:
             finished.append(self.step())
         rest = episodes - (1 if finished else 0)
+        self._learner = None  # the kernel changes the table its cache describes
         if rest == 0:
             G = float(sum(u.r for u in finished))
             pen = sum(u.r <= self.agent.config.penalty_threshold for u in finished)
@@ -336,7 +342,7 @@ class TrainingRun:
             return TrainResult(
                 1, len(finished), 0.0, self.streams.seed, np.array([G]), lengths, np.array([pen])
             )
-        result = self.agent._fit_mdp(self.problem, rest, self.streams, False, self.done)
+        result = self.agent.learn_model(self.problem, rest, self.streams, False, self.done)
         self.done += rest
         return result
 
@@ -346,57 +352,35 @@ class TrainingRun:
         return self._episode is not None
 
     def step(self) -> Update:
-        """One TD update, as the kernel would make it (the same draws from the same
-        streams): an episode begun here and finished by ``run`` or by more steps gives
-        the table one fit gives."""
+        """One TD update, as the kernel would make it (its own compiled step, the same
+        draws from the same streams): an episode begun here and finished by ``run`` or
+        by more steps gives the table one fit gives."""
         agent, mdp, rs = self.agent, self.problem, self.streams
         assert agent.tables is not None and agent.allowed is not None
         c = agent.config
         alpha = as_schedule(c.alpha).at(self.done)
         epsilon = as_schedule(c.epsilon).at(self.done)
-        allowed = agent.allowed
-        Q = agent.tables
-
-        def behaviour(s: int, eps: float) -> int:
-            q = Q[0, s] if Q.shape[0] == 1 else Q[0, s] + Q[1, s]
-            u, v = rs.agent_rng.random(), rs.agent_rng.random()
-            return epsilon_greedy(q, allowed[s], eps, u, v)
-
+        if self._learner is None:  # after a piece of the kernel: its table and stream
+            self._learner = StepLearner(agent.tables, agent.allowed, agent.rule, rs.agent_rng)
+        learner = self._learner
+        env_st = pcg_state(rs.env_rng)
         if self._episode is None:  # the kernel's reset: one draw on the start's cdf
-            s = _pick(np.cumsum(mdp.initial), rs.env_rng.random())
-            self._episode = (s, behaviour(s, epsilon), 0)
+            s = int(reset_step(mdp.flat, env_st))
+            self._episode = (s, learner.act(s, epsilon), 0)
         s, a, t = self._episode
-        p = mdp.prob[s, a]
-        if p[0] == 1.0:  # deterministic: the draw is made and cannot matter
-            rs.env_rng.random()
-            k = 0
-        else:
-            k = _sample(p, rs.env_rng.random())
-        s_next, r = int(mdp.next_state[s, a, k]), float(mdp.reward[s, a, k])
-        terminated, t = bool(mdp.terminated[s, a, k]), t + 1
+        s_next, r, terminated = env_step(mdp.flat, s, a, env_st)
+        s_next, r, terminated, t = int(s_next), float(r), bool(terminated), t + 1
+        set_pcg_state(rs.env_rng, env_st)
         truncated = mdp.max_steps is not None and t >= mdp.max_steps
-        a_next = td_update(
-            Q,
-            allowed,
-            agent.rule,
-            c.signed_gamma,
-            alpha,
-            epsilon,
-            s,
-            a,
-            r,
-            s_next,
-            terminated,
-            behaviour,
-            rs.agent_rng,
-        )
-        ends = terminated or truncated
-        if ends:
+        hp = {"gamma": c.signed_gamma, "alpha": alpha, "epsilon": epsilon}
+        a_next = learner.learn(s, a, r, s_next, terminated, **hp)
+        if terminated or truncated:
             self._episode = None
             self.done += 1
         else:
-            a2 = a_next if agent.rule == Rule.SARSA else behaviour(s_next, epsilon)
+            a2 = a_next if agent.rule == Rule.SARSA else learner.act(s_next, epsilon)
             self._episode = (s_next, a2, t)
+        learner.close()  # the stream back in its Generator: a piece may come next
         return Update(s, a, r, s_next, terminated, truncated, self.done)
 
 
@@ -411,23 +395,6 @@ class Update(NamedTuple):
     terminated: bool
     truncated: bool
     episodes: int
-
-
-def _pick(cdf: NDArray[np.float64], u: float) -> int:
-    """The kernel's ``sample_cdf``: the first index whose cdf exceeds u."""
-    if not u < cdf[-1]:
-        return 0
-    return int(np.searchsorted(cdf, u, side="right"))
-
-
-def _sample(p: NDArray[np.float64], u: float) -> int:
-    """The kernel's ``sample``: the running sum in order, the first past u."""
-    total = 0.0
-    for k, pk in enumerate(p):
-        total += pk
-        if total > u:
-            return k
-    return 0
 
 
 def fit_many(

@@ -89,8 +89,8 @@ def _fit(
     if layout is None:
         result = agent.fit(mdp, episodes=episodes, seed=seed, progress=False)
     else:
-        agent._prepare(mdp.n_states, mdp.n_actions, mdp.allowed, False)
-        result = agent._fit_mdp(mdp, episodes, streams(seed), False, layout=(layout, False))
+        agent.setup_tables(mdp.n_states, mdp.n_actions, mdp.allowed, False)
+        result = agent.learn_model(mdp, episodes, streams(seed), False, layout=(layout, False))
     assert agent.tables is not None
     return result, agent.tables
 

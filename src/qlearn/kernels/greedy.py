@@ -92,6 +92,13 @@ def refresh(Q, s, A, allowed, double, cache):  # type: ignore[no-untyped-def]
 
 
 @inline
+def refresh_all(Q, A, allowed, double, cache):  # type: ignore[no-untyped-def]
+    """``refresh`` every state's record."""
+    for x in range(cache.shape[0]):
+        refresh(Q, U(x), A, allowed, double, cache)
+
+
+@inline
 def _leftmost_max(a, b):  # type: ignore[no-untyped-def]
     return a if a >= b else b
 

@@ -1,4 +1,5 @@
-"""The temporal-difference episode loop, one for every TD rule.
+"""The temporal-difference episode loop, one for every TD rule (its update and the
+rules' units are in ``kernels.rules``), and the same step one at a time.
 
 Randomness comes from two explicit PCG64 streams, passed as state arrays
 (``kernels.pcg``): ``env_st`` samples the MDP exactly as Gymnasium's
@@ -15,11 +16,12 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from qlearn.kernels.codes import Ending, Rule, ScheduleKind
-from qlearn.kernels.greedy import action_value, choose, recache, refresh
-from qlearn.kernels.jit import inline, jit
+from qlearn.kernels.greedy import choose, refresh_all
+from qlearn.kernels.jit import jit
 from qlearn.kernels.model import TERMINATES, U, bucket_shift, sample, start_state
 from qlearn.kernels.pcg import advance, as_double, below53, skip, top53
 from qlearn.kernels.prefetch import prefetch
+from qlearn.kernels.rules import learn
 from qlearn.kernels.schedule import ScheduleArgs, value_at
 
 
@@ -30,49 +32,6 @@ class TDParams(NamedTuple):
     epsilon: ScheduleArgs
     gamma: float  # -gamma in zero-sum self-play: s' is the opponent's turn
     penalty_threshold: float
-
-
-@inline
-def random_argmax(Q, t, base, A, allowed, rng):  # type: ignore[no-untyped-def]
-    """An allowed action with the highest Q[t, base + a], ties broken uniformly at
-    random (Double Q's a*): one draw from the stream rng = (hi, lo, inc_hi, inc_lo),
-    turned into a number only on a tie; returns (action, hi, lo)."""
-    hi, lo, inc_hi, inc_lo = rng
-    best = -np.inf
-    ties = 0
-    first = U(0)
-    for b in range(A):
-        i = base + U(b)
-        if allowed[i]:
-            q = Q[t, i]
-            if q > best:
-                best = q
-                ties = 1
-                first = U(b)
-            elif q == best:
-                ties += 1
-    hi, lo = advance(hi, lo, inc_hi, inc_lo)
-    if ties == 1:
-        return first, hi, lo
-    n = int(as_double(hi, lo) * ties)
-    for b in range(A):
-        i = base + U(b)
-        if allowed[i] and Q[t, i] == best:
-            if n == 0:
-                return U(b), hi, lo
-            n -= 1
-    return first, hi, lo
-
-
-@inline
-def allowed_mean(Q, base, A, allowed, n_allowed):  # type: ignore[no-untyped-def]
-    """The mean of Q[0, base + a] over the allowed a, summed in order."""
-    total = 0.0
-    for b in range(A):
-        i = base + U(b)
-        if allowed[i]:
-            total += Q[0, i]
-    return total / n_allowed
 
 
 NO_LIMIT = np.iinfo(np.int64).max
@@ -110,15 +69,10 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
         (``greedy.greedy_cache``) is scratch space: every state's greedy scan,
         kept true through each update (the same numbers as scanning, faster).
 
-        The update, with the value of s' the rule decides:
-            Q-learning      v_next = max_a' Q(s', a')
-            SARSA           v_next = Q(s', a'), a' the next action taken
-            Expected SARSA  v_next = sum_a' pi(a'|s') Q(s', a') under epsilon-greedy
-            Double Q        v_next = Q_B(s', argmax_a' Q_A(s', a')), A a coin flip,
-                            ties in the argmax broken at random
-            (v_next = 0 when s' terminates; truncation bootstraps)
-            target = r + gamma * v_next
-            Q(s, a) <- Q(s, a) + alpha [target - Q(s, a)]
+        Each step's update is ``rules.learn`` with this kernel's rule (the rule's
+        unit, ``rules.bootstrap``, is the only thing that differs between kernels):
+            target = r + gamma * v(s')   (v(s') = 0 when s' terminates; truncation
+            bootstraps), Q(s, a) <- Q(s, a) + alpha [target - Q(s, a)].
         Agent draws per step: two for the epsilon-greedy choice; Double Q draws
         one more for its coin and, unless s' terminates, one for its argmax. The
         environment draws one per reset and one per step (a deterministic step
@@ -132,8 +86,7 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
         # One outcome an action: no step's draw can matter, so none is computed; the
         # episode's length counts them and the next reset skips them at once (pcg.skip).
         one_outcome = model.prob.shape[1] == 1
-        for x in range(cache.shape[0]):
-            refresh(Q, U(x), A, allowed, double, cache)
+        refresh_all(Q, A, allowed, double, cache)
         e_hi, e_lo, e_inc_hi, e_inc_lo = env_st[0], env_st[1], env_st[2], env_st[3]
         a_hi, a_lo, a_inc_hi, a_inc_lo = agent_st[0], agent_st[1], agent_st[2], agent_st[3]
         shift = bucket_shift(model)
@@ -195,28 +148,11 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
                 if sarsa and not terminated:  # SARSA picks a' before the update
                     rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
                     a_next, a_hi, a_lo = choose(Q, s_next, A, allowed, double, below, rng, cache)
-                table = 0
-                if double:
-                    a_hi, a_lo = advance(a_hi, a_lo, a_inc_hi, a_inc_lo)
-                    table = 0 if as_double(a_hi, a_lo) < 0.5 else 1
-                v_next = 0.0
-                if not terminated:
-                    if rule == Rule.Q_LEARNING:
-                        v_next = cache[s_next].best
-                    elif sarsa:
-                        v_next = Q[0, base_next + a_next]
-                    elif rule == Rule.EXPECTED_SARSA:  # epsilon spread evenly, the rest on the best
-                        c = cache[s_next]
-                        mean = allowed_mean(Q, base_next, A, allowed, c.n_allowed)
-                        v_next = epsilon * mean + (1.0 - epsilon) * c.best
-                    else:
-                        rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
-                        a_star, a_hi, a_lo = random_argmax(Q, table, base_next, A, allowed, rng)
-                        v_next = Q[1 - table, base_next + a_star]
-                target = r + gamma * v_next
-                old = action_value(Q, sa, double)
-                Q[table, sa] += alpha * (target - Q[table, sa])
-                recache(Q, s, a, old, action_value(Q, sa, double), A, allowed, double, cache)
+                rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
+                a_hi, a_lo = learn(
+                    rule, Q, cache, A, allowed, s, a, r, s_next, a_next, terminated, gamma,
+                    alpha, epsilon, rng,
+                )  # fmt: skip
                 G += r
                 n_penalties += r <= threshold
                 if terminated or t >= limit:
@@ -244,3 +180,55 @@ TRAIN = {
     for rule in Rule
     for layout in (Layout(steps, prefetch) for steps in (False, True) for prefetch in (False, True))
 }
+
+
+# The same step, one at a time, for the paths the episode loop does not serve: the
+# plain-Python loop on a live env and TrainingRun's single updates. Each call reads
+# and writes a stream's state in its array (``pcg.pcg_state``).
+
+
+@jit
+def act_step(Q, cache, A, allowed, s, double, epsilon, agent_st):  # type: ignore[no-untyped-def]
+    """The episode loop's epsilon-greedy choice in state s (``greedy.choose``)."""
+    rng = (agent_st[0], agent_st[1], agent_st[2], agent_st[3])
+    a, agent_st[0], agent_st[1] = choose(
+        Q, U(s), U(A), allowed, double, below53(epsilon), rng, cache
+    )
+    return a
+
+
+@jit
+def learn_step(  # type: ignore[no-untyped-def]
+    rule, Q, cache, A, allowed, s, a, r, s_next, a_next, terminated, gamma, alpha, epsilon, agent_st
+):
+    """The episode loop's update (``rules.learn``) of one transition (s, a, r, s', a')."""
+    rng = (agent_st[0], agent_st[1], agent_st[2], agent_st[3])
+    agent_st[0], agent_st[1] = learn(
+        rule, Q, cache, U(A), allowed, U(s), U(a), r, U(s_next), U(a_next), terminated, gamma,
+        alpha, epsilon, rng,
+    )  # fmt: skip
+
+
+@jit
+def refresh_step(Q, A, allowed, double, cache):  # type: ignore[no-untyped-def]
+    """Fill the greedy cache from Q, as the episode loop does when it starts."""
+    refresh_all(Q, U(A), allowed, double, cache)
+
+
+@jit
+def reset_step(model, env_st):  # type: ignore[no-untyped-def]
+    """The episode loop's reset: one draw, the start state it picks."""
+    e_hi, e_lo = advance(env_st[0], env_st[1], env_st[2], env_st[3])
+    env_st[0], env_st[1] = e_hi, e_lo
+    return start_state(model, top53(e_hi, e_lo), bucket_shift(model))
+
+
+@jit
+def env_step(model, s, a, env_st):  # type: ignore[no-untyped-def]
+    """The episode loop's step from (s, a): one draw (which a deterministic action
+    cannot use), the outcome it picks; returns (s', r, terminated)."""
+    sa = U(s) * U(model.n_actions) + U(a)
+    e_hi, e_lo = advance(env_st[0], env_st[1], env_st[2], env_st[3])
+    env_st[0], env_st[1] = e_hi, e_lo
+    k = sample(model.prob, sa, as_double(e_hi, e_lo))
+    return model.next_state[sa, k], model.reward[sa, k], model.terminated[sa, k]

@@ -1,0 +1,154 @@
+"""The TD rules, one unit each, and the one update they share.
+
+A rule is what the target bootstraps from: the value ``v(s')`` of the next state
+(Sutton and Barto, 2nd edition, chapter 6)::
+
+    Q-learning      v(s') = max_a' Q(s', a')                            (6.8)
+    SARSA           v(s') = Q(s', a'), a' the action taken next         (6.7)
+    Expected SARSA  v(s') = sum_a' pi(a'|s') Q(s', a'), pi epsilon-greedy (6.9)
+    Double Q        v(s') = Q_B(s', argmax_a' Q_A(s', a')), A a coin flip (6.10)
+
+    target = r + gamma v(s')            (v(s') = 0 when s' terminates)
+    Q(s, a) <- Q(s, a) + alpha [target - Q(s, a)]
+
+Every path that learns a Q-table runs these units: the TD kernel (``kernels.td``)
+inlines ``learn`` into its episode loop; the plain-Python loop for envs without a
+model and ``TrainingRun.step`` call it through ``kernels.td.learn_step``, compiled,
+so a rule is written once.
+
+Each unit has one signature, ``(Q, table, base, A, allowed, greedy, a_next,
+epsilon, rng) -> (v, hi, lo)``: Q is (tables, S*A), ``table`` the one being updated
+(Double Q's coin), ``base`` = s' * A where s''s row starts, ``greedy`` s''s record
+of the greedy cache (``kernels.greedy``: its ``best`` and ``n_allowed``), ``a_next``
+the action taken in s' (SARSA's), and ``rng`` = (hi, lo, inc_hi, inc_lo) the agent's
+stream, whose state after the unit's draws comes back. A new rule is a new unit of
+that signature, a ``Rule`` code (``kernels.codes``) and its line in ``bootstrap``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from qlearn.kernels.codes import Rule
+from qlearn.kernels.greedy import action_value, recache
+from qlearn.kernels.jit import U, inline
+from qlearn.kernels.pcg import advance, as_double
+
+
+@inline
+def q_learning(Q, table, base, A, allowed, greedy, a_next, epsilon, rng):  # type: ignore[no-untyped-def]
+    """Q-learning: v(s') = max_a' Q(s', a'), the greedy record's ``best`` (kept true
+    through every update, so no scan of s''s row)."""
+    return greedy.best, rng[0], rng[1]
+
+
+@inline
+def sarsa(Q, table, base, A, allowed, greedy, a_next, epsilon, rng):  # type: ignore[no-untyped-def]
+    """SARSA: v(s') = Q(s', a'), a' the action the behaviour policy takes next."""
+    return Q[0, base + a_next], rng[0], rng[1]
+
+
+@inline
+def allowed_mean(Q, base, A, allowed, n_allowed):  # type: ignore[no-untyped-def]
+    """The mean of Q[0, base + a] over the allowed a, summed in order."""
+    total = 0.0
+    for b in range(A):
+        i = base + U(b)
+        if allowed[i]:
+            total += Q[0, i]
+    return total / n_allowed
+
+
+@inline
+def expected_sarsa(Q, table, base, A, allowed, greedy, a_next, epsilon, rng):  # type: ignore[no-untyped-def]
+    """Expected SARSA: v(s') = sum_a' pi(a'|s') Q(s', a') under epsilon-greedy, which
+    spreads epsilon evenly over the allowed actions and puts the rest on a best one."""
+    mean = allowed_mean(Q, base, A, allowed, greedy.n_allowed)
+    return epsilon * mean + (1.0 - epsilon) * greedy.best, rng[0], rng[1]
+
+
+@inline
+def random_argmax(Q, t, base, A, allowed, rng):  # type: ignore[no-untyped-def]
+    """An allowed action with the highest Q[t, base + a], ties broken uniformly at
+    random: one draw from the stream rng, turned into a number only on a tie;
+    returns (action, hi, lo)."""
+    hi, lo, inc_hi, inc_lo = rng
+    best = -np.inf
+    ties = 0
+    first = U(0)
+    for b in range(A):
+        i = base + U(b)
+        if allowed[i]:
+            q = Q[t, i]
+            if q > best:
+                best = q
+                ties = 1
+                first = U(b)
+            elif q == best:
+                ties += 1
+    hi, lo = advance(hi, lo, inc_hi, inc_lo)
+    if ties == 1:
+        return first, hi, lo
+    n = int(as_double(hi, lo) * ties)
+    for b in range(A):
+        i = base + U(b)
+        if allowed[i] and Q[t, i] == best:
+            if n == 0:
+                return U(b), hi, lo
+            n -= 1
+    return first, hi, lo
+
+
+@inline
+def double_q(Q, table, base, A, allowed, greedy, a_next, epsilon, rng):  # type: ignore[no-untyped-def]
+    """Double Q-learning: the updated table A = ``table`` picks the action, the other
+    table B values it: v(s') = Q_B(s', argmax_a' Q_A(s', a')), ties broken at random
+    (one draw)."""
+    a_star, hi, lo = random_argmax(Q, table, base, A, allowed, rng)
+    return Q[1 - table, base + a_star], hi, lo
+
+
+@inline
+def bootstrap(rule, Q, table, base, A, allowed, greedy, a_next, epsilon, rng):  # type: ignore[no-untyped-def]
+    """v(s') by ``rule`` (the registry of units: one line a rule). Where the rule is a
+    compile-time constant, as in the episode loop, only its own line is compiled."""
+    if rule == Rule.Q_LEARNING:
+        return q_learning(Q, table, base, A, allowed, greedy, a_next, epsilon, rng)
+    if rule == Rule.SARSA:
+        return sarsa(Q, table, base, A, allowed, greedy, a_next, epsilon, rng)
+    if rule == Rule.EXPECTED_SARSA:
+        return expected_sarsa(Q, table, base, A, allowed, greedy, a_next, epsilon, rng)
+    return double_q(Q, table, base, A, allowed, greedy, a_next, epsilon, rng)
+
+
+@inline
+def td_update(Q, table, sa, alpha, target):  # type: ignore[no-untyped-def]
+    """Q(s, a) <- Q(s, a) + alpha [target - Q(s, a)], in table ``table``."""
+    Q[table, sa] += alpha * (target - Q[table, sa])
+
+
+@inline
+def learn(  # type: ignore[no-untyped-def]
+    rule, Q, cache, A, allowed, s, a, r, s_next, a_next, terminated, gamma, alpha, epsilon, rng
+):
+    """One TD update of Q(s, a) from the transition (s, a, r, s', a'), a' the action
+    taken in s' (only SARSA reads it; the caller picks it first, so the draws come in
+    one order on every path: a', Double Q's coin, then the rule's own). Keeps the
+    greedy cache true. Returns the agent stream's state (hi, lo)."""
+    hi, lo, inc_hi, inc_lo = rng
+    double = rule == Rule.DOUBLE_Q
+    table = 0
+    if double:
+        hi, lo = advance(hi, lo, inc_hi, inc_lo)
+        table = 0 if as_double(hi, lo) < 0.5 else 1
+    v_next = 0.0
+    if not terminated:
+        v_next, hi, lo = bootstrap(
+            rule, Q, table, s_next * A, A, allowed, cache[s_next], a_next, epsilon,
+            (hi, lo, inc_hi, inc_lo),
+        )  # fmt: skip
+    sa = s * A + a
+    old = action_value(Q, sa, double)
+    td_update(Q, table, sa, alpha, r + gamma * v_next)
+    recache(Q, s, a, old, action_value(Q, sa, double), A, allowed, double, cache)
+    return hi, lo

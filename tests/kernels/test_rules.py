@@ -1,0 +1,118 @@
+"""The TD rules' units on a two-row fixture, against answers computed by hand (in the
+style of rlax's value_learning tests): each unit's v(s'), the shared update, and the
+order of the draws that ``learn`` makes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from qlearn.kernels.codes import Rule
+from qlearn.kernels.greedy import greedy_cache
+from qlearn.kernels.pcg import pcg_state
+from qlearn.kernels.rules import (
+    bootstrap,
+    double_q,
+    expected_sarsa,
+    learn,
+    q_learning,
+    sarsa,
+    td_update,
+)
+from qlearn.kernels.td import refresh_step
+
+A = np.uint64(3)
+BASE_NEXT = np.uint64(3)  # s' = 1: its row starts at 1 * A
+# Two states, three actions; in state 1 the third action is not allowed.
+ALLOWED = np.array([True, True, True, True, True, False])
+
+
+def _fixture(rows):
+    """The tables Q (tables, S*A) and their greedy cache, filled as the kernel fills it."""
+    Q = np.array(rows, dtype=np.float64).reshape(len(rows), -1)
+    cache = greedy_cache(2, 3)
+    refresh_step(Q, 3, ALLOWED, Q.shape[0] == 2, cache)
+    return Q, cache
+
+
+def _rng(seed=7):
+    st = pcg_state(np.random.default_rng(seed))
+    return tuple(np.uint64(x) for x in st)
+
+
+ONE_TABLE = [[[1.0, 3.0, 3.0], [2.0, -1.0, 5.0]]]
+
+
+@pytest.mark.parametrize(
+    "unit,rule,a_next,epsilon,expected",
+    [
+        (q_learning, Rule.Q_LEARNING, 0, 0.2, 2.0),  # max over the allowed {2, -1}
+        (sarsa, Rule.SARSA, 1, 0.2, -1.0),  # the action taken next, a' = 1
+        (expected_sarsa, Rule.EXPECTED_SARSA, 0, 0.2, 0.2 * 0.5 + 0.8 * 2.0),
+        (expected_sarsa, Rule.EXPECTED_SARSA, 0, 1.0, 0.5),  # uniform: the mean
+    ],
+)
+def test_each_unit_gives_the_value_of_the_next_state(unit, rule, a_next, epsilon, expected):
+    Q, cache = _fixture(ONE_TABLE)
+    rng = _rng()
+    args = (Q, 0, BASE_NEXT, A, ALLOWED, cache[1], np.uint64(a_next), epsilon, rng)
+    v, hi, lo = unit(*args)
+    assert v == pytest.approx(expected, abs=1e-15)
+    assert (hi, lo) == rng[:2]  # these rules draw nothing
+    assert bootstrap(rule, *args)[0] == v  # the registry picks the same unit
+
+
+TWO_TABLES = [[[0.0] * 3, [2.0, -1.0, 5.0]], [[0.0] * 3, [4.0, 7.0, 0.0]]]
+
+
+@pytest.mark.parametrize("table,expected", [(0, 4.0), (1, -1.0)])
+def test_double_q_lets_one_table_pick_and_the_other_rate(table, expected):
+    # table 0 picks argmax {2, -1} = action 0, rated by table 1: 4; table 1 picks
+    # argmax {4, 7} = action 1, rated by table 0: -1. The disallowed 5 is never seen.
+    Q, cache = _fixture(TWO_TABLES)
+    rng = _rng()
+    v, hi, lo = double_q(Q, table, BASE_NEXT, A, ALLOWED, cache[1], np.uint64(0), 0.1, rng)
+    assert v == expected
+    assert (hi, lo) != rng[:2]  # its argmax draws once, tie or not
+
+
+def test_double_q_breaks_a_tie_with_its_one_draw():
+    Q, cache = _fixture([[[0.0] * 3, [3.0, 3.0, 9.0]], [[0.0] * 3, [10.0, 20.0, 0.0]]])
+    rng = np.random.default_rng(11)
+    st = tuple(np.uint64(x) for x in pcg_state(rng))
+    u = rng.random()  # the draw the unit makes
+    v, _, _ = double_q(Q, 0, BASE_NEXT, A, ALLOWED, cache[1], np.uint64(0), 0.1, st)
+    assert v == [10.0, 20.0][int(u * 2)]
+
+
+def test_the_update_moves_q_by_alpha_times_the_td_error():
+    Q = np.array([[1.0, 2.0]])
+    td_update(Q, 0, np.uint64(1), 0.25, 6.0)  # 2 + 0.25 (6 - 2)
+    assert Q.tolist() == [[1.0, 3.0]]
+
+
+@pytest.mark.parametrize("terminated,expected", [(False, 2.5), (True, 2.0)])
+def test_learn_is_the_book_update_and_keeps_the_cache_true(terminated, expected):
+    # Q-learning from (s=0, a=1, r=1, s'=1), gamma 0.5, alpha 0.5:
+    # target 1 + 0.5 * max(2, -1) = 2, Q(0, 1) = 3 + 0.5 (2 - 3) = 2.5;
+    # when s' terminates the target is r = 1: 3 + 0.5 (1 - 3) = 2.
+    Q, cache = _fixture(ONE_TABLE)
+    args = (np.uint64(0), np.uint64(1), 1.0, np.uint64(1), np.uint64(0), terminated)
+    learn(Rule.Q_LEARNING, Q, cache, A, ALLOWED, *args, 0.5, 0.5, 0.1, _rng())
+    assert Q[0, 1] == expected
+    assert (cache[0]["best"], cache[0]["ties"], cache[0]["first"]) == (3.0, 1, 2)
+
+
+def test_learn_draws_double_qs_coin_first_then_its_argmax():
+    Q, cache = _fixture(TWO_TABLES)
+    rng = np.random.default_rng(5)
+    st = tuple(np.uint64(x) for x in pcg_state(rng))
+    coin = rng.random()
+    table = 0 if coin < 0.5 else 1
+    rng.random()  # the argmax's draw
+    after = pcg_state(rng)
+    args = (np.uint64(0), np.uint64(0), 0.0, np.uint64(1), np.uint64(0), False)
+    hi, lo = learn(Rule.DOUBLE_Q, Q, cache, A, ALLOWED, *args, 1.0, 1.0, 0.1, st)
+    assert (hi, lo) == (after[0], after[1])
+    assert Q[table, 0] == [4.0, -1.0][table]  # alpha 1, r 0, gamma 1: Q becomes v(s')
+    assert Q[1 - table, 0] == 0.0
