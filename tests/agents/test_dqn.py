@@ -12,9 +12,11 @@ torch = pytest.importorskip("torch")
 import qlearn  # noqa: E402
 from qlearn import ModelFileError, UserError, evaluate  # noqa: E402
 from qlearn.agents.dqn import DQN  # noqa: E402
+from qlearn.agents.dqn.config import DQNConfig  # noqa: E402
 from qlearn.agents.dqn.replay import ReplayBuffer  # noqa: E402
 from qlearn.agents.dqn.selection import selection_seed  # noqa: E402
 from qlearn.evaluate import evaluate_live  # noqa: E402
+from qlearn.io import load_safetensors, save_safetensors  # noqa: E402
 
 
 def test_cartpole_is_solved_in_50k_steps():
@@ -176,6 +178,44 @@ def test_save_load_round_trip_and_refusals(tmp_path):
         DQN.load(SHIPPED["x"])  # an npz, not safetensors
 
 
+def _as_older_format(path, key="config"):
+    """Rewrite a file's hyperparameters as the format before tau and
+    target_update_interval wrote them: one target_update."""
+    arrays, meta = load_safetensors(path)
+    config = dict(meta[key])
+    tau, interval = config.pop("tau"), config.pop("target_update_interval")
+    config["target_update"] = tau if tau < 1 else interval
+    save_safetensors(path, arrays, {**meta, key: config})
+
+
+@pytest.mark.parametrize(
+    "old,tau,interval", [(0.01, 0.01, 1), (0.5, 0.5, 1), (1, 1.0, 1), (500, 1.0, 500)]
+)
+def test_the_older_target_update_reads_as_tau_and_interval(old, tau, interval):
+    config = DQNConfig.from_json({**DQNConfig().to_json(), "target_update": old})
+    assert (config.tau, config.target_update_interval) == (tau, interval)
+    with pytest.raises(UserError, match="target_update must be below 1 or a whole number"):
+        DQNConfig.from_json({"target_update": 2.5})
+
+
+def test_models_and_checkpoints_of_the_older_format_still_load(tmp_path):
+    cfg = dict(learning_starts=100, tau=1.0, target_update_interval=20)
+    agent, ck = DQN(**cfg), tmp_path / "ck.safetensors"
+    ref = agent.fit("CartPole-v1", steps=600, seed=0, progress=False, checkpoint=ck)
+    path = tmp_path / "old.safetensors"
+    agent.save(path)
+    _as_older_format(path)
+    back = DQN.load(path)
+    assert back.config == agent.config
+    obs = np.random.default_rng(1).normal(size=(20, 4)).astype(np.float32)
+    assert np.array_equal(agent.q_values(obs), back.q_values(obs))
+    _as_older_format(ck)
+    again = DQN(**cfg).fit(
+        "CartPole-v1", steps=600, seed=0, progress=False, checkpoint=ck, resume=True
+    )
+    assert np.array_equal(again.returns, ref.returns)
+
+
 def test_fast_acting_path_matches_the_network():
     agent = DQN(learning_starts=50)
     agent.fit("CartPole-v1", steps=300, seed=0, progress=False)
@@ -207,6 +247,10 @@ def test_nstep_returns_and_truncation_in_the_buffer():
         ({"select_every": -5}, "select_every"),
         ({"select_episodes": 0}, "select_episodes"),
         ({"stop_at_threshold": "yes"}, "stop_at_threshold must be True or False, got 'yes'"),
+        ({"target_update": 0.01}, "target_update was replaced by tau .* target_update_interval"),
+        ({"tau": 1.5}, r"tau must be a rate in \(0, 1\], got 1.5"),
+        ({"tau": "0.1"}, "tau must be a rate"),
+        ({"target_update_interval": 0}, "target_update_interval must be a positive integer"),
     ],
 )
 def test_bad_hyperparameters(kwargs, message):

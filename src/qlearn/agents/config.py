@@ -18,11 +18,16 @@ C = TypeVar("C")
 
 def known_fields(cls: Any, d: Any, what: str) -> dict[str, Any]:
     """A copy of ``d``, a config dataclass's fields as a file or a caller gave them; a
-    UserError naming any key the dataclass does not have."""
+    UserError naming any key the dataclass does not have (and, for a name the class
+    lists in its ``renamed``, the names that replaced it)."""
     if not isinstance(d, dict):
         raise UserError(f"{what} must be a mapping of names to values, got {type(d).__name__}")
     names = [f.name for f in dataclasses.fields(cls)]
     unknown = sorted(set(d) - set(names))
+    renamed = [k for k in unknown if k in getattr(cls, "renamed", {})]
+    if renamed:
+        k = renamed[0]
+        raise UserError(f"{k} was replaced by {cls.renamed[k]}")
     if unknown:
         raise UserError(f"unknown {what} {unknown}; valid: {', '.join(names)}")
     return dict(d)

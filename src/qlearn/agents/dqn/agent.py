@@ -227,7 +227,8 @@ class DQN:
             lr=c.lr,
             double_dqn=c.double_dqn,
             max_grad_norm=c.max_grad_norm,
-            target_update=c.target_update,
+            tau=c.tau,
+            target_update_interval=c.target_update_interval,
             device=self._device,
         )
         per_step = 2 * int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize + 16 + A

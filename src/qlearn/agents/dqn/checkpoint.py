@@ -13,7 +13,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from qlearn.errors import ModelFileError
+from qlearn.agents.dqn.config import DQNConfig
+from qlearn.errors import ModelFileError, UserError
 from qlearn.io import load_safetensors, save_safetensors
 
 CURVES = ("returns", "lengths", "end_steps", "losses")
@@ -70,7 +71,7 @@ def load_checkpoint(
     """Restore a run in place; returns (step, elapsed seconds, curves)."""
     agent, learner, buffer, rng, env, best = parts
     arrays, meta = load_safetensors(path, kind="dqn-checkpoint")
-    if meta.get("config") != agent.config.to_json():
+    if _config_of(path, meta) != agent.config.to_json():
         raise ModelFileError(f"{path}: the checkpoint was written with other hyperparameters")
     if meta.get("env_id") != agent.env_id:
         raise ModelFileError(
@@ -94,3 +95,12 @@ def load_checkpoint(
         return int(meta["step"]), float(meta["elapsed"]), curves
     except (KeyError, TypeError, ValueError, RuntimeError) as e:
         raise ModelFileError(f"{path}: corrupt qlearn checkpoint ({e})") from None
+
+
+def _config_of(path: str | os.PathLike[str], meta: dict[str, Any]) -> dict[str, Any]:
+    """The checkpoint's hyperparameters in today's names (an older file's
+    ``target_update`` as ``tau`` and ``target_update_interval``)."""
+    try:
+        return DQNConfig.from_json(meta.get("config")).to_json()
+    except UserError as e:
+        raise ModelFileError(f"{path}: corrupt checkpoint ({e})") from None

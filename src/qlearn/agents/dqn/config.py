@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 from qlearn.agents.config import known_fields
 from qlearn.errors import UserError, unit_interval, whole_number
@@ -14,11 +14,35 @@ def _is_real(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+RENAMED = {
+    "target_update": "tau (the soft-update rate) and target_update_interval (the hard-copy period)",
+}
+
+
+def split_target_update(value: Any) -> dict[str, Any]:
+    """The older ``target_update`` as the two fields that replace it: below 1 a soft
+    rate applied every gradient step, at 1 or more a hard copy every that many.
+
+    Example:
+        >>> split_target_update(0.01), split_target_update(500)
+        ({'tau': 0.01, 'target_update_interval': 1}, {'tau': 1.0, 'target_update_interval': 500})
+    """
+    if not (_is_real(value) and math.isfinite(value) and value > 0):
+        raise UserError(f"target_update must be a positive number, got {value!r}")
+    if value < 1:
+        return {"tau": float(value), "target_update_interval": 1}
+    if value % 1:
+        raise UserError(f"target_update must be below 1 or a whole number, got {value}")
+    return {"tau": 1.0, "target_update_interval": int(value)}
+
+
 @dataclass(frozen=True)
 class DQNConfig:
     """Hyperparameters of a Deep Q-Network. The defaults were chosen by measurement on
     CartPole-v1 seeds 0-39 (50,000 steps) and reported on seeds 1000-1019, which no
     choice looked at (benchmarks/bench_dqn_cartpole.py)."""
+
+    renamed: ClassVar[dict[str, str]] = RENAMED  # older names a caller may still use
 
     hidden: tuple[int, ...] = field(
         default=(64, 64), metadata={"help": "hidden layer sizes of the Q-network"}
@@ -42,11 +66,18 @@ class DQNConfig:
     )
     train_freq: int = field(default=4, metadata={"help": "environment steps per training round"})
     gradient_steps: int = field(default=1, metadata={"help": "gradient steps per training round"})
-    target_update: float = field(
+    tau: float = field(
         default=0.01,
         metadata={
-            "help": "target network: a number below 1 is the soft-update rate tau per "
-            "gradient step; 1 or more, a hard copy every that many gradient steps"
+            "help": "target network: the soft-update rate, theta' <- tau theta + "
+            "(1 - tau) theta', in (0, 1]; 1 is a hard copy"
+        },
+    )
+    target_update_interval: int = field(
+        default=1,
+        metadata={
+            "help": "gradient steps between target-network updates (with tau 1: the "
+            "hard-copy period C of the DQN paper)"
         },
     )
     double_dqn: bool = field(
@@ -116,13 +147,9 @@ class DQNConfig:
                 f"batch_size {self.batch_size} is larger than buffer_size {self.buffer_size}: "
                 "a minibatch is drawn from the buffer"
             )
-        if not (_is_real(self.target_update) and math.isfinite(self.target_update)):
-            raise UserError(f"target_update must be a finite number, got {self.target_update}")
-        if self.target_update <= 0 or (self.target_update >= 1 and self.target_update % 1):
-            raise UserError(
-                f"target_update must be a rate in (0, 1) or a whole number of gradient steps, "
-                f"got {self.target_update}"
-            )
+        if not (_is_real(self.tau) and 0 < self.tau <= 1):
+            raise UserError(f"tau must be a rate in (0, 1], got {self.tau}")
+        whole_number("target_update_interval", self.target_update_interval)
         for name in ("epsilon_start", "epsilon_end", "exploration_fraction"):
             unit_interval(name, getattr(self, name))
         if not (_is_real(self.max_grad_norm) and self.max_grad_norm > 0):
@@ -141,7 +168,13 @@ class DQNConfig:
         return d
 
     @classmethod
-    def from_json(cls, d: dict[str, Any]) -> DQNConfig:
+    def from_json(cls, d: Any) -> DQNConfig:
+        """The config a file holds; a file of the older format, with one
+        ``target_update`` (a soft rate below 1, a hard-copy period at 1 or more), reads
+        as the same updates in ``tau`` and ``target_update_interval``."""
+        if isinstance(d, dict) and "target_update" in d:
+            rest = {k: v for k, v in d.items() if k != "target_update"}
+            d = {**rest, **split_target_update(d["target_update"])}
         kw = known_fields(cls, d, "DQN hyperparameters")
         return cls(**{**kw, "hidden": tuple(kw.get("hidden", (64, 64)))})
 

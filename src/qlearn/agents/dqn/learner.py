@@ -32,7 +32,8 @@ class Learner:
         lr: float,
         double_dqn: bool,
         max_grad_norm: float,
-        target_update: float,
+        tau: float,
+        target_update_interval: int,
         device: torch.device,
     ) -> None:
         self.online, self.target = online, target
@@ -43,7 +44,8 @@ class Learner:
         fused = device.type == "cpu" or device.type == "cuda"
         self.optimizer = torch.optim.Adam(self.params, lr=lr, fused=fused)
         self.double_dqn, self.max_grad_norm = double_dqn, max_grad_norm
-        self.target_update, self.device = target_update, device
+        self.tau, self.target_update_interval = tau, target_update_interval
+        self.device = device
         self.gradient_steps = 0
         self._lr = lr
 
@@ -92,10 +94,14 @@ class Learner:
         return float(loss.detach())
 
     def _update_target(self) -> None:
-        if self.target_update < 1.0:  # soft: theta' <- tau theta + (1 - tau) theta'
+        """Every target_update_interval gradient steps: theta' <- tau theta + (1 - tau)
+        theta' (Polyak), or with tau 1 a hard copy (the DQN paper's every C steps)."""
+        if self.gradient_steps % self.target_update_interval:
+            return
+        if self.tau < 1.0:
             with torch.no_grad():
-                torch._foreach_lerp_(self.target_params, self.params, self.target_update)
-        elif self.gradient_steps % int(self.target_update) == 0:  # hard copy every C steps
+                torch._foreach_lerp_(self.target_params, self.params, self.tau)
+        else:
             self.target.load_state_dict(self.online.state_dict())
 
     # ---------------------------------------------------------------- state
