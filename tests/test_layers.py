@@ -202,6 +202,41 @@ def test_each_extra_is_imported_in_its_one_place(extra, home):
                 assert m == home or m.startswith(home + "."), f"{m}:{line} imports {extra}"
 
 
+# Private names of other kinds' objects that are theirs to use: namedtuple's methods,
+# and torch's fused optimizer step.
+FOREIGN_PRIVATE = {"_replace", "_asdict", "_fields", "_make", "_foreach_lerp_"}
+
+
+def _private_uses(source: str) -> list[tuple[int, str]]:
+    """(line, name) for each private name a module takes from elsewhere: ``from m
+    import _x``, and ``obj._x`` on an object other than self or cls whose ``_x`` the
+    module does not define itself."""
+    tree = ast.parse(source)
+    own = {n.name for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.ClassDef))} | {
+        n.attr
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Attribute) and isinstance(n.ctx, ast.Store)
+    }
+    found = []
+    for n in ast.walk(tree):
+        if isinstance(n, ast.ImportFrom) and n.module != "__future__":
+            names = [a.name for a in n.names if a.name.startswith("_")]
+            found += [(n.lineno, a) for a in names if not (a.startswith("__") and a.endswith("__"))]
+        elif isinstance(n, ast.Attribute) and n.attr.startswith("_"):
+            dunder = n.attr.startswith("__") and n.attr.endswith("__")
+            base = n.value.id if isinstance(n.value, ast.Name) else None
+            if dunder or base in ("self", "cls") or n.attr in own | FOREIGN_PRIVATE:
+                continue
+            found.append((n.lineno, n.attr))
+    return found
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_no_private_name_is_used_outside_its_module(module):
+    uses = _private_uses(MODULES[module].read_text())
+    assert not uses, f"{module} uses private names of other modules: {uses}"
+
+
 def test_import_qlearn_and_its_command_line_load_no_extra():
     code = (
         "import sys, qlearn, qlearn.cli; "
@@ -217,6 +252,8 @@ def test_the_checks_can_fail():
     """A control: the readers of this file see a planted upward import and a cycle."""
     assert _unit("qlearn.kernels.td") > _unit("qlearn.mdp")  # kernels -> mdp would go up
     assert "qlearn.mdp" in GRAPH["qlearn.evaluate"]  # edges are found at all
+    planted = "from qlearn.envs.registry import _family\nagent._prepare(1)\nself._ok = 1\n"
+    assert _private_uses(planted) == [(1, "_family"), (2, "_prepare")]
     assert ("qlearn.agents.dqn.agent", True) in {
         (i, n) for i, n, _ in _imports("qlearn.agents.dqn")
     }

@@ -10,7 +10,7 @@ from typing import Any
 
 from gymnasium.envs.toy_text.frozen_lake import MAPS
 
-from qlearn.envs.registry import _family
+from qlearn.envs.registry import family
 
 # Cells an agent never acts in: goal, hole, pit, cliff, wall.
 NOT_ACTED = frozenset("GHPC#")
@@ -69,7 +69,7 @@ _GRIDS: dict[str, Callable[[dict[str, Any]], Grid | None]] = {
 def register_grid(env_id: str, grid: Callable[[dict[str, Any]], Grid | None]) -> None:
     """Tell the pictures that ``env_id``'s family is a grid: ``grid(env_kwargs)`` gives
     its layout."""
-    _GRIDS[_family(env_id)] = grid
+    _GRIDS[family(env_id)] = grid
 
 
 def grid_of(env_id: str | None, env_kwargs: dict[str, Any] | None = None) -> Grid | None:
@@ -83,5 +83,5 @@ def grid_of(env_id: str | None, env_kwargs: dict[str, Any] | None = None) -> Gri
     """
     if env_id is None:
         return None
-    make = _GRIDS.get(_family(env_id))
+    make = _GRIDS.get(family(env_id))
     return None if make is None else make(dict(env_kwargs or {}))

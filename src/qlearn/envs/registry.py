@@ -50,10 +50,16 @@ def register(
     """
     if env_id not in gym.registry:
         gym.register(env_id, entry_point=entry_point, **kwargs)
-    _RECOMMENDED[_family(env_id)] = dict(hyperparameters)
+    _RECOMMENDED[family(env_id)] = dict(hyperparameters)
 
 
-def _family(env_id: str) -> str:
+def family(env_id: str) -> str:
+    """An id without its version: the name its versions share.
+
+    Example:
+        >>> family("Taxi-v3"), family("qlearn/SlipGrid-v0"), family("custom")
+        ('Taxi', 'qlearn/SlipGrid', 'custom')
+    """
     m = _VERSIONED.match(env_id)
     return m["family"] if m else env_id
 
@@ -73,7 +79,7 @@ def _latest(family: str) -> str | None:
 def own_names() -> list[str]:
     """The short names of qlearn's own registered environments ("slipgrid", ...)."""
     prefix = NAMESPACE + "/"
-    return sorted({_family(i)[len(prefix) :].lower() for i in gym.registry if i.startswith(prefix)})
+    return sorted({family(i)[len(prefix) :].lower() for i in gym.registry if i.startswith(prefix)})
 
 
 def resolve(name: str) -> str:
@@ -125,7 +131,7 @@ def recommended(env_id: str | None) -> dict[str, Any]:
         >>> recommended("Taxi-v3")
         {'alpha': 0.1, 'gamma': 0.6, 'epsilon': 0.1}
     """
-    return dict(_RECOMMENDED.get(_family(env_id), {})) if env_id else {}
+    return dict(_RECOMMENDED.get(family(env_id), {})) if env_id else {}
 
 
 def recommended_gamma(env_id: str | None) -> float | None:

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.envs.grids import grid_of
-from qlearn.envs.registry import _family
+from qlearn.envs.registry import family
 from qlearn.errors import UserError
 from qlearn.mdp import FiniteMDP
 from qlearn.planning import PlanResult
@@ -23,7 +23,7 @@ def has_policy_picture(mdp: FiniteMDP) -> bool:
 
 
 def _is_taxi(mdp: FiniteMDP) -> bool:
-    return mdp.env_id is not None and _family(mdp.env_id) == "Taxi" and mdp.n_states == 500
+    return mdp.env_id is not None and family(mdp.env_id) == "Taxi" and mdp.n_states == 500
 
 
 def policy_picture(

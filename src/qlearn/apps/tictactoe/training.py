@@ -8,6 +8,7 @@ opponent plays the side it was trained for; a self-play model plays both.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -63,11 +64,9 @@ def train_tictactoe(
     else:
         mdp = tictactoe_mdp(side, c.opponent, starts=c.starts)
         agent = QLearning(alpha=c.alpha, gamma=c.gamma, epsilon=c.epsilon)
+    if c.opponent == "self":  # the model says where it comes from; the agent reads it
+        mdp = dataclasses.replace(mdp, env_id=ENV_ID, env_kwargs={"opponent": "self"})
     result = agent.fit(mdp, episodes=c.episodes, seed=c.seed, progress=progress)
-    agent.env_id = ENV_ID
-    agent.env_kwargs = (
-        {"opponent": "self"} if c.opponent == "self" else {"side": side, "opponent": c.opponent}
-    )
     return agent, result
 
 

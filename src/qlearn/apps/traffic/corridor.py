@@ -98,12 +98,14 @@ class TrafficCorridorEnv(gym.Env):
         self.turned_away = 0
 
     # ------------------------------------------------------------------ rules
-    def _allowed_bits(self) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    def allowed_bits(self) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        """Per intersection: whether its phase may be kept (below the maximum green)
+        and whether it may switch (past the minimum green)."""
         x = self.signal
         return self.elapsed < x.max_intervals, self.elapsed >= x.min_intervals  # keep, switch
 
     def action_mask(self) -> NDArray[np.int8]:
-        keep, switch = self._allowed_bits()
+        keep, switch = self.allowed_bits()
         bits = (np.arange(2**self.n)[:, None] >> np.arange(self.n)[None, :]) & 1
         ok = np.where(bits == 1, switch[None, :], keep[None, :]).all(axis=1)
         return np.asarray(ok, dtype=np.int8)
@@ -135,7 +137,7 @@ class TrafficCorridorEnv(gym.Env):
             raise UserError(f"action {action!r} is out of range 0..{2**self.n - 1}")
         x, rng, cap = self.signal, self.np_random, self.signal.queue_cap
         asked = ((a >> np.arange(self.n)) & 1).astype(bool)
-        keep_ok, switch_ok = self._allowed_bits()
+        keep_ok, switch_ok = self.allowed_bits()
         switch = np.where(asked, switch_ok, ~keep_ok)
         overridden = int((switch != asked).sum())
         self.phase = np.where(switch, 1 - self.phase, self.phase)
@@ -178,7 +180,7 @@ def max_pressure_action(env: TrafficCorridorEnv) -> int:
     pressure, saturation flow x (queue - the queue it feeds), the arterial's feeding
     the next intersection's (0 after the last), a cross street's feeding nothing;
     within the minimum and maximum green."""
-    keep, may_switch = env._allowed_bits()
+    keep, may_switch = env.allowed_bits()
     downstream = np.append(env.q_ew[1:], 0)
     pressure_ew, pressure_ns = env.q_ew - downstream, env.q_ns
     green_ew = env.phase == EAST_WEST
