@@ -40,6 +40,7 @@ LAYERS = [
     ["qlearn.progress"],
     ["qlearn.io"],
     ["qlearn.seeding"],
+    ["qlearn.scores"],
     ["qlearn.errors"],
     ["qlearn._version"],
     ["qlearn.kernels"],
@@ -237,6 +238,34 @@ def test_no_private_name_is_used_outside_its_module(module):
     assert not uses, f"{module} uses private names of other modules: {uses}"
 
 
+LONGEST = 60  # lines a function may take outside kernels/ (DESIGN.md: one job, one screen)
+
+
+def _code_lines(n: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """A function's lines, its docstring not counted (numpydoc sections are long)."""
+    lines = (n.end_lineno or n.lineno) - n.lineno + 1
+    first = n.body[0]
+    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
+        if isinstance(first.value.value, str):
+            lines -= (first.end_lineno or first.lineno) - first.lineno + 1
+    return lines
+
+
+def _long_functions(source: str) -> list[tuple[str, int]]:
+    tree = ast.parse(source)
+    return [
+        (n.name, _code_lines(n))
+        for n in ast.walk(tree)
+        if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and _code_lines(n) > LONGEST
+    ]
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if not m.startswith("qlearn.kernels")))
+def test_functions_fit_on_a_screen(module):
+    """Kernel loops may be longer (each says why); no other function is."""
+    assert not _long_functions(MODULES[module].read_text()), module
+
+
 def test_import_qlearn_and_its_command_line_load_no_extra():
     code = (
         "import sys, qlearn, qlearn.cli; "
@@ -252,6 +281,8 @@ def test_the_checks_can_fail():
     """A control: the readers of this file see a planted upward import and a cycle."""
     assert _unit("qlearn.kernels.td") > _unit("qlearn.mdp")  # kernels -> mdp would go up
     assert "qlearn.mdp" in GRAPH["qlearn.evaluate"]  # edges are found at all
+    assert _long_functions("def f():\n" + "    x = 1\n" * 60) == [("f", 61)]
+    assert _long_functions('def f():\n    """Doc."""\n' + "    x = 1\n" * 59) == []
     planted = "from qlearn.envs.registry import _family\nagent._prepare(1)\nself._ok = 1\n"
     assert _private_uses(planted) == [(1, "_family"), (2, "_prepare")]
     assert ("qlearn.agents.dqn.agent", True) in {

@@ -36,13 +36,16 @@ def test_default_initial_is_uniform_over_non_terminal():
 @pytest.mark.parametrize(
     "change,message",
     [
-        (lambda P, R: P.__setitem__((1, 0, 0), 0.5), r"P\[1, 0, :\] sums to 1.5"),
+        (lambda P, R: P.__setitem__((1, 0, 0), 0.5), r"state 1, action 0 sum to 1.5, not 1"),
         (
             lambda P, R: P.__setitem__((1, 1, 1), -0.5),
             "negative or NaN probability at state 1, action 1",
         ),
         (lambda P, R: R.__setitem__((0, 1), np.inf), "non-finite reward at state 0, action 1"),
-        (lambda P, R: P.__setitem__((0, 0, slice(None)), 0), r"P\[0, 0, :\] sums to 0.0.*allowed"),
+        (
+            lambda P, R: P.__setitem__((0, 0, slice(None)), 0),
+            r"state 0, action 0 sum to 0.0, not 1 \(mask the action with allowed=",
+        ),
     ],
 )
 def test_from_arrays_names_the_bad_pair(change, message):

@@ -29,7 +29,7 @@ from qlearn.agents.tabular import (
 from qlearn.envs.adapters import as_problem, from_gymnasium
 from qlearn.errors import ModelFileError, UserError
 from qlearn.evaluate import EvalReport, Optimality, evaluate, evaluate_live, optimality
-from qlearn.longrun import long_run_average, stationary_distribution
+from qlearn.longrun import chain_distribution, long_run_average, stationary_distribution
 from qlearn.mdp import FiniteMDP, outcome_table
 from qlearn.planning import (
     PlanResult,
@@ -42,6 +42,7 @@ from qlearn.planning import (
 )
 from qlearn.protocol import Agent, TableAgent
 from qlearn.schedules import Schedule, constant, exponential, linear
+from qlearn.scores import Scored, mean_interval, wilson_interval
 
 __all__ = [
     "DQN",
@@ -58,6 +59,7 @@ __all__ = [
     "QLearning",
     "Sarsa",
     "Schedule",
+    "Scored",
     "TableAgent",
     "TabularAgent",
     "TabularConfig",
@@ -66,6 +68,7 @@ __all__ = [
     "UserError",
     "__version__",
     "as_problem",
+    "chain_distribution",
     "constant",
     "evaluate",
     "evaluate_live",
@@ -75,6 +78,7 @@ __all__ = [
     "from_gymnasium",
     "linear",
     "long_run_average",
+    "mean_interval",
     "modified_policy_iteration",
     "optimality",
     "outcome_table",
@@ -82,6 +86,7 @@ __all__ = [
     "solve",
     "stationary_distribution",
     "value_iteration",
+    "wilson_interval",
 ]
 
 

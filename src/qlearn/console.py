@@ -1,5 +1,6 @@
 """What every qlearn command shares (click): JSON output, the --seed and --json
-options, help grouped into sections, and options generated from a config dataclass
+options, help grouped into sections, the one sequence of an application command
+(``run_report``), and options generated from a config dataclass
 whose field docs become their help (CleanRL's way). ``qlearn.cli`` and the
 applications' command groups both build on it."""
 
@@ -10,9 +11,9 @@ import json
 import math
 import os
 import typing
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar
 
 import click
 
@@ -37,6 +38,51 @@ def json_safe(x: Any) -> Any:
 def print_report_json(data: dict[str, Any], plot: str | None) -> None:
     """A command's report as JSON, naming the plot it wrote (if any)."""
     print_json({**data, "plot": plot} if plot else data)
+
+
+class Report(Protocol):
+    """What an application's report offers its command: its figures as JSON."""
+
+    def to_json(self) -> dict[str, Any]: ...
+
+
+R = TypeVar("R", bound=Report)
+
+
+def run_report(
+    make: Callable[[], R],
+    lines: Callable[[R], Iterable[str]],
+    *,
+    as_json: bool,
+    plot: str | None = None,
+    draw: Callable[[R, str], object] | None = None,
+) -> R:
+    """Every application command's one sequence: check the plot's path before any
+    work, ``make`` the report (solve, score), ``draw`` its figure to ``plot``, then
+    print it as JSON (naming the plot) or as ``lines`` of text (and the plot's path).
+
+    Example:
+        >>> class Half:
+        ...     def to_json(self): return {"value": 0.5}
+        >>> _ = run_report(Half, lambda r: ["value 0.5"], as_json=False)
+        value 0.5
+        >>> _ = run_report(Half, lambda r: [], as_json=True)
+        {
+          "value": 0.5
+        }
+    """
+    writable_file(plot, "--plot")
+    report = make()
+    if plot and draw is not None:
+        draw(report, plot)
+    if as_json:
+        print_report_json(report.to_json(), plot)
+        return report
+    for line in lines(report):
+        click.echo(line)
+    if plot:
+        click.echo(f"Plot: {plot}")
+    return report
 
 
 def print_json(obj: dict[str, Any]) -> None:

@@ -121,13 +121,45 @@ def evaluate(
     policy, the environment's recommended discount, else give it).
     ``time_limit=False`` ignores max_steps.
 
-    Example:
-        >>> import qlearn
-        >>> agent = qlearn.QLearning()
-        >>> _ = agent.fit("taxi", episodes=100_000, seed=0)
-        >>> report = qlearn.evaluate(agent, "taxi", episodes=100, seed=1)
-        >>> report.success_rate, report.optimality.agreement > 0.99
-        (1.0, True)
+    Parameters
+    ----------
+    agent_or_policy : Agent, array_like of int, or "random"
+        What plays: an agent (its greedy action), one action a state, or uniformly at random.
+    env : FiniteMDP, gymnasium.Env or str
+        A model (played in the rollout kernel) or a live env (or an id).
+    episodes : int, default 100
+        Episodes to play.
+    seed : int or None, default 0
+        The seed of the episodes' randomness.
+    epsilon : float, default 0.0
+        The chance of a uniformly random action instead.
+    penalty_threshold : float, default -10.0
+        Rewards at or below it count as penalties.
+    time_limit : bool, default True
+        False ignores the model's max_steps.
+    certify : bool, default True
+        On a model, add the exact certificate (``optimality``).
+    gamma : float or None
+        The certificate's discount (default: the agent's; for a policy, the env's usual).
+
+    Returns
+    -------
+    EvalReport
+        The means, the rates, and on a model the ``optimality`` certificate.
+
+    Raises
+    ------
+    UserError
+        A bad argument, a policy of the wrong shape, or no discount to certify with.
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> agent = qlearn.QLearning()
+    >>> _ = agent.fit("taxi", episodes=100_000, seed=0)
+    >>> report = evaluate(agent, "taxi", episodes=100, seed=1)
+    >>> report.success_rate, report.optimality.agreement > 0.99
+    (1.0, True)
     """
     episodes = positive_int("episodes", episodes)
     affordable(32.0 * episodes, f"a log of {episodes:,} episodes")
@@ -137,15 +169,7 @@ def evaluate(
     if isinstance(who, str) and who != "random":
         raise UserError(f"unknown policy {who!r}; valid: an agent, an array of actions, 'random'")
     if not isinstance(problem, FiniteMDP):  # a live env
-        if isinstance(who, str):
-            spaces_of(problem)
-            act: Callable[[Any, dict[str, Any]], int] = lambda obs, info: 0  # noqa: E731
-            epsilon = 1.0
-        elif isinstance(who, Agent):
-            act = lambda obs, info: who.act(obs, info.get("action_mask"))  # noqa: E731
-        else:
-            pi = np.asarray(who, dtype=np.int64)
-            act = lambda obs, info: int(pi[obs])  # noqa: E731
+        act, epsilon = _live_actor(who, problem, epsilon)
         return evaluate_live(
             act,
             problem,
@@ -155,19 +179,36 @@ def evaluate(
             penalty_threshold=penalty_threshold,
             time_limit=time_limit,
         )
-    mdp = problem
-    if isinstance(who, str):
-        pi, epsilon = np.argmax(mdp.allowed, axis=1).astype(np.int64), 1.0
-    elif isinstance(who, TableAgent):
-        pi = _check_policy_shape(np.asarray(who.policy(), dtype=np.int64), mdp)
-    elif isinstance(who, Agent):
-        raise UserError(f"{type(who).__name__} has no policy over states to run on a model")
-    else:
-        pi = _check_policy_shape(np.asarray(who, dtype=np.int64), mdp)
-    report = _evaluate_mdp(mdp, pi, episodes, seed, epsilon, penalty_threshold, time_limit)
+    pi, epsilon = _model_policy(who, problem, epsilon)
+    report = _evaluate_mdp(problem, pi, episodes, seed, epsilon, penalty_threshold, time_limit)
     if certify and not isinstance(who, str):
-        report = replace(report, optimality=optimality(mdp, pi, gamma=_gamma_of(who, mdp, gamma)))
+        g = _gamma_of(who, problem, gamma)
+        report = replace(report, optimality=optimality(problem, pi, gamma=g))
     return report
+
+
+def _live_actor(
+    who: Any, env: Any, epsilon: float
+) -> tuple[Callable[[Any, dict[str, Any]], int], float]:
+    """How ``who`` acts on a live env, and the epsilon it plays with ("random": 1)."""
+    if isinstance(who, str):
+        spaces_of(env)
+        return (lambda obs, info: 0), 1.0
+    if isinstance(who, Agent):
+        return (lambda obs, info: who.act(obs, info.get("action_mask"))), epsilon
+    pi = np.asarray(who, dtype=np.int64)
+    return (lambda obs, info: int(pi[obs])), epsilon
+
+
+def _model_policy(who: Any, mdp: FiniteMDP, epsilon: float) -> tuple[NDArray[np.int64], float]:
+    """The policy ``who`` runs on a model, one action a state, and its epsilon."""
+    if isinstance(who, str):
+        return np.argmax(mdp.allowed, axis=1).astype(np.int64), 1.0
+    if isinstance(who, TableAgent):
+        return _check_policy_shape(np.asarray(who.policy(), dtype=np.int64), mdp), epsilon
+    if isinstance(who, Agent):
+        raise UserError(f"{type(who).__name__} has no policy over states to run on a model")
+    return _check_policy_shape(np.asarray(who, dtype=np.int64), mdp), epsilon
 
 
 def _summary(log: EpisodeLog, *, success_known: bool) -> EvalReport:
@@ -231,11 +272,26 @@ def evaluate_live(
     ``info["action_mask"]``'s where the env gives one). Without a model qlearn cannot
     tell a good ending from a bad one, so ``success_rate`` is None.
 
-    Example:
-        >>> import gymnasium as gym
-        >>> report = evaluate_live(lambda obs, info: 0, gym.make("CartPole-v1"), episodes=5)
-        >>> report.episodes, report.mean_steps < 20
-        (5, True)
+    Parameters
+    ----------
+    act : callable
+        ``act(observation, info) -> action``.
+    env : gymnasium.Env or str
+        The env (or its id).
+    episodes, seed, epsilon, penalty_threshold, time_limit
+        As ``evaluate``'s.
+
+    Returns
+    -------
+    EvalReport
+        The means and rates (``success_rate`` None: no model tells a good end).
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> report = evaluate_live(lambda obs, info: 0, gym.make("CartPole-v1"), episodes=5)
+    >>> report.episodes, report.mean_steps < 20
+    (5, True)
     """
     rs = streams(seed)
     if not time_limit:
@@ -270,13 +326,35 @@ def optimality(
     optimum, where the caller has solved it already (a page that certifies after
     every piece of training solves it once).
 
-    Example:
-        >>> import qlearn
-        >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
-        >>> plan = qlearn.value_iteration(mdp, 0.9)
-        >>> cert = optimality(mdp, plan.policy, gamma=0.9)
-        >>> cert.gap, cert.agreement
-        (0.0, 1.0)
+    Parameters
+    ----------
+    mdp : FiniteMDP
+        The model.
+    policy : array_like of int or TableAgent
+        One action a state, or an agent whose greedy policy is certified.
+    gamma : float
+        The discount the values are compared with.
+    plan : PlanResult, optional
+        The optimum at that gamma, where it is solved already.
+
+    Returns
+    -------
+    Optimality
+        The gap to the optimum's value, the share of states acting optimally, and more.
+
+    Raises
+    ------
+    UserError
+        A policy of the wrong shape or range.
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
+    >>> plan = qlearn.value_iteration(mdp, 0.9)
+    >>> cert = optimality(mdp, plan.policy, gamma=0.9)
+    >>> cert.gap, cert.agreement
+    (0.0, 1.0)
     """
     raw = policy.policy() if isinstance(policy, TableAgent) else policy
     pi = _check_policy_shape(np.asarray(raw, dtype=np.int64), mdp)

@@ -24,7 +24,7 @@ from scipy.sparse import csgraph
 from scipy.sparse import linalg as sparse_linalg
 
 from qlearn.errors import UserError
-from qlearn.mdp import FiniteMDP
+from qlearn.mdp import FiniteMDP, transition_matrix
 
 
 def _policy(mdp: FiniteMDP, policy: ArrayLike) -> NDArray[np.int64]:
@@ -131,28 +131,83 @@ def stationary_distribution(
     Refused (UserError) where an episode can end under the policy: long-run averages
     are for continuing tasks.
 
-    Example:
-        >>> import numpy as np
-        >>> P = np.array([[[0.5, 0.5]], [[1.0, 0.0]]])      # 0 -> 0 or 1; 1 -> 0
-        >>> mdp = FiniteMDP.from_arrays(P, np.zeros((2, 1)))
-        >>> stationary_distribution(mdp, [0, 0]).round(6).tolist()
-        [0.666667, 0.333333]
+    Parameters
+    ----------
+    mdp : FiniteMDP
+        A continuing model (no episode may end under the policy).
+    policy : array_like of int
+        One action a state.
+    start : array_like, optional
+        The start distribution (default: the model's).
+
+    Returns
+    -------
+    ndarray, shape (S,)
+        The long-run share of steps in each state.
+
+    Raises
+    ------
+    UserError
+        A bad policy or start, or a policy under which episodes end.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> P = np.array([[[0.5, 0.5]], [[1.0, 0.0]]])      # 0 -> 0 or 1; 1 -> 0
+    >>> mdp = FiniteMDP.from_arrays(P, np.zeros((2, 1)))
+    >>> stationary_distribution(mdp, [0, 0]).round(6).tolist()
+    [0.666667, 0.333333]
     """
     pi = _policy(mdp, policy)
-    S, rows = mdp.n_states, np.arange(mdp.n_states)
+    S = mdp.n_states
     x0 = mdp.initial if start is None else np.asarray(start, dtype=np.float64)
     if x0.shape != (S,) or not np.isfinite(x0).all() or (x0 < 0).any() or abs(x0.sum() - 1) > 1e-9:
         raise UserError(f"start must be a distribution over the {S} states")
-    p = mdp.prob[rows, pi]  # (S, K)
-    if (p * mdp.terminated[rows, pi]).sum() > 0:
+    own = mdp.rows_of(pi)
+    if (own.prob * own.terminated).sum() > 0:
         raise UserError(
             "episodes can end under this policy: long-run averages are for continuing tasks"
         )
-    K = p.shape[1]
-    P = sparse.csr_matrix(
-        (p.ravel(), mdp.next_state[rows, pi].ravel(), np.arange(0, S * K + 1, K)), shape=(S, S)
-    )
-    P.sum_duplicates()
+    return chain_distribution(transition_matrix(own.prob, own.next_state), x0)
+
+
+def chain_distribution(
+    P: ArrayLike | sparse.spmatrix, start: ArrayLike | None = None
+) -> NDArray[np.float64]:
+    """The long-run share of steps in each state of the Markov chain ``P`` (rows sum
+    to 1), from the distribution ``start`` (default: uniform): the stationary
+    distribution where the chain has one closed class, else the mixture of the
+    classes' own, weighted by the chance of ending in each (``stationary_distribution``
+    is this for the chain a policy makes of a model).
+
+    Parameters
+    ----------
+    P : array_like or scipy.sparse matrix, shape (S, S)
+        The chain: rows sum to 1.
+    start : array_like, optional
+        The start distribution (default: uniform).
+
+    Returns
+    -------
+    ndarray, shape (S,)
+        The long-run share of steps in each state.
+
+    Raises
+    ------
+    UserError
+        A matrix that is not a chain.
+
+    Examples
+    --------
+    >>> chain_distribution([[0.5, 0.5], [1.0, 0.0]]).round(6).tolist()
+    [0.666667, 0.333333]
+    """
+    P = sparse.csr_matrix(P if sparse.issparse(P) else np.asarray(P, dtype=np.float64))
+    P = P.astype(np.float64)
+    S = P.shape[0]
+    x0 = np.full(S, 1.0 / S) if start is None else np.asarray(start, dtype=np.float64)
+    if P.shape != (S, S) or np.abs(np.asarray(P.sum(axis=1)).ravel() - 1.0).max() > 1e-9:
+        raise UserError(f"a Markov chain needs a square matrix whose rows sum to 1, got {P.shape}")
     classes = _closed_classes(P)
     if len(classes) == 1:
         mu = _solve_stationary(P)
@@ -181,12 +236,36 @@ def long_run_average(
     stationary_distribution). ``distribution``: the long-run shares, where they are
     known already.
 
-    Example:
-        >>> import numpy as np
-        >>> P = np.array([[[0.5, 0.5]], [[1.0, 0.0]]])
-        >>> mdp = FiniteMDP.from_arrays(P, np.array([[3.0], [0.0]]))
-        >>> round(long_run_average(mdp, [0, 0]), 6)      # reward 3 two steps in three
-        2.0
+    Parameters
+    ----------
+    mdp : FiniteMDP
+        A continuing model.
+    policy : array_like of int
+        One action a state.
+    quantity : array_like, shape (S, A, K), optional
+        One value per outcome (default: the reward).
+    start : array_like, optional
+        As ``stationary_distribution``'s.
+    distribution : ndarray, optional
+        The long-run shares, where they are known already.
+
+    Returns
+    -------
+    float
+        The average per step.
+
+    Raises
+    ------
+    UserError
+        A quantity of the wrong shape, or what ``stationary_distribution`` refuses.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> P = np.array([[[0.5, 0.5]], [[1.0, 0.0]]])
+    >>> mdp = FiniteMDP.from_arrays(P, np.array([[3.0], [0.0]]))
+    >>> round(long_run_average(mdp, [0, 0]), 6)      # reward 3 two steps in three
+    2.0
     """
     pi = _policy(mdp, policy)
     x = mdp.reward if quantity is None else np.asarray(quantity, dtype=np.float64)

@@ -12,10 +12,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import sparse
+from scipy.sparse import csgraph
 
 from qlearn.errors import UserError
 from qlearn.kernels.model import (
@@ -28,6 +30,69 @@ from qlearn.kernels.model import (
 )
 
 PROB_TOL = 1e-9
+
+
+class PolicyRows(NamedTuple):
+    """The outcomes of one action a state: a policy's rows of the model, (S, K) each."""
+
+    prob: NDArray[np.float64]
+    next_state: NDArray[np.int64]
+    reward: NDArray[np.float64]
+    terminated: NDArray[np.bool_]
+
+
+def transition_matrix(weight: NDArray[np.float64], next_state: NDArray[Any]) -> sparse.csr_matrix:
+    """The (S, S) sparse matrix of rows of outcomes: entry (s, s') the sum of
+    ``weight[s, k]`` over the k with ``next_state[s, k] == s'`` (a policy's P_pi from
+    its probabilities; planning passes gamma p (1 - terminated)).
+
+    Example:
+        >>> w, nxt = np.array([[0.5, 0.5], [1.0, 0.0]]), np.array([[1, 1], [0, 0]])
+        >>> transition_matrix(w, nxt).toarray()
+        array([[0., 1.],
+               [1., 0.]])
+    """
+    S, K = weight.shape
+    P = sparse.csr_matrix(
+        (weight.ravel(), next_state.ravel(), np.arange(0, S * K + 1, K)), shape=(S, S)
+    )
+    P.sum_duplicates()  # two outcomes into one state: one entry
+    return P
+
+
+def steps_to(
+    targets: ArrayLike,
+    next_state: NDArray[Any],
+    live: NDArray[np.bool_],
+    *,
+    backward: bool = True,
+) -> NDArray[np.float64]:
+    """The fewest steps from each state to one of ``targets`` along the edges
+    s -> next_state[s, j] where live[s, j] (0 at a target, inf where no path leads
+    there); ``backward=False``: the fewest steps from the targets to each state. One
+    breadth-first search in C (scipy's csgraph) on every question of reachability:
+    where an episode can be, which states can end it, which policy ends it.
+
+    Example:
+        >>> nxt = np.array([[1], [2], [2]]); live = np.ones((3, 1), bool)
+        >>> steps_to(np.array([False, False, True]), nxt, live).tolist()
+        [2.0, 1.0, 0.0]
+        >>> steps_to(np.array([True, False, False]), nxt, live, backward=False).tolist()
+        [0.0, 1.0, 2.0]
+    """
+    targets = np.asarray(targets, dtype=bool)
+    S = len(targets)
+    rows = np.broadcast_to(np.arange(S)[:, None], live.shape)[live]
+    cols = np.asarray(next_state)[live]
+    graph = sparse.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(S, S))
+    if backward:
+        graph = graph.T.tocsr()
+    sources = np.flatnonzero(targets)
+    if len(sources) == 0:
+        return np.full(S, np.inf)
+    return np.asarray(
+        csgraph.dijkstra(graph, indices=sources, unweighted=True, min_only=True), np.float64
+    )
 
 
 def _readonly(a: NDArray[Any]) -> NDArray[Any]:
@@ -214,8 +279,10 @@ class FiniteMDP:
         bad = np.argwhere(self.allowed & (np.abs(total - 1.0) > PROB_TOL))
         if len(bad):
             s, a = bad[0]
+            hint = " (mask the action with allowed=... if it is not playable)"
             raise UserError(
-                f"probabilities at {self._where(s, a)} sum to {float(total[s, a])!r}, not 1"
+                f"the probabilities of {self._where(s, a)} sum to {float(total[s, a])!r}, not 1"
+                + (hint if total[s, a] == 0 else "")
             )
         bad = np.argwhere((live & ((self.next_state < 0) | (self.next_state >= S))).any(axis=2))
         if len(bad):
@@ -261,14 +328,27 @@ class FiniteMDP:
             [True, True, False]
         """
         live = self.allowed[:, :, None] & (self.prob > 0) & ~self.terminated
-        seen = self.initial > 0
-        frontier = np.flatnonzero(seen)
-        while len(frontier):
-            nxt = np.unique(self.next_state[frontier][live[frontier]])
-            nxt = nxt[~seen[nxt]]
-            seen[nxt] = True
-            frontier = nxt
-        return seen
+        S = self.n_states
+        nxt, edges = self.next_state.reshape(S, -1), live.reshape(S, -1)
+        return steps_to(self.initial > 0, nxt, edges, backward=False) < np.inf
+
+    def rows_of(self, policy: NDArray[np.int64]) -> PolicyRows:
+        """The outcomes of the action ``policy`` takes in each state.
+
+        Example:
+            >>> import numpy as np
+            >>> P = np.zeros((2, 2, 2)); P[:, 0, 0] = 1; P[:, 1, 1] = 1
+            >>> mdp = FiniteMDP.from_arrays(P, np.zeros((2, 2)))
+            >>> mdp.rows_of(np.array([1, 0])).next_state.tolist()
+            [[1], [0]]
+        """
+        rows = np.arange(self.n_states)
+        return PolicyRows(
+            self.prob[rows, policy],
+            self.next_state[rows, policy],
+            self.reward[rows, policy],
+            self.terminated[rows, policy],
+        )
 
     def best_terminal_reward(self) -> float:
         """The highest reward any terminating outcome pays (-inf if none terminates).
@@ -307,87 +387,102 @@ class FiniteMDP:
             >>> bool(mdp.terminated[0, 1, 0]), float(mdp.reward[0, 1, 0])
             (True, 1.0)
         """
-        P_ = np.asarray(P, dtype=np.float64)
-        if P_.ndim != 3 or P_.shape[0] != P_.shape[2]:
-            raise UserError(f"P must have shape (S, A, S), got {P_.shape}")
-        S, A, _ = P_.shape
-        R_ = np.asarray(R, dtype=np.float64)
-        if R_.shape == (S, A):
-            R_ = np.broadcast_to(R_[:, :, None], (S, A, S))
-        elif R_.shape != (S, A, S):
-            raise UserError(f"R must have shape {(S, A)} or {(S, A, S)}, got {R_.shape}")
-        allowed_ = np.ones((S, A), bool) if allowed is None else np.asarray(allowed, dtype=bool)
-        if allowed_.shape != (S, A):
-            raise UserError(f"allowed must have shape {(S, A)}, got {allowed_.shape}")
-        term = np.zeros(S, bool)
-        if terminal is not None:
-            t = np.asarray(terminal)
-            if t.dtype == bool:
-                if t.shape != (S,):
-                    raise UserError(f"terminal mask must have shape {(S,)}, got {t.shape}")
-                term = t.copy()
-            else:
-                if not (np.issubdtype(t.dtype, np.integer) or (t.size == 0)):
-                    raise UserError(
-                        f"terminal must list state indices (integers) or be a boolean mask, "
-                        f"got {t.tolist()!r}"
-                    )
-                idx = t.astype(np.int64).ravel()
-                out = idx[(idx < 0) | (idx >= S)]
-                if len(out):
-                    raise UserError(f"terminal state {out[0]} is out of range 0..{S - 1}")
-                term[idx] = True
-        if initial is None:
-            if term.all():
-                raise UserError("every state is terminal; give an initial distribution")
-            init = (~term).astype(np.float64) / (~term).sum()
-        else:
-            init = np.asarray(initial, dtype=np.float64)
-        bad = np.argwhere(~(P_ >= 0).all(axis=2) & allowed_)
-        if len(bad):
-            s, a = bad[0]
-            raise UserError(f"negative or NaN probability at state {s}, action {a}")
-        # The successors of each (s, a) in order, without a Python loop over rows:
-        # nonzero() lists them row by row, and each one's rank in its row is its k.
-        s_i, a_i, t_i = np.nonzero(P_ > 0)
-        row = s_i * A + a_i
-        counts = np.bincount(row, minlength=S * A)
-        K = max(1, int(counts.max()))
-        starts = np.cumsum(counts) - counts
-        k_i = np.arange(len(row)) - starts[row]
-        # Unused outcomes repeat the first successor (a row with none: stay, which is
-        # only valid when the action is disallowed).
-        first = np.repeat(np.arange(S), A)
-        has = counts > 0
-        first[has] = t_i[starts[has]]
-        nxt = np.repeat(first[:, None], K, axis=1)
-        prob = np.zeros((S * A, K))
-        rew = np.zeros((S * A, K))
-        nxt[row, k_i] = t_i
-        prob[row, k_i] = P_[s_i, a_i, t_i]
-        rew[row, k_i] = R_[s_i, a_i, t_i]
-        prob, nxt, rew = prob.reshape(S, A, K), nxt.reshape(S, A, K), rew.reshape(S, A, K)
-        bad = np.argwhere(allowed_ & (np.abs(P_.sum(axis=2) - 1.0) > PROB_TOL))
-        if len(bad):
-            s, a = bad[0]
-            raise UserError(
-                f"P[{s}, {a}, :] sums to {float(P_[s, a].sum())!r}, not 1"
-                + (
-                    " (mask the action with allowed=... if it is not playable)"
-                    if P_[s, a].sum() == 0
-                    else ""
-                )
-            )
-        prob[~allowed_] = 0.0
+        P_, R_, allowed_ = _dense_model(P, R, allowed)
+        term = _terminal_mask(terminal, P_.shape[0])
+        prob, nxt, rew = _successors(P_, R_)
+        prob[~allowed_] = 0.0  # a disallowed action: one outcome, never taken
         prob[~allowed_, 0] = 1.0
+        # The table's own checks (__post_init__: sums, ranges, rewards) do the rest.
         return cls(
             prob=prob,
             next_state=nxt,
             reward=rew,
             terminated=term[nxt],
             allowed=allowed_,
-            initial=init,
+            initial=_initial_of(initial, term),
             max_steps=max_steps,
             state_names=tuple(state_names) if state_names is not None else None,
             action_names=tuple(action_names) if action_names is not None else None,
         )
+
+
+# ------------------------------------------------------- from_arrays, in its steps
+def _dense_model(
+    P: ArrayLike, R: ArrayLike, allowed: ArrayLike | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """P (S, A, S), R as (S, A, S) and the mask, their shapes checked, and P's
+    entries: a negative or NaN one would vanish from the packed outcomes unseen."""
+    P_ = np.asarray(P, dtype=np.float64)
+    if P_.ndim != 3 or P_.shape[0] != P_.shape[2]:
+        raise UserError(f"P must have shape (S, A, S), got {P_.shape}")
+    S, A, _ = P_.shape
+    R_ = np.asarray(R, dtype=np.float64)
+    if R_.shape == (S, A):
+        R_ = np.broadcast_to(R_[:, :, None], (S, A, S))
+    elif R_.shape != (S, A, S):
+        raise UserError(f"R must have shape {(S, A)} or {(S, A, S)}, got {R_.shape}")
+    allowed_ = np.ones((S, A), bool) if allowed is None else np.asarray(allowed, dtype=bool)
+    if allowed_.shape != (S, A):
+        raise UserError(f"allowed must have shape {(S, A)}, got {allowed_.shape}")
+    bad = np.argwhere(~(P_ >= 0).all(axis=2) & allowed_)
+    if len(bad):
+        s, a = bad[0]
+        raise UserError(f"negative or NaN probability at state {s}, action {a}")
+    return P_, R_, allowed_
+
+
+def _terminal_mask(terminal: ArrayLike | None, S: int) -> NDArray[np.bool_]:
+    """The terminal states as a mask, from indices or a mask."""
+    term = np.zeros(S, bool)
+    if terminal is None:
+        return term
+    t = np.asarray(terminal)
+    if t.dtype == bool:
+        if t.shape != (S,):
+            raise UserError(f"terminal mask must have shape {(S,)}, got {t.shape}")
+        return t.copy()
+    if not (np.issubdtype(t.dtype, np.integer) or (t.size == 0)):
+        raise UserError(
+            f"terminal must list state indices (integers) or be a boolean mask, got {t.tolist()!r}"
+        )
+    idx = t.astype(np.int64).ravel()
+    out = idx[(idx < 0) | (idx >= S)]
+    if len(out):
+        raise UserError(f"terminal state {out[0]} is out of range 0..{S - 1}")
+    term[idx] = True
+    return term
+
+
+def _initial_of(initial: ArrayLike | None, term: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """The start distribution given, or uniform over the states that are not terminal."""
+    if initial is not None:
+        return np.asarray(initial, dtype=np.float64)
+    if term.all():
+        raise UserError("every state is terminal; give an initial distribution")
+    return (~term).astype(np.float64) / (~term).sum()
+
+
+def _successors(
+    P: NDArray[np.float64], R: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
+    """(prob, next_state, reward) of shape (S, A, K): the successors of each (s, a)
+    in order, without a Python loop over rows (nonzero() lists them row by row, and
+    each one's rank in its row is its k). Unused outcomes repeat the first successor
+    (a row with none: stay, which is only valid when the action is disallowed)."""
+    S, A, _ = P.shape
+    s_i, a_i, t_i = np.nonzero(P > 0)
+    row = s_i * A + a_i
+    counts = np.bincount(row, minlength=S * A)
+    K = max(1, int(counts.max()))
+    starts = np.cumsum(counts) - counts
+    k_i = np.arange(len(row)) - starts[row]
+    first = np.repeat(np.arange(S), A)
+    has = counts > 0
+    first[has] = t_i[starts[has]]
+    nxt = np.repeat(first[:, None], K, axis=1)
+    prob = np.zeros((S * A, K))
+    rew = np.zeros((S * A, K))
+    nxt[row, k_i] = t_i
+    prob[row, k_i] = P[s_i, a_i, t_i]
+    rew[row, k_i] = R[s_i, a_i, t_i]
+    return prob.reshape(S, A, K), nxt.reshape(S, A, K), rew.reshape(S, A, K)

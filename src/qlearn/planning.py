@@ -24,11 +24,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 from scipy.sparse import linalg as sparse_linalg
 
-from qlearn.envs.generated import random_mdp
 from qlearn.errors import UserError, positive_int, unit_interval
 from qlearn.kernels import planning as kernel
 from qlearn.kernels.model import BackupModel
-from qlearn.mdp import FiniteMDP
+from qlearn.mdp import FiniteMDP, steps_to, transition_matrix
 from qlearn.progress import ConvergenceBar
 
 Method = Literal["vi", "pi", "mpi"]
@@ -76,12 +75,27 @@ class PolicyValue:
 def q_from_v(mdp: FiniteMDP, V: NDArray[np.float64], gamma: float) -> NDArray[np.float64]:
     """One Bellman backup: Q(s, a) from V (disallowed actions: -inf).
 
-    Example:
-        >>> import numpy as np
-        >>> P = np.zeros((2, 2, 2)); P[:, 0, 0] = 1; P[:, 1, 1] = 1
-        >>> mdp = FiniteMDP.from_arrays(P, [[0, 1], [2, 3]], allowed=[[1, 1], [1, 0]])
-        >>> q_from_v(mdp, np.array([10.0, 20.0]), 0.5).tolist()
-        [[5.0, 11.0], [7.0, -inf]]
+    Parameters
+    ----------
+    mdp : FiniteMDP
+        The model.
+    V : ndarray, shape (S,)
+        State values.
+    gamma : float
+        The discount, in [0, 1].
+
+    Returns
+    -------
+    ndarray, shape (S, A)
+        Q; -inf where an action is not allowed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> P = np.zeros((2, 2, 2)); P[:, 0, 0] = 1; P[:, 1, 1] = 1
+    >>> mdp = FiniteMDP.from_arrays(P, [[0, 1], [2, 3]], allowed=[[1, 1], [1, 0]])
+    >>> q_from_v(mdp, np.array([10.0, 20.0]), 0.5).tolist()
+    [[5.0, 11.0], [7.0, -inf]]
     """
     Q = np.empty(mdp.n_states * mdp.n_actions)
     kernel.action_values(mdp.backup, gamma, np.ascontiguousarray(V, np.float64), Q)
@@ -283,12 +297,41 @@ def value_iteration(
     ``max_iterations`` a UserError says so. A progress bar shows on solves past ~2 s
     (``progress=None``), always (True) or never (False).
 
-    Example:
-        >>> import numpy as np
-        >>> P = np.ones((1, 1, 1))                       # one state, one action: stay
-        >>> plan = value_iteration(FiniteMDP.from_arrays(P, [[1.0]]), 0.75)
-        >>> round(float(plan.V[0]), 6), plan.bound < 1e-9   # 1 / (1 - 0.75)
-        (4.0, True)
+    Parameters
+    ----------
+    mdp : FiniteMDP
+        The model.
+    gamma : float
+        The discount, in [0, 1].
+    tol : float, default 1e-10
+        Stop when V is within ``tol`` (relative to max |V|) of V*.
+    max_iterations : int, default 1_000_000
+        Sweeps at most.
+    gauss_seidel : bool, default False
+        Use each new value at once (one core).
+    workers : int or None
+        Threads for the Jacobi sweeps of a big model (None: every core past a million
+        outcomes).
+    progress : bool or None
+        A progress bar: None past about 2 s, True always, False never.
+
+    Returns
+    -------
+    PlanResult
+        V*, Q*, a greedy policy, the iterations, their residuals and the ``bound``.
+
+    Raises
+    ------
+    UserError
+        A bad gamma, tol or max_iterations, or values that do not settle in time.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> P = np.ones((1, 1, 1))                       # one state, one action: stay
+    >>> plan = value_iteration(FiniteMDP.from_arrays(P, [[1.0]]), 0.75)
+    >>> round(float(plan.V[0]), 6), plan.bound < 1e-9   # 1 / (1 - 0.75)
+    (4.0, True)
     """
     gamma, tol = unit_interval("gamma", gamma), _check_tol(tol)
     max_iterations = positive_int("max_iterations", max_iterations)
@@ -334,36 +377,48 @@ def modified_policy_iteration(
     are value_iteration's. (Gauss-Seidel evaluation is no option here: measured, it
     needs several times the improvements, since the bounds assume Jacobi sweeps.)
 
-    Example:
-        >>> import qlearn
-        >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
-        >>> mpi, vi = modified_policy_iteration(mdp, 0.9), value_iteration(mdp, 0.9)
-        >>> bool(abs(mpi.V - vi.V).max() < 1e-8), mpi.iterations < vi.iterations
-        (True, True)
+    Parameters
+    ----------
+    mdp : FiniteMDP
+        The model.
+    gamma : float
+        The discount, in [0, 1].
+    tol : float, default 1e-10
+        Stop when MacQueen's bounds put V* within ``tol`` (relative to max |V|).
+    evaluation_sweeps : int, default 10
+        Sweeps of each greedy policy's own backup.
+    max_iterations : int, default 100_000
+        Improvements at most.
+    workers, progress
+        As ``value_iteration``'s.
+
+    Returns
+    -------
+    PlanResult
+        V*, Q*, a greedy policy, the iterations, their residuals and the ``bound``.
+
+    Raises
+    ------
+    UserError
+        Bad arguments, or no convergence within ``max_iterations``.
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
+    >>> mpi, vi = modified_policy_iteration(mdp, 0.9), value_iteration(mdp, 0.9)
+    >>> bool(abs(mpi.V - vi.V).max() < 1e-8), mpi.iterations < vi.iterations
+    (True, True)
     """
     gamma, tol = unit_interval("gamma", gamma), _check_tol(tol)
     max_iterations = positive_int("max_iterations", max_iterations)
     evaluation_sweeps = positive_int("evaluation_sweeps", evaluation_sweeps)
     V, u = np.zeros(mdp.n_states), np.empty(mdp.n_states)
     policy = np.zeros(mdp.n_states, np.int64)
-    c = gamma / (1.0 - gamma) if gamma < 1.0 else 0.0
-    # MacQueen's bounds shift V by a constant, which holds where every outcome goes on
-    # (stochastic rows); where episodes can end, they hold with the end as a state.
     b = mdp.backup
-    # (Rows that miss 1 by rounding alone, 1e-16 or so, go on: the error that lets into
-    # the bound is that deficit times the shift, far below any tolerance.)
-    ends = bool((b.weight.sum(axis=1)[np.isfinite(b.expected_reward)] < 1.0 - 1e-12).any())
+    ends = _episodes_can_end(b)
     history = np.zeros(max_iterations)
-    # Each policy's own rows, gathered once per improvement into a model of one action:
-    # its evaluation sweeps then read them in order (measured: 2.5x faster a sweep at
-    # 1e4 x 10 x 5 than picking them out of the whole model), with the same numbers.
-    own = BackupModel(
-        np.empty(len(V)),
-        np.empty((len(V), b.weight.shape[1])),
-        np.empty((len(V), b.weight.shape[1]), b.next_state.dtype),
-        1,
-        b.unroll,
-    )
+    own = _one_action_model(b)  # each policy's own rows, gathered once per improvement
     first = np.zeros(len(V), np.int64)  # the one action of the gathered model
     with (
         _Sweeps(b, gamma, workers, None, progress) as run,
@@ -372,56 +427,107 @@ def modified_policy_iteration(
     ):
         for it in range(max_iterations):
             stats = run.once(V, u, policy, False).copy()  # u = T V, policy greedy on V
-            if ends:  # an ended episode is a state of value 0, whose change is 0
-                stats[kernel.UP] = max(stats[kernel.UP], 0.0)
-                stats[kernel.DOWN] = min(stats[kernel.DOWN], 0.0)
-            # The span bounds V* where gamma < 1; at gamma = 1, value iteration's rule.
-            history[it] = kernel.residual(stats, gamma < 1.0)
-            largest = stats[kernel.LARGEST]
-            if gamma < 1.0 and c * history[it] / 2 <= tol * largest:
-                V = u + c * (stats[kernel.UP] + stats[kernel.DOWN]) / 2
-                return _result(mdp, V, gamma, it + 1, history[: it + 1], c * history[it] / 2)
-            if gamma == 1.0 and history[it] <= tol * largest:
-                return _result(mdp, u, gamma, it + 1, history[: it + 1], float("nan"))
+            history[it], done = _macqueen(stats, ends, gamma, tol)
+            if done:
+                return _mpi_result(mdp, u, stats, gamma, history[: it + 1])
             kernel.policy_rows(b, policy, own)
-            evaluate.until(
-                u,
-                V,
-                first,
-                fixed=True,
-                gauss_seidel=False,
-                tol=-1.0,
-                span=False,
+            evaluate.until(  # evaluation_sweeps Jacobi sweeps of the policy's own backup
+                u, V, first, fixed=True, gauss_seidel=False, tol=-1.0, span=False,
                 max_sweeps=evaluation_sweeps,
-            )
+            )  # fmt: skip
             V, u = u, V
-            bar.update(it + 1, float(history[it]), tol * largest)
+            bar.update(it + 1, float(history[it]), tol * stats[kernel.LARGEST])
     raise _not_converged("modified policy iteration", max_iterations, gamma)
 
 
+def _episodes_can_end(b: BackupModel) -> bool:
+    """Whether some allowed action's outcomes may end the episode. MacQueen's bounds
+    shift V by a constant, which holds where every outcome goes on (stochastic rows);
+    where episodes can end, they hold with the end as a state. (Rows that miss 1 by
+    rounding alone, 1e-16 or so, go on: the error that lets into the bound is that
+    deficit times the shift, far below any tolerance.)"""
+    live = np.isfinite(b.expected_reward)
+    return bool((b.weight.sum(axis=1)[live] < 1.0 - 1e-12).any())
+
+
+def _one_action_model(b: BackupModel) -> BackupModel:
+    """Room for a policy's own rows as a model of one action (``kernel.policy_rows``
+    fills it): its evaluation sweeps then read them in order (measured: 2.5x faster a
+    sweep at 1e4 x 10 x 5 than picking them out of the whole model), the same numbers."""
+    S, K = b.weight.shape[0] // b.n_actions, b.weight.shape[1]
+    return BackupModel(
+        np.empty(S), np.empty((S, K)), np.empty((S, K), b.next_state.dtype), 1, b.unroll
+    )
+
+
+def _macqueen(
+    stats: NDArray[np.float64], ends: bool, gamma: float, tol: float
+) -> tuple[float, bool]:
+    """An improvement's residual, and whether it stops modified policy iteration: the
+    span of T V - V bounds V* where gamma < 1 (an ended episode counts as a state of
+    value 0, whose change is 0); at gamma = 1, value iteration's rule."""
+    if ends:
+        stats[kernel.UP] = max(stats[kernel.UP], 0.0)
+        stats[kernel.DOWN] = min(stats[kernel.DOWN], 0.0)
+    residual = float(kernel.residual(stats, gamma < 1.0))
+    c = gamma / (1.0 - gamma) if gamma < 1.0 else 0.0
+    limit = tol * stats[kernel.LARGEST]
+    return residual, bool(c * residual / 2 <= limit if gamma < 1.0 else residual <= limit)
+
+
+def _mpi_result(
+    mdp: FiniteMDP,
+    u: NDArray[np.float64],
+    stats: NDArray[np.float64],
+    gamma: float,
+    history: NDArray[np.float64],
+) -> PlanResult:
+    """The middle of MacQueen's bounds (Puterman 6.6) and its distance to them; at
+    gamma = 1, T V itself and no bound."""
+    if gamma == 1.0:
+        return _result(mdp, u, gamma, len(history), history, float("nan"))
+    c = gamma / (1.0 - gamma)
+    V = u + c * (stats[kernel.UP] + stats[kernel.DOWN]) / 2
+    return _result(mdp, V, gamma, len(history), history, c * history[-1] / 2)
+
+
 def greedy_policy(Q: NDArray[np.float64]) -> NDArray[np.int64]:
-    """The first best action in each state (disallowed ones hold -inf)."""
+    """The first best action in each state (disallowed ones hold -inf).
+
+    Parameters
+    ----------
+    Q : ndarray, shape (S, A)
+        Action values (-inf where not allowed).
+
+    Returns
+    -------
+    ndarray of int64, shape (S,)
+        The first best action in each state.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> greedy_policy(np.array([[0.0, 1.0], [2.0, 2.0]])).tolist()
+    [1, 0]
+    """
     return np.argmax(Q, axis=1).astype(np.int64)
 
 
 def _proper_policy(mdp: FiniteMDP) -> NDArray[np.int64]:
     """A policy that ends every episode it can: from each state, an allowed action that
-    moves closer (with positive probability) to a terminating outcome."""
+    moves closer (with positive probability) to a terminating outcome (the first such;
+    the first action that can end the episode where one can)."""
     S = mdp.n_states
-    dist = np.full(S, np.inf)
     policy = np.argmax(mdp.allowed, axis=1).astype(np.int64)
     live = mdp.allowed[:, :, None] & (mdp.prob > 0)
     ends: NDArray[np.bool_] = np.any(live & mdp.terminated, axis=2)
     can_end = ends.any(axis=1)
-    dist[can_end], policy[can_end] = 0, ends.argmax(axis=1)[can_end]  # the first such action
-    rows = np.arange(S)
-    while True:  # steps to the end, one more ring of states a round (Bellman-Ford)
-        reach = np.where(live, dist[mdp.next_state] + 1, np.inf).min(axis=2)
-        a = reach.argmin(axis=1)
-        closer = reach[rows, a] < dist
-        if not closer.any():
-            return policy
-        dist[closer], policy[closer] = reach[rows, a][closer], a[closer]
+    dist = steps_to(can_end, mdp.next_state.reshape(S, -1), live.reshape(S, -1))
+    reach = np.where(live, dist[mdp.next_state] + 1, np.inf).min(axis=2)  # by action
+    closer = np.isfinite(dist) & ~can_end
+    policy[closer] = reach.argmin(axis=1)[closer]
+    policy[can_end] = ends.argmax(axis=1)[can_end]
+    return policy
 
 
 def policy_iteration(
@@ -439,11 +545,33 @@ def policy_iteration(
     BiCGSTAB (warm-started from the last policy's values) above. The ``bound`` is
     the final Bellman residual's, max |T V - V| / (1 - gamma) (nan at gamma = 1).
 
-    Example:
-        >>> import qlearn
-        >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
-        >>> bool((policy_iteration(mdp, 0.9).policy == value_iteration(mdp, 0.9).policy).all())
-        True
+    Parameters
+    ----------
+    mdp : FiniteMDP
+        The model.
+    gamma : float
+        The discount, in [0, 1].
+    policy : array_like of int, optional
+        The first policy, one action a state (default: one that ends every episode it can).
+    max_iterations : int, default 10_000
+        Improvements at most.
+
+    Returns
+    -------
+    PlanResult
+        V*, Q*, a greedy policy, the iterations, their residuals and the ``bound``.
+
+    Raises
+    ------
+    UserError
+        A bad gamma or policy, or a policy that keeps changing.
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
+    >>> bool((policy_iteration(mdp, 0.9).policy == value_iteration(mdp, 0.9).policy).all())
+    True
     """
     gamma = unit_interval("gamma", gamma)
     pi = _proper_policy(mdp) if policy is None else _check_policy(mdp, policy)
@@ -477,26 +605,66 @@ def load_kernels(n_outcomes: int = 2) -> None:
     that a timing that follows measures the solve, not numba loading the compiled
     kernels (milliseconds each; they are compiled for each K up to 8).
 
-    Example:
-        >>> load_kernels(3)
+    Parameters
+    ----------
+    n_outcomes : int, default 2
+        The outcomes an action of the models to come has.
+
+    Examples
+    --------
+    >>> load_kernels(3)
     """
-    tiny = random_mdp(
-        50, 2, positive_int("n_outcomes", n_outcomes), seed=0, terminal_probability=0.1
-    )
+    tiny = _tiny_model(positive_int("n_outcomes", n_outcomes))
     for method in METHODS:
         solve(tiny, 0.9, method=method)
+
+
+def _tiny_model(K: int, S: int = 50, A: int = 2) -> FiniteMDP:
+    """A small model of K outcomes an action, some of them ending the episode, made
+    from arrays by a fixed rule (the kernels compile for the shapes, not the numbers)."""
+    s, a, k = np.meshgrid(np.arange(S), np.arange(A), np.arange(K), indexing="ij")
+    return FiniteMDP(
+        prob=np.full((S, A, K), 1.0 / K),
+        next_state=(7 * s + 3 * a + 11 * k + 1) % S,
+        reward=((s + a + k) % 5) * np.float64(0.1),
+        terminated=(s + a + k) % 10 == 0,
+        allowed=np.ones((S, A), bool),
+        initial=np.full(S, 1.0 / S),
+    )
 
 
 def solve(mdp: FiniteMDP, gamma: float, *, method: str = "vi", **options: object) -> PlanResult:
     """The exact optimum by ``method``: "vi" (value_iteration), "pi" (policy_iteration)
     or "mpi" (modified_policy_iteration); ``options`` go to that function.
 
-    Example:
-        >>> import qlearn
-        >>> mdp = qlearn.from_gymnasium("taxi")
-        >>> plans = [solve(mdp, 0.6, method=m) for m in ("vi", "pi", "mpi")]
-        >>> all(bool((p.policy == plans[0].policy).all()) for p in plans)
-        True
+    Parameters
+    ----------
+    mdp : FiniteMDP
+        The model.
+    gamma : float
+        The discount, in [0, 1].
+    method : {"vi", "pi", "mpi"}, default "vi"
+        Value iteration, policy iteration or modified policy iteration.
+    **options
+        That function's own keywords.
+
+    Returns
+    -------
+    PlanResult
+        V*, Q*, a greedy policy, the iterations, their residuals and the ``bound``.
+
+    Raises
+    ------
+    UserError
+        An unknown method, or what the method refuses.
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> mdp = qlearn.from_gymnasium("taxi")
+    >>> plans = [solve(mdp, 0.6, method=m) for m in ("vi", "pi", "mpi")]
+    >>> all(bool((p.policy == plans[0].policy).all()) for p in plans)
+    True
     """
     solvers = {
         "vi": value_iteration,
@@ -523,11 +691,12 @@ def _check_policy(mdp: FiniteMDP, policy: ArrayLike) -> NDArray[np.int64]:
 def _policy_outcomes(
     mdp: FiniteMDP, pi: NDArray[np.int64], gamma: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
-    rows = np.arange(mdp.n_states)
-    p = mdp.prob[rows, pi]
-    r = (p * mdp.reward[rows, pi]).sum(axis=1)
-    w = gamma * p * ~mdp.terminated[rows, pi]
-    return r, w, mdp.next_state[rows, pi]
+    """pi's expected reward per state, its outcomes' weights gamma p (1 - terminated),
+    and their next states."""
+    rows = mdp.rows_of(pi)
+    r = (rows.prob * rows.reward).sum(axis=1)
+    w = gamma * rows.prob * ~rows.terminated
+    return r, w, rows.next_state
 
 
 def _solve_values(
@@ -540,16 +709,7 @@ def _solve_values(
     sa = np.arange(S) * mdp.n_actions + pi
     r = model.expected_reward[sa]
     r = np.where(np.isfinite(r), r, 0.0)  # a state with no action: never entered
-    K = model.weight.shape[1]
-    P_pi = sparse.csr_matrix(
-        (
-            gamma * model.weight[sa].ravel(),
-            model.next_state[sa].ravel(),
-            np.arange(0, S * K + 1, K),
-        ),
-        shape=(S, S),
-    )
-    P_pi.sum_duplicates()  # two outcomes into one state: one entry
+    P_pi = transition_matrix(gamma * model.weight[sa], model.next_state[sa])
     M = sparse.identity(S, format="csr") - P_pi
     if S > LU_UP_TO:
         V, info = sparse_linalg.bicgstab(M, r, x0=start, rtol=1e-14, atol=0.0, maxiter=10 * S)
@@ -565,26 +725,14 @@ def _solve_values(
 
 
 def _improper(mdp: FiniteMDP, pi: NDArray[np.int64]) -> NDArray[np.bool_]:
-    """States from which, under pi, the episode may never end."""
-    rows = np.arange(mdp.n_states)
-    live = mdp.prob[rows, pi] > 0
-    ends = (live & mdp.terminated[rows, pi]).any(axis=1)
-    nxt = mdp.next_state[rows, pi]
-    cont = live & ~mdp.terminated[rows, pi]
-    # can_end: some path reaches a terminating outcome (backward fixed point).
-    can_end = ends.copy()
-    while True:
-        grown = can_end | (cont & can_end[nxt]).any(axis=1)
-        if (grown == can_end).all():
-            break
-        can_end = grown
-    # improper: some path reaches a state that cannot end.
-    bad = ~can_end
-    while True:
-        grown = bad | (cont & bad[nxt]).any(axis=1)
-        if (grown == bad).all():
-            return bad
-        bad = grown
+    """States from which, under pi, the episode may never end: some path reaches a
+    state from which no path reaches a terminating outcome."""
+    rows = mdp.rows_of(pi)
+    live = rows.prob > 0
+    ends = (live & rows.terminated).any(axis=1)
+    goes_on = live & ~rows.terminated
+    can_end = steps_to(ends, rows.next_state, goes_on) < np.inf
+    return steps_to(~can_end, rows.next_state, goes_on) < np.inf
 
 
 def evaluate_policy(
@@ -602,12 +750,36 @@ def evaluate_policy(
     policy are iterated to ``tol``; where the policy may never end the episode,
     the expected length is infinite (and, with gamma = 1, the return is nan).
 
-    Example:
-        >>> import qlearn
-        >>> mdp = qlearn.from_gymnasium("taxi")
-        >>> plan = qlearn.value_iteration(mdp, 0.6)
-        >>> round(evaluate_policy(mdp, plan.policy).expected_length, 2)
-        13.07
+    Parameters
+    ----------
+    mdp : FiniteMDP
+        The model.
+    policy : array_like of int
+        One action a state.
+    gamma : float, default 1.0
+        The discount of the return.
+    tol : float, default 1e-12
+        Stop iterating the policy's equations at this relative change.
+    max_iterations : int, default 1_000_000
+        Iterations at most (without a time limit).
+
+    Returns
+    -------
+    PolicyValue
+        The expected return and length from the start, and per state.
+
+    Raises
+    ------
+    UserError
+        A policy of the wrong shape or range, or no convergence.
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> mdp = qlearn.from_gymnasium("taxi")
+    >>> plan = qlearn.value_iteration(mdp, 0.6)
+    >>> round(evaluate_policy(mdp, plan.policy).expected_length, 2)
+    13.07
     """
     gamma = unit_interval("gamma", gamma)
     pi = _check_policy(mdp, policy)

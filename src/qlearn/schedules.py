@@ -22,10 +22,20 @@ class Schedule:
     - linear: from ``start`` to ``end`` over ``param`` episodes, then ``end``
     - exponential: ``start * param**i``, never past ``end``
 
-    Example:
-        >>> s = linear(1.0, 0.1, episodes=10)
-        >>> [round(s.at(i), 2) for i in (0, 5, 10, 20)]
-        [1.0, 0.55, 0.1, 0.1]
+    Attributes
+    ----------
+    kind : {"constant", "linear", "exponential"}
+        How the value moves.
+    start, end : float
+        The first value, and the last (linear) or the floor (exponential).
+    param : float
+        Episodes (linear) or the decay per episode (exponential).
+
+    Examples
+    --------
+    >>> s = linear(1.0, 0.1, episodes=10)
+    >>> [round(s.at(i), 2) for i in (0, 5, 10, 20)]
+    [1.0, 0.55, 0.1, 0.1]
     """
 
     kind: str
@@ -48,21 +58,67 @@ class Schedule:
         return ScheduleArgs(kind, float(self.start), float(self.end), float(self.param))
 
     def at(self, i: int) -> float:
-        """The value at episode ``i``: the kernels' own function, so always the same."""
+        """The value at episode ``i``: the kernels' own function, so always the same.
+
+        Parameters
+        ----------
+        i : int
+            The episode, from 0.
+
+        Returns
+        -------
+        float
+            The value there.
+
+        Examples
+        --------
+        >>> linear(1.0, 0.0, episodes=4).at(1)
+        0.75
+        """
         return float(value_at(self.args, i))
 
     def bounds(self) -> tuple[float, float]:
+        """The lowest and the highest value it takes.
+
+        Returns
+        -------
+        tuple of float
+            (lowest, highest) value.
+
+        Examples
+        --------
+        >>> linear(1.0, 0.1, episodes=10).bounds()
+        (0.1, 1.0)
+        """
         return (min(self.start, self.end), max(self.start, self.end))
 
     def to_json(self) -> dict[str, Any]:
+        """The schedule as JSON (what a saved agent holds).
+
+        Returns
+        -------
+        dict
+            The four fields.
+
+        Examples
+        --------
+        >>> constant(0.5).to_json()['kind']
+        'constant'
+        """
         return {"kind": self.kind, "start": self.start, "end": self.end, "param": self.param}
 
     def spec(self) -> str:
         """The schedule as ``parse`` reads it.
 
-        Example:
-            >>> linear(1.0, 0.05, episodes=50_000).spec()
-            'linear:1:0.05:50000'
+        Returns
+        -------
+        str
+            ``kind:start:end:param`` (``constant:V``).
+
+        Examples
+        --------
+        >>> linear(1.0, 0.05, episodes=50_000).spec()
+        'linear:1:0.05:50000'
         """
         if self.kind == "constant":
             return f"constant:{self.start:g}"
@@ -72,11 +128,27 @@ class Schedule:
     def parse(cls, text: str) -> Schedule:
         """A number or ``kind:start:end:param``, as a command line gives it.
 
-        Example:
-            >>> Schedule.parse("linear:1.0:0.05:50000")
-            Schedule(kind='linear', start=1.0, end=0.05, param=50000.0)
-            >>> Schedule.parse("0.1").at(99)
-            0.1
+        Parameters
+        ----------
+        text : str
+            A number, ``constant:V``, ``linear:START:END:EPISODES`` or
+            ``exponential:START:END:DECAY``.
+
+        Returns
+        -------
+        Schedule
+
+        Raises
+        ------
+        UserError
+            Anything else.
+
+        Examples
+        --------
+        >>> Schedule.parse("linear:1.0:0.05:50000")
+        Schedule(kind='linear', start=1.0, end=0.05, param=50000.0)
+        >>> Schedule.parse("0.1").at(99)
+        0.1
         """
         parts = text.strip().split(":")
         try:
@@ -98,24 +170,62 @@ class Schedule:
 def constant(value: float) -> Schedule:
     """The same value every episode.
 
-    Example:
-        >>> constant(0.1).at(1000)
-        0.1
+    Parameters
+    ----------
+    value : float
+
+    Returns
+    -------
+    Schedule
+
+    Examples
+    --------
+    >>> constant(0.1).at(1000)
+    0.1
     """
     return Schedule("constant", float(value), float(value))
 
 
 def linear(start: float, end: float, *, episodes: int) -> Schedule:
-    """From ``start`` to ``end`` in a straight line over ``episodes`` episodes."""
+    """From ``start`` to ``end`` in a straight line over ``episodes`` episodes.
+
+    Parameters
+    ----------
+    start, end : float
+        The first and the last value.
+    episodes : int
+        Episodes from start to end.
+
+    Returns
+    -------
+    Schedule
+
+    Examples
+    --------
+    >>> linear(0.5, 0.1, episodes=2).at(1)
+    0.3
+    """
     return Schedule("linear", float(start), float(end), float(episodes))
 
 
 def exponential(start: float, end: float, *, decay: float) -> Schedule:
     """``start * decay**episode``, clipped at ``end``.
 
-    Example:
-        >>> exponential(1.0, 0.05, decay=0.5).at(3)
-        0.125
+    Parameters
+    ----------
+    start, end : float
+        The first value and the floor.
+    decay : float
+        The factor per episode, in (0, 1].
+
+    Returns
+    -------
+    Schedule
+
+    Examples
+    --------
+    >>> exponential(1.0, 0.05, decay=0.5).at(3)
+    0.125
     """
     return Schedule("exponential", float(start), float(end), float(decay))
 

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from qlearn.agents.config import TabularConfig, TrainResult, make_config
 from qlearn.agents.loop import StepLearner, fit_env
-from qlearn.envs.adapters import as_problem, spaces_of
+from qlearn.envs.adapters import as_problem, origin, spaces_of
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_npz, save_npz
@@ -43,11 +43,28 @@ class TabularAgent:
     ``TabularAgent(config)`` or ``QLearning(alpha=..., gamma=..., ...)``: the
     keywords are TabularConfig's fields.
 
-    Example:
-        >>> agent = QLearning(alpha=0.1, gamma=0.6, epsilon=0.1)
-        >>> result = agent.fit("taxi", episodes=5_000, seed=0)
-        >>> agent.q.shape, result.episodes
-        ((500, 6), 5000)
+    Parameters
+    ----------
+    config : TabularConfig, optional
+        The hyperparameters, or give them as keywords.
+    **hyperparameters
+        TabularConfig's fields (alpha, gamma, epsilon, penalty_threshold, zero_sum).
+
+    Attributes
+    ----------
+    tables : ndarray, shape (n_tables, S, A)
+        The learned table(s); None before fit.
+    allowed : ndarray of bool, shape (S, A)
+        The action mask the agent acts under.
+    env_id, env_kwargs, seed
+        What it was trained on, and with which seed.
+
+    Examples
+    --------
+    >>> agent = QLearning(alpha=0.1, gamma=0.6, epsilon=0.1)
+    >>> result = agent.fit("taxi", episodes=5_000, seed=0)
+    >>> agent.q.shape, result.episodes
+    ((500, 6), 5000)
     """
 
     algorithm: ClassVar[str] = ""
@@ -91,11 +108,49 @@ class TabularAgent:
         return np.argmax(np.where(allowed, q, -np.inf), axis=-1).astype(np.int64)
 
     def policy(self) -> NDArray[np.int64]:
-        """The greedy policy: in each state the first allowed action of highest Q."""
+        """The greedy policy: in each state the first allowed action of highest Q.
+
+        Returns
+        -------
+        ndarray of int64, shape (S,)
+            In each state the first allowed action of highest Q.
+
+        Examples
+        --------
+        >>> agent = QLearning()
+        >>> _ = agent.fit("FrozenLake-v1", episodes=500, seed=0)
+        >>> agent.policy().shape
+        (16,)
+        """
         return self._greedy(slice(None))
 
     def act(self, obs: int, action_mask: Any | None = None) -> int:
-        """The greedy action in state ``obs`` (among ``action_mask``'s, where given)."""
+        """The greedy action in state ``obs`` (among ``action_mask``'s, where given).
+
+        Parameters
+        ----------
+        obs : int
+            A state.
+        action_mask : array_like of bool, optional
+            The actions it may take (all the agent's allowed ones by default).
+
+        Returns
+        -------
+        int
+            The greedy action.
+
+        Raises
+        ------
+        UserError
+            Untrained, or a state out of range.
+
+        Examples
+        --------
+        >>> agent = QLearning()
+        >>> _ = agent.fit("taxi", episodes=2_000, seed=0)
+        >>> agent.act(0) in range(6)
+        True
+        """
         S = self._trained_tables().shape[1]
         if not (isinstance(obs, (int, np.integer)) and 0 <= obs < S):
             raise UserError(f"state {obs!r} is out of range 0..{S - 1}")
@@ -103,7 +158,27 @@ class TabularAgent:
 
     def evaluate(self, env: Any, *, episodes: int = 100, seed: int | None = 0) -> EvalReport:
         """``qlearn.evaluate`` of the greedy policy, counting penalties at this agent's
-        threshold (with the certificate on a model)."""
+        threshold (with the certificate on a model).
+
+        Parameters
+        ----------
+        env : FiniteMDP, gymnasium.Env or str
+            Where to play.
+        episodes : int, default 100
+        seed : int or None, default 0
+
+        Returns
+        -------
+        EvalReport
+            As ``qlearn.evaluate``'s.
+
+        Examples
+        --------
+        >>> agent = QLearning()
+        >>> _ = agent.fit("taxi", episodes=20_000, seed=0)
+        >>> agent.evaluate("taxi", episodes=10).mean_penalties
+        0.0
+        """
         return evaluate(
             self, env, episodes=episodes, seed=seed, penalty_threshold=self.config.penalty_threshold
         )
@@ -128,6 +203,32 @@ class TabularAgent:
         ``warm_start`` continues from the current table instead of zeros, and
         ``first_episode`` is this call's first episode in the alpha and epsilon
         schedules (to continue them where an earlier fit stopped).
+
+        Parameters
+        ----------
+        env : FiniteMDP, gymnasium.Env or str
+            A model (trained in the kernel), an env with a P table, or any env with Discrete
+            spaces (trained in the Python loop).
+        episodes : int
+            Training episodes.
+        seed : int or None
+            One seed for everything (the env's and the agent's streams).
+        progress : bool or None
+            A progress bar: None past about 2 s.
+        warm_start : bool, default False
+            Continue from the current table instead of zeros.
+        first_episode : int, default 0
+            This call's first episode in the alpha and epsilon schedules.
+
+        Returns
+        -------
+        TrainResult
+            Each episode's return, length and penalties; steps and seconds.
+
+        Raises
+        ------
+        UserError
+            Bad arguments, an env without Discrete spaces, a warm start of another shape.
         """
         episodes = positive_int("episodes", episodes)
         if (
@@ -141,15 +242,13 @@ class TabularAgent:
         rs = streams(seed)
         if isinstance(problem, FiniteMDP):
             self.setup_tables(problem.n_states, problem.n_actions, problem.allowed, warm_start)
-            self.env_id, self.env_kwargs = problem.env_id, dict(problem.env_kwargs)
+            self.env_id, self.env_kwargs = origin(problem)
             result = self.learn_model(problem, episodes, rs, progress, first_episode)
         else:
             S, A = spaces_of(problem)
             mask = getattr(problem.unwrapped, "action_mask_table", None)  # legal moves, if listed
             self.setup_tables(S, A, np.ones((S, A), bool) if mask is None else mask, warm_start)
-            spec = problem.spec
-            self.env_id = spec.id if spec is not None else None
-            self.env_kwargs = dict(spec.kwargs) if spec is not None else {}
+            self.env_id, self.env_kwargs = origin(problem)
             assert self.tables is not None and self.allowed is not None
             result = fit_env(
                 self.tables,
@@ -169,7 +268,24 @@ class TabularAgent:
     def setup_tables(self, S: int, A: int, allowed: NDArray[np.bool_], warm_start: bool) -> None:
         """``fit``'s setup: tables of zeros for S states x A actions (or, with
         ``warm_start``, the current ones, which must have that shape) and the mask the
-        agent keeps. ``TrainingRun`` and ``qlearn bench scale`` call it as fit does."""
+        agent keeps. ``TrainingRun`` and ``qlearn bench scale`` call it as fit does.
+
+        Parameters
+        ----------
+        S, A : int
+            States and actions.
+        allowed : ndarray of bool, shape (S, A)
+            The action mask.
+        warm_start : bool
+            Keep the current tables (of that shape).
+
+        Examples
+        --------
+        >>> agent = QLearning()
+        >>> agent.setup_tables(3, 2, np.ones((3, 2), bool), False)
+        >>> agent.tables.shape
+        (1, 3, 2)
+        """
         if warm_start and self.tables is not None:
             if self.tables.shape[1:] != (S, A):
                 raise UserError(
@@ -193,7 +309,33 @@ class TabularAgent:
         (``first``: the first episode in the schedules). ``layout``: the same numbers in
         other arrays, read as they are (no step table), and whether to prefetch, instead
         of the model's own table (``qlearn bench scale`` runs the layout before the
-        packed table this way, side by side with it)."""
+        packed table this way, side by side with it).
+
+        Parameters
+        ----------
+        mdp : FiniteMDP
+        episodes : int
+        rs : Streams
+            The env's and the agent's streams (``seeding.streams``), continued in place.
+        progress : bool or None
+        first : int, default 0
+        layout : tuple of (FlatMDP, bool), optional
+            Other arrays of the same model and whether to prefetch (benchmarks).
+
+        Returns
+        -------
+        TrainResult
+
+        Examples
+        --------
+        >>> from qlearn.seeding import streams
+        >>> from qlearn.envs.adapters import from_gymnasium
+        >>> mdp = from_gymnasium("taxi")
+        >>> agent = QLearning()
+        >>> agent.setup_tables(mdp.n_states, mdp.n_actions, mdp.allowed, False)
+        >>> agent.learn_model(mdp, 10, streams(0), False).episodes
+        10
+        """
         if mdp.max_steps is None and not mdp.episodes_end():
             raise UserError("episodes of this MDP never end: give it max_steps")
         _check_value_range(mdp, self.config.gamma)
@@ -236,7 +378,28 @@ class TabularAgent:
 
     # ------------------------------------------------------------- save, load
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the agent to ``path`` (.npz + JSON metadata, atomic, no pickle)."""
+        """Write the agent to ``path`` (.npz + JSON metadata, atomic, no pickle).
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The .npz file to write.
+
+        Raises
+        ------
+        UserError
+            Untrained, or a path that cannot be written.
+
+        Examples
+        --------
+        >>> import os, tempfile
+        >>> agent = QLearning()
+        >>> _ = agent.fit("FrozenLake-v1", episodes=100, seed=0)
+        >>> path = os.path.join(tempfile.mkdtemp(), "agent.npz")
+        >>> agent.save(path)
+        >>> bool((TabularAgent.load(path).q == agent.q).all())
+        True
+        """
         if self.tables is None or self.allowed is None:
             raise UserError(f"{type(self).__name__} has not been trained: nothing to save")
         save_npz(
@@ -255,7 +418,33 @@ class TabularAgent:
     @classmethod
     def load(cls: type[T], path: str | os.PathLike[str]) -> T:
         """Read an agent saved by ``save``. ``TabularAgent.load`` returns whichever
-        algorithm the file holds; ``QLearning.load`` insists on Q-learning."""
+        algorithm the file holds; ``QLearning.load`` insists on Q-learning.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            A file ``save`` wrote.
+
+        Returns
+        -------
+        TabularAgent
+            The agent of the algorithm the file holds.
+
+        Raises
+        ------
+        ModelFileError
+            A missing, corrupt or foreign file, or another algorithm's (``QLearning.load``).
+
+        Examples
+        --------
+        >>> import os, tempfile
+        >>> path = os.path.join(tempfile.mkdtemp(), "a.npz")
+        >>> agent = Sarsa()
+        >>> _ = agent.fit("FrozenLake-v1", episodes=100, seed=0)
+        >>> agent.save(path)
+        >>> type(TabularAgent.load(path)).__name__
+        'Sarsa'
+        """
         arrays, meta = load_npz(path, kind="tabular")
         algo = meta.get("algorithm")
         if algo not in ALGORITHMS:
@@ -305,13 +494,23 @@ class TrainingRun:
     bit (what a page that watches learning, or a caller that checks on the way,
     needs). The problem must be a model (a FiniteMDP, or an env with a P table).
 
-    Example:
-        >>> whole, pieces = QLearning(), QLearning()
-        >>> _ = whole.fit("taxi", episodes=3_000, seed=5)
-        >>> run = TrainingRun(pieces, "taxi", seed=5)
-        >>> _ = run.run(1_000), run.run(2_000)
-        >>> bool((whole.q == pieces.q).all()), run.done
-        (True, 3000)
+    Parameters
+    ----------
+    agent : TabularAgent
+        The agent to train (its table is started anew).
+    env : FiniteMDP, gymnasium.Env or str
+        A model (or an env with a P table).
+    seed : int or None
+        As ``fit``'s.
+
+    Examples
+    --------
+    >>> whole, pieces = QLearning(), QLearning()
+    >>> _ = whole.fit("taxi", episodes=3_000, seed=5)
+    >>> run = TrainingRun(pieces, "taxi", seed=5)
+    >>> _ = run.run(1_000), run.run(2_000)
+    >>> bool((whole.q == pieces.q).all()), run.done
+    (True, 3000)
     """
 
     def __init__(self, agent: TabularAgent, env: Any, *, seed: int | None = None) -> None:
@@ -328,7 +527,24 @@ class TrainingRun:
 
     def run(self, episodes: int) -> TrainResult:
         """Train ``episodes`` more episodes (the piece's own TrainResult). An episode
-        that ``step`` began is finished first, update by update, and counts as one."""
+        that ``step`` began is finished first, update by update, and counts as one.
+
+        Parameters
+        ----------
+        episodes : int
+            Episodes more.
+
+        Returns
+        -------
+        TrainResult
+            This piece's.
+
+        Examples
+        --------
+        >>> run = TrainingRun(QLearning(), "taxi", seed=0)
+        >>> run.run(100).episodes, run.done
+        (100, 100)
+        """
         episodes = positive_int("episodes", episodes)
         finished: list[Update] = []
         while self._episode is not None:
@@ -354,7 +570,20 @@ class TrainingRun:
     def step(self) -> Update:
         """One TD update, as the kernel would make it (its own compiled step, the same
         draws from the same streams): an episode begun here and finished by ``run`` or
-        by more steps gives the table one fit gives."""
+        by more steps gives the table one fit gives.
+
+        Returns
+        -------
+        Update
+            The transition learned from and the episodes finished so far.
+
+        Examples
+        --------
+        >>> run = TrainingRun(QLearning(), "FrozenLake-v1", seed=0)
+        >>> u = run.step()
+        >>> u.s, u.episodes
+        (0, 0)
+        """
         agent, mdp, rs = self.agent, self.problem, self.streams
         assert agent.tables is not None and agent.allowed is not None
         c = agent.config
@@ -410,11 +639,35 @@ def fit_many(
     Each agent is fitted with its own seed on threads (the kernel releases the
     GIL) and ends exactly as ``agent.fit(env, episodes=..., seed=...)`` would.
 
-    Example:
-        >>> agents = [QLearning(alpha=a) for a in (0.1, 0.5)]
-        >>> results = fit_many(agents, "taxi", episodes=2_000, seeds=[0, 1])
-        >>> len(results), agents[1].q.shape
-        (2, (500, 6))
+    Parameters
+    ----------
+    agents : sequence of TabularAgent
+        One agent a run.
+    env : FiniteMDP, gymnasium.Env or str
+        A model (or an env with a P table).
+    episodes : int
+        Each run's episodes.
+    seeds : sequence of int
+        One seed a run.
+    workers : int, optional
+        Threads (default: every core).
+
+    Returns
+    -------
+    list of TrainResult
+        In the agents' order.
+
+    Raises
+    ------
+    UserError
+        As many seeds as agents are needed, and a model.
+
+    Examples
+    --------
+    >>> agents = [QLearning(alpha=a) for a in (0.1, 0.5)]
+    >>> results = fit_many(agents, "taxi", episodes=2_000, seeds=[0, 1])
+    >>> len(results), agents[1].q.shape
+    (2, (500, 6))
     """
     if len(agents) != len(seeds):
         raise UserError(f"{len(agents)} agents but {len(seeds)} seeds")

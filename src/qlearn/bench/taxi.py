@@ -89,15 +89,6 @@ def run_taxi_benchmark(
         kernel_runs.append(QLearning().fit(mdp, episodes=episodes, seed=seed, progress=False))
     py_steps, py_seconds = min(py_runs, key=lambda run: run[1])
     result = min(kernel_runs, key=lambda run: run.seconds)
-    workers = os.cpu_count() or 1
-    agents = [QLearning() for _ in range(seeds)]
-    run_seeds = list(range(seed, seed + seeds))
-    t0 = time.perf_counter()
-    fit_many(agents, mdp, episodes=episodes, seeds=run_seeds, workers=1)
-    serial = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    fit_many(agents, mdp, episodes=episodes, seeds=run_seeds, workers=workers)
-    parallel = time.perf_counter() - t0
     py_rate = py_steps / py_seconds
     return {
         "python_loop": {
@@ -119,12 +110,32 @@ def run_taxi_benchmark(
             (run.steps / run.seconds) / (steps / seconds)
             for (steps, seconds), run in zip(py_runs, kernel_runs, strict=True)
         ],
-        "many_seeds": {
-            "runs": seeds,
-            "episodes": episodes,
-            "workers": workers,
-            "serial_seconds": serial,
-            "parallel_seconds": parallel,
-            "parallel_speedup": serial / parallel,
-        },
+        "many_seeds": many_seeds(mdp, episodes=episodes, seeds=seeds, seed=seed),
+    }
+
+
+def many_seeds(mdp: Any, *, episodes: int, seeds: int, seed: int) -> dict[str, Any]:
+    """``seeds`` runs one after another, then on every core (``fit_many``).
+
+    Example:
+        >>> d = many_seeds(from_gymnasium("taxi"), episodes=200, seeds=2, seed=0)
+        >>> d["runs"], d["parallel_seconds"] > 0
+        (2, True)
+    """
+    workers = os.cpu_count() or 1
+    agents = [QLearning() for _ in range(seeds)]
+    run_seeds = list(range(seed, seed + seeds))
+    t0 = time.perf_counter()
+    fit_many(agents, mdp, episodes=episodes, seeds=run_seeds, workers=1)
+    serial = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    fit_many(agents, mdp, episodes=episodes, seeds=run_seeds, workers=workers)
+    parallel = time.perf_counter() - t0
+    return {
+        "runs": seeds,
+        "episodes": episodes,
+        "workers": workers,
+        "serial_seconds": serial,
+        "parallel_seconds": parallel,
+        "parallel_speedup": serial / parallel,
     }

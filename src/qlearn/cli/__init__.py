@@ -17,8 +17,7 @@ from qlearn.apps.factory.cli import route
 from qlearn.apps.news.cli import news
 from qlearn.apps.tictactoe.cli import group as tictactoe_group
 from qlearn.apps.tictactoe.cli import play_group
-from qlearn.apps.traffic.cli import traffic
-from qlearn.apps.traffic.corridor_cli import corridor
+from qlearn.apps.traffic.cli import corridor, traffic
 from qlearn.apps.webconfig.cli import webconfig
 from qlearn.cli.bench import bench
 from qlearn.cli.dqn import dqn

@@ -31,6 +31,7 @@ from qlearn.console import (
     writable_file,
 )
 from qlearn.envs.registry import make
+from qlearn.evaluate import EvalReport
 from qlearn.io import folder_lock
 from qlearn.plots import learning_curve
 
@@ -119,33 +120,38 @@ def train(
         if plot:
             learning_curve(result, plot, title=f"DQN on {env_id}, seed {seed}")
         report = agent.evaluate(env_id, episodes=eval_episodes, seed=seed + 1)
-        data: dict[str, Any] = {
-            "env": env_id,
-            "algo": "dqn",
-            "steps": result.steps,
-            "episodes": result.episodes,
-            "train_seconds": result.seconds,
-            "steps_per_second": result.steps_per_second,
-            "final_returns": [float(x) for x in result.returns[-10:]],
-            "selection": {  # greedy evaluation during training, apart from the steps above
-                "evaluations": len(result.eval_steps),
-                "episodes": result.eval_episodes,
-                "env_steps": result.eval_env_steps,
-                "best_step": result.best_step,
-                "reached_threshold": result.reached_threshold,
-            },
-            **report_fields(report),
-            "run_dir": str(folder),
-            "saved": str(saved),
-            "metrics": str(folder / "metrics.csv"),
-            "checkpoint": str(checkpoint),
-        }
+        files = {"run_dir": folder, "saved": saved, "metrics": folder / "metrics.csv"}
+        data = _run_data(env_id, result, report, {**files, "checkpoint": checkpoint})
         if plot:
             data["plot"] = plot
     if as_json:
         print_json(data)
     else:
         _print_run(data)
+
+
+def _run_data(
+    env_id: str, result: Any, report: EvalReport, files: dict[str, Path]
+) -> dict[str, Any]:
+    """What ``qlearn dqn train`` reports, as its --json prints it."""
+    return {
+        "env": env_id,
+        "algo": "dqn",
+        "steps": result.steps,
+        "episodes": result.episodes,
+        "train_seconds": result.seconds,
+        "steps_per_second": result.steps_per_second,
+        "final_returns": [float(x) for x in result.returns[-10:]],
+        "selection": {  # greedy evaluation during training, apart from the steps above
+            "evaluations": len(result.eval_steps),
+            "episodes": result.eval_episodes,
+            "env_steps": result.eval_env_steps,
+            "best_step": result.best_step,
+            "reached_threshold": result.reached_threshold,
+        },
+        **report_fields(report),
+        **{k: str(v) for k, v in files.items()},
+    }
 
 
 def _print_run(data: dict[str, Any]) -> None:

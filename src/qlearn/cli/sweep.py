@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -10,6 +11,7 @@ from qlearn.console import json_option, option, print_json
 from qlearn.sweep import load_spec
 from qlearn.sweep import sweep as run_sweep
 from qlearn.sweep.run import METRICS
+from qlearn.sweep.spec import SweepSpec
 
 
 @click.command("sweep")
@@ -43,23 +45,8 @@ def sweep(
 ) -> None:
     """Run SPEC (a TOML file): every setting of its grid, for every seed."""
     s = load_spec(spec)
-    if dry_run and s.search == "optuna":
-        o = s.optuna
-        click.echo(
-            f"search = optuna: {o['trials']} settings of {', '.join(s.random)}, chosen "
-            f"{o['batch']} at a time as results come ({o['direction']} {o['metric']}), each "
-            f"for {len(s.seeds)} seeds: {o['trials'] * len(s.seeds):,} trials"
-        )
-        return
-    trials = s.trials() if s.search == "grid" else []
     if dry_run:
-        if as_json:
-            print_json({"trials": [{**t.settings, "seed": t.seed} for t in trials]})
-            return
-        for t in trials:
-            shown = ", ".join(f"{k}={v}" for k, v in t.settings.items())
-            click.echo(f"{t.index:>6}  {shown}{', ' if shown else ''}seed={t.seed}")
-        click.echo(f"{len(trials):,} trials")
+        _dry_run(s, as_json)
         return
     folder = Path(out) if out else Path("sweeps") / Path(spec).stem
     result = run_sweep(
@@ -80,15 +67,42 @@ def sweep(
         f"{len(result.rows):,} trials ({result.ran:,} run now) -> {folder / 'results.csv'}, "
         f"{folder / 'summary.csv'}"
     )
-    names = s.varied
+    for line in _summary_lines(s, summary):
+        click.echo(line)
+
+
+def _dry_run(s: SweepSpec, as_json: bool) -> None:
+    """What the sweep would run: its trials (optuna's are chosen as results come)."""
+    if s.search == "optuna":
+        o = s.optuna
+        click.echo(
+            f"search = optuna: {o['trials']} settings of {', '.join(s.random)}, chosen "
+            f"{o['batch']} at a time as results come ({o['direction']} {o['metric']}), each "
+            f"for {len(s.seeds)} seeds: {o['trials'] * len(s.seeds):,} trials"
+        )
+        return
+    trials = s.trials()
+    if as_json:
+        print_json({"trials": [{**t.settings, "seed": t.seed} for t in trials]})
+        return
+    for t in trials:
+        shown = ", ".join(f"{k}={v}" for k, v in t.settings.items())
+        click.echo(f"{t.index:>6}  {shown}{', ' if shown else ''}seed={t.seed}")
+    click.echo(f"{len(trials):,} trials")
+
+
+def _summary_lines(s: SweepSpec, summary: list[dict[str, Any]]) -> list[str]:
+    """A line per setting: its figures with their intervals, the best one starred."""
     metrics = [
         m for m in ("optimality_gap", "policy_agreement", "eval_mean_return") if m in METRICS
     ]
+    lines = []
     for row in summary:
-        setting = ", ".join(f"{k}={row[k]}" for k in names) or "(one setting)"
+        setting = ", ".join(f"{k}={row[k]}" for k in s.varied) or "(one setting)"
         figures = "  ".join(
             f"{m} {row[m]:.4g} [{row[m + '_low']:.4g}, {row[m + '_high']:.4g}]"
             for m in metrics
             if row[m] is not None
         )
-        click.echo(f"{'* ' if row['best'] else '  '}{setting}: {figures}")
+        lines.append(f"{'* ' if row['best'] else '  '}{setting}: {figures}")
+    return lines

@@ -7,8 +7,8 @@ from typing import Any
 
 import click
 
-from qlearn.agents.config import TabularConfig
-from qlearn.agents.tabular import ALGORITHMS, fit_many
+from qlearn.agents.config import TabularConfig, TrainResult
+from qlearn.agents.tabular import ALGORITHMS, TabularAgent, fit_many
 from qlearn.console import (
     SectionedCommand,
     config_from,
@@ -23,10 +23,10 @@ from qlearn.console import (
     success_text,
     writable_file,
 )
-from qlearn.envs.adapters import as_problem
+from qlearn.envs.adapters import as_problem, origin
 from qlearn.envs.registry import recommended, recommended_table
 from qlearn.errors import UserError
-from qlearn.evaluate import evaluate
+from qlearn.evaluate import EvalReport, Optimality, evaluate
 from qlearn.mdp import FiniteMDP
 from qlearn.planning import evaluate_policy, value_iteration
 from qlearn.plots import learning_curve, learning_curves
@@ -97,25 +97,11 @@ def train(
 
     alpha and epsilon take a number or a schedule: linear:START:END:EPISODES,
     exponential:START:END:DECAY. For a Deep Q-Network see `qlearn dqn train`."""
-    writable_file(out, "--out")
-    writable_file(plot, "--plot")
-    writable_file(plot_policy, "--plot-policy")
+    for path, flag in ((out, "--out"), (plot, "--plot"), (plot_policy, "--plot-policy")):
+        writable_file(path, flag)
     problem = as_problem(env)
-    is_model = isinstance(problem, FiniteMDP)
-    if plot_seeds > 1 and not is_model:
-        raise UserError("--plot-seeds needs an environment with a model (a P table)")
-    if plot_policy and not (is_model and has_policy_picture(problem)):
-        raise UserError(
-            f"--plot-policy: {env} has no policy picture (grid worlds and Taxi have one)"
-        )
-    env_id = problem.env_id if isinstance(problem, FiniteMDP) else getattr(problem.spec, "id", None)
-    # Not given: the env's recommended value, else TabularConfig's default.
-    fallback = {f.name: f.default for f in dataclasses.fields(TabularConfig)}
-    fallback.update(recommended(env_id))
-    for name in PER_ENV:
-        if hyperparameters[name] is None:
-            hyperparameters[name] = fallback[name]
-    agent = ALGORITHMS[algo](config_from(TabularConfig, hyperparameters))
+    _check_pictures(problem, env, plot_seeds, plot_policy)
+    agent = _agent(algo, problem, hyperparameters)
     result = agent.fit(problem, episodes=episodes, seed=seed)
     if out:
         agent.save(out)
@@ -128,6 +114,50 @@ def train(
             problem, agent.q, plan, plot_policy, seed=seed, title=f"{algo} on {env}, seed {seed}"
         )
     report = agent.evaluate(problem, episodes=eval_episodes, seed=seed + 1)
+    data = _report_data(agent, problem, result, report, env, algo, eval_episodes, seed)
+    files = {"saved": out, "plot": plot, "plot_policy": plot_policy}
+    data.update({k: v for k, v in files.items() if v})
+    if as_json:
+        print_json(data)
+        return
+    for line in _report_lines(data, result, report.optimality, eval_episodes):
+        click.echo(line)
+
+
+def _check_pictures(problem: Any, env: str, plot_seeds: int, plot_policy: str | None) -> None:
+    """The pictures asked for need a model (and, for the policy, a grid or Taxi)."""
+    is_model = isinstance(problem, FiniteMDP)
+    if plot_seeds > 1 and not is_model:
+        raise UserError("--plot-seeds needs an environment with a model (a P table)")
+    if plot_policy and not (is_model and has_policy_picture(problem)):
+        raise UserError(
+            f"--plot-policy: {env} has no policy picture (grid worlds and Taxi have one)"
+        )
+
+
+def _agent(algo: str, problem: Any, hyperparameters: dict[str, Any]) -> TabularAgent:
+    """The agent, alpha, gamma and epsilon not given taken from the env's recommended
+    values, else TabularConfig's defaults."""
+    fallback = {f.name: f.default for f in dataclasses.fields(TabularConfig)}
+    fallback.update(recommended(origin(problem)[0]))
+    for name in PER_ENV:
+        if hyperparameters[name] is None:
+            hyperparameters[name] = fallback[name]
+    return ALGORITHMS[algo](config_from(TabularConfig, hyperparameters))
+
+
+def _report_data(
+    agent: TabularAgent,
+    problem: Any,
+    result: TrainResult,
+    report: EvalReport,
+    env: str,
+    algo: str,
+    eval_episodes: int,
+    seed: int,
+) -> dict[str, Any]:
+    """What ``qlearn train`` reports, as its --json prints it: the training run, the
+    trained agent's evaluation, and on a model a random agent's beside it."""
     data: dict[str, Any] = {
         "env": getattr(problem, "env_id", None) or env,
         "algo": algo,
@@ -137,7 +167,6 @@ def train(
         "steps_per_second": result.steps_per_second,
         **report_fields(report),
     }
-    threshold = agent.config.penalty_threshold
     if isinstance(problem, FiniteMDP):
         rnd = evaluate(
             "random",
@@ -145,43 +174,42 @@ def train(
             episodes=eval_episodes,
             seed=seed + 2,
             time_limit=False,
-            penalty_threshold=threshold,
+            penalty_threshold=agent.config.penalty_threshold,
         )
         data["random"] = rnd.to_dict()
-    opt = report.optimality
-    if out:
-        data["saved"] = out
-    if plot:
-        data["plot"] = plot
-    if plot_policy:
-        data["plot_policy"] = plot_policy
-    if as_json:
-        print_json(data)
-        return
+    return data
+
+
+def _report_lines(
+    data: dict[str, Any], result: TrainResult, opt: Optimality | None, eval_episodes: int
+) -> list[str]:
+    """The report as text: the run, the random agent, the trained one, the certificate."""
     ev = data["eval"]
-    click.echo(
-        f"Training finished: {data['env']}, {algo}, {episodes:,} episodes, {result.steps:,} "
-        f"steps in {result.seconds:.3f} s ({result.steps_per_second:,.0f} steps/s)"
-    )
+    lines = [
+        f"Training finished: {data['env']}, {data['algo']}, {result.episodes:,} episodes, "
+        f"{result.steps:,} steps in {result.seconds:.3f} s "
+        f"({result.steps_per_second:,.0f} steps/s)"
+    ]
     if "random" in data:
         r = data["random"]
-        click.echo(
+        lines.append(
             f"Random agent:  {r['mean_steps']:.1f} timesteps and {r['mean_penalties']:.1f} "
             "penalties per episode"
         )
-    click.echo(
+    lines.append(
         f"Trained agent, {eval_episodes} episodes: {ev['mean_steps']:.2f} timesteps and "
         f"{ev['mean_penalties']:.2f} penalties per episode, {success_text(ev['success_rate'])}"
         f"mean return {ev['mean_return']:.2f}"
     )
     if opt is not None:
-        click.echo(
+        lines.append(
             f"Exact: the greedy policy takes {opt.policy_mean_steps:.2f} steps on average "
             f"(optimum {opt.optimal_mean_steps:.2f}), optimality gap {opt.gap:.4g}, optimal "
             f"action in {opt.agreement:.2%} of {opt.states_checked} states"
         )
-    if out:
-        click.echo(f"Saved to {out}")
+    if "saved" in data:
+        lines.append(f"Saved to {data['saved']}")
+    return lines
 
 
 def _plot_curves(

@@ -18,9 +18,25 @@ from qlearn.mdp import FiniteMDP
 def spaces_of(env: Any) -> tuple[int, int]:
     """(S, A) of an env with Discrete observation and action spaces.
 
-    Example:
-        >>> spaces_of(gym.make("FrozenLake-v1"))
-        (16, 4)
+    Parameters
+    ----------
+    env : gymnasium.Env
+        An env with Discrete observation and action spaces.
+
+    Returns
+    -------
+    tuple of int
+        (S, A).
+
+    Raises
+    ------
+    UserError
+        Another kind of space (a DQN takes those).
+
+    Examples
+    --------
+    >>> spaces_of(gym.make("FrozenLake-v1"))
+    (16, 4)
     """
     obs, act = env.observation_space, env.action_space
     if not isinstance(obs, gym.spaces.Discrete) or not isinstance(act, gym.spaces.Discrete):
@@ -55,10 +71,28 @@ def from_gymnasium(env_or_id: Any, **kwargs: Any) -> FiniteMDP:
     and the action mask from ``unwrapped.action_mask_table`` (S, A) where the
     env has one (all actions allowed otherwise).
 
-    Example:
-        >>> mdp = from_gymnasium("FrozenLake-v1", is_slippery=False)
-        >>> mdp.n_states, mdp.n_actions, mdp.max_steps
-        (16, 4, 100)
+    Parameters
+    ----------
+    env_or_id : gymnasium.Env or str
+        The env, or an id (made with ``kwargs``).
+    **kwargs
+        For ``gymnasium.make``.
+
+    Returns
+    -------
+    FiniteMDP
+        The env's dynamics as arrays.
+
+    Raises
+    ------
+    UserError
+        An env without a table of its dynamics, or dynamics outside it.
+
+    Examples
+    --------
+    >>> mdp = from_gymnasium("FrozenLake-v1", is_slippery=False)
+    >>> mdp.n_states, mdp.n_actions, mdp.max_steps
+    (16, 4, 100)
     """
     if not isinstance(env_or_id, str):
         spec = env_or_id.spec
@@ -98,14 +132,36 @@ def _built_from_arrays(name: str, kwargs: dict[str, Any]) -> FiniteMDP | None:
     return frozen_lake(desc, **options, max_steps=max_steps, env_id=env_id, env_kwargs=kwargs)
 
 
-def as_problem(x: Any, **kwargs: Any) -> Any:
-    """A FiniteMDP where the dynamics are known, else the Gymnasium env itself.
+Problem = FiniteMDP | gym.Env  # what an agent learns on: a model, else a live env
+
+
+def as_problem(x: Any, **kwargs: Any) -> Problem:
+    """A FiniteMDP where the dynamics are known, else the Gymnasium env itself: the one
+    place that decides, so a caller branches once, on ``isinstance(p, FiniteMDP)``.
 
     ``x`` is a FiniteMDP, a Gymnasium env, or an id (made with ``kwargs``).
 
-    Example:
-        >>> type(as_problem("taxi")).__name__
-        'FiniteMDP'
+    Parameters
+    ----------
+    x : FiniteMDP, gymnasium.Env or str
+        A model, an env, or an id (made with ``kwargs``).
+    **kwargs
+        For ``gymnasium.make``.
+
+    Returns
+    -------
+    FiniteMDP or gymnasium.Env
+        The model where the dynamics are known, else the live env.
+
+    Raises
+    ------
+    UserError
+        Anything else.
+
+    Examples
+    --------
+    >>> type(as_problem("taxi")).__name__
+    'FiniteMDP'
     """
     if isinstance(x, FiniteMDP):
         return x
@@ -125,6 +181,31 @@ def as_problem(x: Any, **kwargs: Any) -> Any:
     raise UserError(
         f"expected a FiniteMDP, a Gymnasium env or an environment id, got {type(x).__name__}"
     )
+
+
+def origin(problem: Problem) -> tuple[str | None, dict[str, Any]]:
+    """Where a problem comes from: its environment id and keyword arguments (None and
+    {} for a model built by hand, or an env made without the registry).
+
+    Parameters
+    ----------
+    problem : FiniteMDP or gymnasium.Env
+        What ``as_problem`` gave.
+
+    Returns
+    -------
+    tuple
+        (environment id or None, its keyword arguments).
+
+    Examples
+    --------
+    >>> origin(as_problem("FrozenLake-v1", is_slippery=False))
+    ('FrozenLake-v1', {'is_slippery': False})
+    """
+    if isinstance(problem, FiniteMDP):
+        return problem.env_id, dict(problem.env_kwargs)
+    spec = problem.spec
+    return (spec.id, dict(spec.kwargs)) if spec is not None else (None, {})
 
 
 def _table(env: Any, env_id: str | None, kwargs: dict[str, Any]) -> FiniteMDP:

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from qlearn.errors import UserError, positive_int
 from qlearn.mdp import FiniteMDP, outcome_table
@@ -65,6 +66,45 @@ def random_mdp(
     )
 
 
+def _lake_map(desc: Sequence[str] | np.ndarray) -> NDArray[np.bytes_]:
+    """The map as a (rows, cols) array of cells, checked: S, F, H, G, a start."""
+    grid = np.asarray(desc, dtype="c")
+    if grid.ndim != 2 or grid.size == 0:
+        raise UserError(f"a FrozenLake map is a list of equal rows, got shape {grid.shape}")
+    bad = ~np.isin(grid, [b"S", b"F", b"H", b"G"])
+    if bad.any():
+        r, c = np.argwhere(bad)[0]
+        raise UserError(f"map cell ({r}, {c}) is {grid[r, c].decode()!r}; valid: S, F, H, G")
+    if not (grid == b"S").any():
+        raise UserError("a FrozenLake map needs a start cell S")
+    return grid
+
+
+def _moves(shape: tuple[int, ...]) -> NDArray[np.int64]:
+    """(S, 4): the cell each action leads to from each cell (the edge stops a move)."""
+    rows, cols = shape
+    r, c = np.divmod(np.arange(rows * cols), cols)
+    moved = np.empty((rows * cols, 4), np.int64)
+    moved[:, LEFT] = r * cols + np.maximum(c - 1, 0)
+    moved[:, DOWN] = np.minimum(r + 1, rows - 1) * cols + c
+    moved[:, RIGHT] = r * cols + np.minimum(c + 1, cols - 1)
+    moved[:, UP] = np.maximum(r - 1, 0) * cols + c
+    return moved
+
+
+def _stay_where_ended(table: NDArray[np.void], ends: NDArray[np.bool_]) -> None:
+    """In G and H an episode has ended: Gymnasium lists one outcome, stay, reward 0."""
+    prob, next_state, reward, terminated = (
+        table[name] for name in ("prob", "next_state", "reward", "terminated")
+    )
+    prob[ends] = 0.0
+    prob[ends, :, 0] = 1.0
+    next_state[ends] = np.flatnonzero(ends)[:, None, None]
+    reward[ends] = 0.0
+    terminated[ends] = False
+    terminated[ends, :, 0] = True
+
+
 def frozen_lake(
     desc: Sequence[str] | np.ndarray,
     *,
@@ -89,29 +129,10 @@ def frozen_lake(
         raise UserError(f"success_rate must be in [0, 1], got {success_rate!r}")
     if len(reward_schedule) != 3:
         raise UserError(f"reward_schedule must be 3 rewards (G, H, F), got {reward_schedule!r}")
-    grid = np.asarray(desc, dtype="c")
-    if grid.ndim != 2 or grid.size == 0:
-        raise UserError(f"a FrozenLake map is a list of equal rows, got shape {grid.shape}")
-    bad = ~np.isin(grid, [b"S", b"F", b"H", b"G"])
-    if bad.any():
-        r, c = np.argwhere(bad)[0]
-        raise UserError(f"map cell ({r}, {c}) is {grid[r, c].decode()!r}; valid: S, F, H, G")
-    if not (grid == b"S").any():
-        raise UserError("a FrozenLake map needs a start cell S")
-    rows, cols = grid.shape
-    S = rows * cols
-    r, c = np.divmod(np.arange(S), cols)
-    moved = np.empty((S, 4), np.int64)  # where each action leads from each cell
-    moved[:, LEFT] = r * cols + np.maximum(c - 1, 0)
-    moved[:, DOWN] = np.minimum(r + 1, rows - 1) * cols + c
-    moved[:, RIGHT] = r * cols + np.minimum(c + 1, cols - 1)
-    moved[:, UP] = np.maximum(r - 1, 0) * cols + c
-    letters = grid.ravel()
-    pays = np.select(
-        [letters == b"G", letters == b"H"],
-        [reward_schedule[0], reward_schedule[1]],
-        reward_schedule[2],
-    ).astype(np.float64)
+    grid = _lake_map(desc)
+    S, letters = grid.size, grid.ravel()
+    pays = np.select([letters == b"G", letters == b"H"], reward_schedule[:2], reward_schedule[2])
+    pays = pays.astype(np.float64)  # what entering each cell pays
     ends = (letters == b"G") | (letters == b"H")
     actions = np.arange(4)
     if is_slippery:
@@ -120,22 +141,15 @@ def frozen_lake(
         p = np.array([fail, success_rate, fail])
     else:
         tried, p = actions[:, None], np.ones(1)
-    K = tried.shape[1]
-    table = outcome_table(S, 4, K)  # filled in place: no second copy of a big model
+    table = outcome_table(S, 4, tried.shape[1])  # filled in place: no second copy
     prob, next_state, reward, terminated = (
         table[name] for name in ("prob", "next_state", "reward", "terminated")
     )
-    next_state[...] = moved[:, tried]
+    next_state[...] = _moves(grid.shape)[:, tried]
     prob[...] = p
     reward[...] = pays[next_state]
     terminated[...] = ends[next_state]
-    # In G and H an episode has ended: Gymnasium lists one outcome, stay, reward 0.
-    prob[ends] = 0.0
-    prob[ends, :, 0] = 1.0
-    next_state[ends] = np.arange(S)[ends, None, None]
-    reward[ends] = 0.0
-    terminated[ends] = False
-    terminated[ends, :, 0] = True
+    _stay_where_ended(table, ends)
     initial = (letters == b"S").astype(np.float64)
     return FiniteMDP(
         prob,

@@ -56,6 +56,10 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
     prefetching = layout.prefetch
     sarsa = rule == Rule.SARSA
 
+    # Longer than a screen on purpose: the streams' states live in locals across the
+    # whole loop (in arrays they were stored and reloaded around every write to Q), and
+    # the helpers and the update (rules.learn) are inlined, so LLVM sees one loop; with
+    # the helpers left as calls, a Taxi step took 36 ns instead of 13 (measured).
     @jit
     def train(  # type: ignore[no-untyped-def]
         model, steps, params, Q, cache, first_episode, env_st, agent_st, log

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from qlearn.errors import UserError
 from qlearn.io import atomic_write_bytes
+from qlearn.scores import Z95
 
 
 def pyplot() -> Any:
@@ -97,9 +98,9 @@ def learning_curves(
     return smooth
 
 
-def band(ax: Any, x: Any, runs: Any, *, label: str, z: float = 1.96) -> None:
+def band(ax: Any, x: Any, runs: Any, *, label: str, z: float = Z95) -> None:
     """The mean of ``runs`` (runs x points) as a line, with a band of z standard errors
-    (95% for z = 1.96) over the runs."""
+    (95% for the default z, ``scores.Z95``) over the runs."""
     runs = np.asarray(runs, dtype=float)
     mean = runs.mean(axis=0)
     se = runs.std(axis=0, ddof=1) / np.sqrt(len(runs)) if len(runs) > 1 else 0 * mean

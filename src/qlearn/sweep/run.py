@@ -200,68 +200,98 @@ def sweep(
         raise UserError(f"backend must be 'local' or 'ray', got {backend!r}")
     if address is not None and backend != "ray":
         raise UserError("--address is for --backend ray")
-    folder = None if out is None else Path(out)
-    stored: dict[str, dict[str, Any]] = {}
-    curves: dict[str, list[float]] = {}
-    if folder is not None:
+    table = _Table(spec, None if out is None else Path(out), resume)
+    n = workers or _cores()
+
+    def execute(trials: list[Trial], label: str) -> None:
+        table.execute(trials, label, progress, backend=backend, address=address, workers=n)
+
+    if spec.search == "optuna":
+        for trials, tell in _optuna_rounds(spec):
+            execute(trials, f"optuna round of {len(trials):,} trials")
+            tell(table.rows)
+    else:
+        trials = spec.trials()
+        execute(trials, f"sweep of {len(trials):,} trials")
+    return table.finish()
+
+
+def _optuna_rounds(spec: SweepSpec) -> Any:
+    """Optuna's rounds of trials, each with its ``tell`` (the optuna extra's gate)."""
+    try:
+        from qlearn.sweep.search import optuna_rounds
+    except ImportError as e:
+        raise UserError(
+            f"search = optuna needs optuna: pip install 'qlearn[optuna]' ({e})"
+        ) from None
+    return optuna_rounds(spec)
+
+
+class _Table:
+    """A sweep's table as it grows: the rows and curves so far, those a resumed run
+    reuses, and their files, rewritten atomically after every batch."""
+
+    def __init__(self, spec: SweepSpec, folder: Path | None, resume: bool) -> None:
+        self.spec, self.folder = spec, folder
+        self.stored: dict[str, dict[str, Any]] = {}
+        self.curves: dict[str, list[float]] = {}
+        self.rows: list[dict[str, Any]] = []
+        self.ran = 0
+        if folder is None:
+            return
         if folder.exists() and not folder.is_dir():
             raise UserError(f"{folder} is not a folder")
         if (folder / "results.csv").exists() and not resume:
             raise UserError(f"{folder} holds a sweep's results: --resume continues it")
         folder.mkdir(parents=True, exist_ok=True)
-        stored = _stored(folder, spec) if resume else {}
+        self.stored = _stored(folder, spec) if resume else {}
         if resume and (folder / "curves.json").exists():
-            curves = json.loads((folder / "curves.json").read_text())
-    n = workers or _cores()
-    rows: list[dict[str, Any]] = []
-    ran = 0
+            self.curves = json.loads((folder / "curves.json").read_text())
 
-    def save() -> None:
-        if folder is None:
+    def save(self) -> None:
+        if self.folder is None:
             return
-        _write_table(folder / "results.csv", spec, rows)
-        _write_parquet(folder / "results.parquet", rows)
-        atomic_write_bytes(folder / "curves.json", json.dumps(curves).encode())
+        _write_table(self.folder / "results.csv", self.spec, self.rows)
+        _write_parquet(self.folder / "results.parquet", self.rows)
+        atomic_write_bytes(self.folder / "curves.json", json.dumps(self.curves).encode())
 
-    def execute(trials: list[Trial], label: str) -> None:
-        """Run the trials the table lacks; take the others from it."""
-        nonlocal ran
+    def execute(
+        self,
+        trials: list[Trial],
+        label: str,
+        progress: bool | None,
+        *,
+        backend: str,
+        address: str | None,
+        workers: int,
+    ) -> None:
+        """Run the trials the table lacks, in batches; take the others from it."""
         todo = []
         for t in trials:
-            old = stored.get(_key_str(t))
+            old = self.stored.get(_key_str(t))
             if old is None:
                 todo.append(t)
             else:
-                rows.append({**old, "trial": t.index, "key": t.key})
-        ran += len(todo)
+                self.rows.append({**old, "trial": t.index, "key": t.key})
+        self.ran += len(todo)
+        batches = _batches(self.spec, todo)
         with TrialBar(len(todo), progress, label) as bar:
-            for part in _stream(spec, backend, address, _batches(spec, todo), n):
+            for part in _stream(self.spec, backend, address, batches, workers):
                 for r in part:
-                    curves[r["key"]] = r.pop("curve")
-                rows.extend(part)
-                save()
+                    self.curves[r["key"]] = r.pop("curve")
+                self.rows.extend(part)
+                self.save()
                 bar.advance(len(part))
 
-    if spec.search == "optuna":
-        try:
-            from qlearn.sweep.search import optuna_rounds  # the optuna extra's gate
-        except ImportError as e:
-            raise UserError(
-                f"search = optuna needs optuna: pip install 'qlearn[optuna]' ({e})"
-            ) from None
-        for trials, tell in optuna_rounds(spec):
-            execute(trials, f"optuna round of {len(trials):,} trials")
-            tell(rows)
-    else:
-        trials = spec.trials()
-        execute(trials, f"sweep of {len(trials):,} trials")
-    save()
-    rows.sort(key=lambda r: r["trial"])
-    result = SweepResult(spec, rows, curves, ran, folder)
-    if folder is not None:
-        _write_summary(folder / "summary.csv", spec, rows)
-        _draw(result, folder)
-    return result
+    def finish(self) -> SweepResult:
+        """The table saved in trial order, its summary and pictures."""
+        self.save()
+        self.rows.sort(key=lambda r: r["trial"])
+        result = SweepResult(self.spec, self.rows, self.curves, self.ran, self.folder)
+        if self.folder is not None:
+            _write_summary(self.folder / "summary.csv", self.spec, self.rows)
+            _draw(result, self.folder)
+        return result
 
 
 def _draw(result: SweepResult, folder: Path) -> None:

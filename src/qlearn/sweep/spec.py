@@ -172,6 +172,40 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
         raise UserError(
             f"unknown key {sorted(unknown)[0]!r} in the spec; valid: {', '.join(sorted(KEYS))}"
         )
+    algo, budget = _algo_and_budget(data)
+    seeds = _seeds(data.get("seeds", 1))
+    valid = _fields(DQNConfig if algo == "dqn" else TabularConfig)
+    grid, fixed = _grid_and_fixed(data, valid, algo)
+    search = data.get("search", "grid")
+    if search not in ("grid", "optuna"):
+        raise UserError(f"search must be 'grid' or 'optuna', got {search!r}")
+    optuna = _optuna(data.get("optuna"), search)
+    if search == "optuna":
+        data = _optuna_space(data, grid)
+    random, samples, random_seed = _random(data.get("random"), valid, grid, fixed, algo)
+    metrics, level = _metrics(data.get("metrics", {}))
+    spec = SweepSpec(
+        data["env"],
+        algo,
+        budget,
+        seeds,
+        {k: tuple(v) for k, v in grid.items()},
+        dict(fixed),
+        _whole("[metrics] eval_episodes", metrics.get("eval_episodes", 100)),
+        level,
+        _whole("[metrics] check_every", metrics.get("check_every", 1_000)),
+        random,
+        samples,
+        random_seed,
+        search,
+        optuna,
+    )
+    _check_settings(spec)
+    return spec
+
+
+def _algo_and_budget(data: dict[str, Any]) -> tuple[str, int]:
+    """env and algo as strings, and the budget the algo counts (episodes, or steps)."""
     for key in ("env", "algo"):
         if not isinstance(data.get(key), str):
             raise UserError(f'the spec needs {key} = "..." (a string)')
@@ -184,15 +218,23 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
         raise UserError(f"{other} is not a budget of {algo}: give {budget_key}")
     if budget_key not in data:
         raise UserError(f"the spec needs {budget_key} = N")
-    budget = _whole(budget_key, data[budget_key])
-    seeds_raw = data.get("seeds", 1)
-    if isinstance(seeds_raw, list):
-        seeds = tuple(_whole("seeds", s, 0) for s in seeds_raw)
+    return algo, _whole(budget_key, data[budget_key])
+
+
+def _seeds(raw: Any) -> tuple[int, ...]:
+    """seeds = N (0..N-1) or a list of distinct whole numbers."""
+    if isinstance(raw, list):
+        seeds = tuple(_whole("seeds", s, 0) for s in raw)
         if not seeds or len(set(seeds)) != len(seeds):
             raise UserError("seeds must be a non-empty list of distinct whole numbers")
-    else:
-        seeds = tuple(range(_whole("seeds", seeds_raw)))
-    valid = _fields(DQNConfig if algo == "dqn" else TabularConfig)
+        return seeds
+    return tuple(range(_whole("seeds", raw)))
+
+
+def _grid_and_fixed(
+    data: dict[str, Any], valid: set[str], algo: str
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """[grid] (non-empty lists) and [fixed], each key a setting of algo, none in both."""
     grid, fixed = data.get("grid", {}), data.get("fixed", {})
     for name, table in (("grid", grid), ("fixed", fixed)):
         if not isinstance(table, dict):
@@ -207,55 +249,47 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
             raise UserError(f"[grid] {key} must be a non-empty list of values")
         if key in fixed:
             raise UserError(f"{key} is in both [grid] and [fixed]")
-    search = data.get("search", "grid")
-    if search not in ("grid", "optuna"):
-        raise UserError(f"search must be 'grid' or 'optuna', got {search!r}")
-    optuna = _optuna(data.get("optuna"), search)
-    if search == "optuna":
-        if grid:
-            raise UserError("search = optuna draws from [random]'s ranges: give no [grid]")
-        table = dict(data.get("random") or {})
-        if not table or set(table) <= {"samples", "seed"}:
-            raise UserError("search = optuna needs its search space as [random.NAME] ranges")
-        table.setdefault("samples", 1)
-        data = {**data, "random": table}
-    random, samples, random_seed = _random(data.get("random"), valid, grid, fixed, algo)
-    metrics = data.get("metrics", {})
+    return grid, fixed
+
+
+def _optuna_space(data: dict[str, Any], grid: dict[str, Any]) -> dict[str, Any]:
+    """search = optuna: its space is [random]'s ranges (one sample a trial by default)."""
+    if grid:
+        raise UserError("search = optuna draws from [random]'s ranges: give no [grid]")
+    table = dict(data.get("random") or {})
+    if not table or set(table) <= {"samples", "seed"}:
+        raise UserError("search = optuna needs its search space as [random.NAME] ranges")
+    table.setdefault("samples", 1)
+    return {**data, "random": table}
+
+
+def _metrics(metrics: Any) -> tuple[dict[str, Any], float | None]:
+    """[metrics], and its agreement_level in (0, 1] where given."""
     if not isinstance(metrics, dict) or set(metrics) - METRIC_KEYS:
         raise UserError(f"[metrics] takes only {', '.join(sorted(METRIC_KEYS))}")
     level = metrics.get("agreement_level")
     if level is not None and not (isinstance(level, (int, float)) and 0 < level <= 1):
         raise UserError(f"[metrics] agreement_level must be in (0, 1], got {level!r}")
-    spec = SweepSpec(
-        data["env"],
-        algo,
-        budget,
-        seeds,
-        {k: tuple(v) for k, v in grid.items()},
-        dict(fixed),
-        _whole("[metrics] eval_episodes", metrics.get("eval_episodes", 100)),
-        None if level is None else float(level),
-        _whole("[metrics] check_every", metrics.get("check_every", 1_000)),
-        random,
-        samples,
-        random_seed,
-        search,
-        optuna,
-    )
-    n = len(seeds) * max(1, samples)
-    for v in spec.grid.values():
+    return metrics, None if level is None else float(level)
+
+
+def _check_settings(spec: SweepSpec) -> None:
+    """No more than TRIALS_MOST trials, and every setting the sweep will use a valid
+    value now, not mid-sweep: the grid's corners, each grid value, each draw."""
+    grid, fixed = spec.grid, spec.fixed
+    n = len(spec.seeds) * max(1, spec.samples)
+    for v in grid.values():
         n *= len(v)
     if n > TRIALS_MOST:
         raise UserError(f"the spec makes {n:,} trials, more than {TRIALS_MOST:,}")
-    for settings in ({**fixed, **{k: v[0] for k, v in grid.items()}},
-                     {**fixed, **{k: v[-1] for k, v in grid.items()}}):  # fmt: skip
-        spec.config(settings)  # bad values are refused now, not mid-sweep
+    first = {k: vs[0] for k, vs in grid.items()}
+    for settings in ({**fixed, **first}, {**fixed, **{k: v[-1] for k, v in grid.items()}}):
+        spec.config(settings)
     for key, values in grid.items():
         for v in values:
-            spec.config({**fixed, **{k: vs[0] for k, vs in grid.items()}, key: v})
-    for drawn in spec.draws():  # every drawn setting must be a valid value too
-        spec.config({**fixed, **{k: vs[0] for k, vs in grid.items()}, **drawn})
-    return spec
+            spec.config({**fixed, **first, key: v})
+    for drawn in spec.draws():
+        spec.config({**fixed, **first, **drawn})
 
 
 def _optuna(table: Any, search: str) -> dict[str, Any]:

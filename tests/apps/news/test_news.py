@@ -11,8 +11,8 @@ import pytest
 import qlearn
 from figures import assert_looks_like
 from qlearn import UserError
-from qlearn.apps.news import NewsBanditEnv, NewsProblem, news_mdp
-from qlearn.apps.news import bandit as b
+from qlearn.apps.news import NewsBanditEnv, NewsProblem, news_mdp, offline
+from qlearn.apps.news import baselines as b
 from qlearn.apps.news.plots import regret_figure
 from qlearn.apps.news.report import coverage, news_report
 
@@ -96,14 +96,16 @@ def test_the_learners_find_the_best_articles_and_their_regret_grows_slower(learn
 
 def test_offline_estimates_against_the_exact_value():
     best = P.best_articles()
-    log = b.log_uniform(P, 200_000, seed=0)
+    log = offline.log_uniform(P, 200_000, seed=0)
     v = P.bandit_value(best)
-    assert b.ips(log, best).estimate == pytest.approx(v, abs=0.01)
-    assert b.replay(log, best).estimate == pytest.approx(v, abs=0.01)
+    assert offline.ips(log, best).value == pytest.approx(v, abs=0.01)
+    assert offline.replay(log, best).value == pytest.approx(v, abs=0.01)
     worst = np.argmin(P.click_rates, axis=1)
-    assert not b.ips(log, worst).covers(v)  # a control: another policy's value is not covered
+    assert not offline.ips(log, worst).covers(v)  # a control: another policy's value is not covered
     with pytest.raises(UserError, match="no logged round matches"):
-        b.replay(b.log_uniform(P, 1, seed=0), (b.log_uniform(P, 1, seed=0).article + 1) % 6)
+        offline.replay(
+            offline.log_uniform(P, 1, seed=0), (offline.log_uniform(P, 1, seed=0).article + 1) % 6
+        )
 
 
 def test_interval_coverage_over_100_logs():

@@ -17,8 +17,8 @@ from qlearn.apps.tictactoe import (
     train_tictactoe,
     verify,
 )
-from qlearn.apps.tictactoe.env import selfplay_mdp
 from qlearn.apps.tictactoe.game import O, X, outcome_probabilities
+from qlearn.apps.tictactoe.model import selfplay_mdp
 from qlearn.apps.tictactoe.opponents import move_table
 
 

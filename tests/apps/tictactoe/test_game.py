@@ -8,8 +8,8 @@ from gymnasium.utils.env_checker import check_env
 import qlearn
 from qlearn import UserError, value_iteration
 from qlearn.apps.tictactoe import TicTacToeEnv, game, tictactoe_mdp, winner
-from qlearn.apps.tictactoe.env import selfplay_mdp
 from qlearn.apps.tictactoe.game import DRAW, LOSS, WIN, O, X, outcome_probabilities
+from qlearn.apps.tictactoe.model import selfplay_mdp
 from qlearn.apps.tictactoe.opponents import move_table, parse_opponent
 
 

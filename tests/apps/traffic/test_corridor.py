@@ -7,13 +7,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from qlearn import UserError
-from qlearn.apps.traffic.corridor import (
-    TrafficCorridorEnv,
-    compare_corridor,
-    fixed_time_action,
-    max_pressure_action,
-    score_corridor,
-)
+from qlearn.apps.traffic.baselines import fixed_time_action, max_pressure_action
+from qlearn.apps.traffic.env import TrafficCorridorEnv
+from qlearn.apps.traffic.report import compare_corridor, score_corridor
 
 
 def test_check_env_and_the_registered_id():
@@ -76,9 +72,9 @@ def test_scores_are_seeded_and_max_pressure_beats_fixed_time():
 
 def test_the_dqn_beats_max_pressure_on_unseen_episodes():
     """Measured: 15.4 s a vehicle against max pressure's 21.2 and fixed time's 24.0."""
-    r = compare_corridor(2, steps=50_000, seed=0)
-    assert r["dqn"]["high"] < r["max_pressure"]["low"]
-    assert np.isfinite(r["dqn"]["delay_per_vehicle"])
+    r = compare_corridor(2, steps=50_000, seed=0).scores
+    assert r["dqn"].high < r["max_pressure"].low
+    assert np.isfinite(r["dqn"].delay_per_vehicle)
 
 
 def test_cli_json_and_bad_input():

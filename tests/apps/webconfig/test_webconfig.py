@@ -13,9 +13,10 @@ import qlearn
 from figures import assert_looks_like
 from qlearn import UserError
 from qlearn.apps.webconfig import WebConfigProblem, erlang_c, webconfig_mdp
+from qlearn.apps.webconfig.baselines import hill_climbing, static_values
 from qlearn.apps.webconfig.model import ACTIONS
 from qlearn.apps.webconfig.plots import settings_by_load, webconfig_figure
-from qlearn.apps.webconfig.report import hill_climbing, static_values, webconfig_report
+from qlearn.apps.webconfig.report import webconfig_report
 
 P = WebConfigProblem()
 
@@ -81,7 +82,7 @@ def test_report_figures_and_determinism():
 def test_hill_climbing_is_seeded_and_its_interval_holds_its_mean():
     a = hill_climbing(P, 20_000, seed=1)
     assert a == hill_climbing(P, 20_000, seed=1) and a != hill_climbing(P, 20_000, seed=2)
-    assert a[1] <= a[0] <= a[2]
+    assert a.low <= a.value <= a.high and a.policy is None
 
 
 @pytest.mark.parametrize("where", ["kernel", "python loop"])

@@ -1,10 +1,10 @@
 """The Deep Q-Network (PyTorch, the ``dqn`` extra); torch is imported nowhere else.
 
 network.py the Q-network, replay.py the buffer, learner.py the training step,
-agent.py the DQN with fit/act/evaluate/save/load, checkpoint.py and logger.py
-what a long run needs. ``config.py`` and ``logger.py`` need no torch, so the CLI
-can read the hyperparameters' help without loading it: ``DQN`` and ``DQNResult``
-load on first use, here and nowhere else.
+agent.py the DQN with fit/act/evaluate/save/load, training.py the steps of its fit,
+checkpoint.py and logger.py what a long run needs. ``config.py`` and ``logger.py``
+need no torch, so the CLI can read the hyperparameters' help without loading it:
+``DQN`` and ``DQNResult`` load on first use, here and nowhere else.
 """
 
 from __future__ import annotations

@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -14,35 +12,17 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from qlearn.agents.config import RunResult, make_config
-from qlearn.agents.dqn.checkpoint import RunParts, load_checkpoint, save_checkpoint
+from qlearn.agents.config import make_config
 from qlearn.agents.dqn.config import DQNConfig
-from qlearn.agents.dqn.learner import Learner
-from qlearn.agents.dqn.logger import RunLog
-from qlearn.agents.dqn.network import QNetwork, observation_shape
-from qlearn.agents.dqn.replay import ReplayBuffer
-from qlearn.agents.dqn.selection import BestWeights, selection_seed
+from qlearn.agents.dqn.network import QNetwork
+from qlearn.agents.dqn.training import DQNResult, Training
 from qlearn.envs.registry import make
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_safetensors, save_safetensors
 from qlearn.protocol import TableAgent
-from qlearn.seeding import streams, uniform_pick
 
-
-@dataclass(frozen=True)
-class DQNResult(RunResult):
-    """What one DQN fit did; also when each episode ended and its mean loss."""
-
-    end_steps: NDArray[np.int64]  # the step at which each episode ended
-    losses: NDArray[np.float64]  # mean loss of each episode (NaN before learning starts)
-    # Greedy evaluation during training (config.select_every), apart from the steps above:
-    eval_steps: NDArray[np.int64]  # the training step of each evaluation
-    eval_returns: NDArray[np.float64]  # its mean greedy return
-    eval_episodes: int  # evaluation episodes played in all
-    eval_env_steps: int  # the environment steps they took
-    best_step: int | None  # the evaluation whose weights fit kept (None: the last weights)
-    reached_threshold: bool  # stopped early: an evaluation reached the env's reward threshold
+__all__ = ["DQN", "DQNResult"]
 
 
 def _device(name: str) -> torch.device:
@@ -81,7 +61,10 @@ class DQN:
         return f"DQN(hidden={c.hidden}, lr={c.lr}, gamma={c.gamma}, n_step={c.n_step})"
 
     # ------------------------------------------------------------- networks
-    def _build(self, spec: dict[str, Any], generator: torch.Generator | None) -> QNetwork:
+    def build_network(self, spec: dict[str, Any], generator: torch.Generator | None) -> QNetwork:
+        """A Q-network of this config's layers for ``spec`` (``training.network_spec``),
+        its first weights drawn from ``generator`` (torch's default one where None, as
+        for the target network, which copies the online one)."""
         sizes = (int(spec["n_inputs"]), *self.config.hidden, int(spec["n_actions"]))
         params = sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
         # weights, gradients, Adam's two moments, and the target network: 5 copies
@@ -93,10 +76,11 @@ class DQN:
             one_hot=spec["one_hot"],
             generator=generator,
         )
-        return net.to(self._device)
+        return net.to(self.device)
 
     @property
-    def _device(self) -> torch.device:
+    def device(self) -> torch.device:
+        """The torch device the config names ("auto": CUDA where there is one)."""
         return _device(self.config.device)
 
     def _net(self) -> QNetwork:
@@ -108,7 +92,7 @@ class DQN:
     def q_values(self, obs: Any) -> NDArray[np.float32]:
         """Q(obs, .) for one observation (or a batch of them)."""
         net = self._net()
-        x = torch.as_tensor(np.asarray(obs, dtype=self.spec["dtype"]), device=self._device)
+        x = torch.as_tensor(np.asarray(obs, dtype=self.spec["dtype"]), device=self.device)
         single = x.dim() == len(self.spec["shape"])
         with torch.inference_mode():
             q = net(x.unsqueeze(0) if single else x)
@@ -119,7 +103,7 @@ class DQN:
         """Q of one observation in NumPy, on views of the CPU network's weights
         (always current, no copy): a few microseconds instead of torch's ~100."""
         net = self._net()
-        if self._device.type != "cpu":
+        if self.device.type != "cpu":
             return None
         layers = [(m.weight.detach().numpy(), m.bias.detach().numpy()) for m in net.linears]
         one_hot = self.spec["one_hot"]
@@ -191,10 +175,40 @@ class DQN:
         training state at the first episode end after every ``checkpoint_every``
         steps, and ``resume=True`` continues from it (the same numbers as a run
         never stopped). ``callback(step, partial_result)`` runs after each episode.
+        The run's steps are ``training.Training``'s: setup, then collect, train and
+        select each step, and an episode's end where one ends.
         """
         steps = positive_int("steps", steps)
         if resume and checkpoint is None:
             raise UserError("resume needs a checkpoint path")
+        env, made = self._env_of(env)
+        log = {"progress": progress, "csv_path": metrics, "tensorboard": tensorboard}
+        run = Training(
+            self, env, steps=steps, seed=seed, log=log, resume_from=checkpoint if resume else None
+        )
+        threads = torch.get_num_threads()
+        torch.set_num_threads(self.config.threads)  # put back when the run ends
+        try:
+            while run.step < steps and not run.solved:
+                run.collect()
+                run.train()
+                run.select()
+                if run.solved:  # as good as the env asks: more training can only lose it
+                    break
+                if run.step % 1000 == 0:
+                    run.log.tick(run.step)
+                if run.episode_over:
+                    run.end_episode(checkpoint, checkpoint_every, callback)
+            run.finish(checkpoint)
+        finally:
+            run.close()
+            torch.set_num_threads(threads)
+            if made:
+                env.close()
+        return run.result()
+
+    def _env_of(self, env: Any) -> tuple[Any, bool]:
+        """The env to train on (made from an id, then closed by fit) and where it is from."""
         made = isinstance(env, str)
         if isinstance(env, str):
             env, self.env_id = make(env)
@@ -204,168 +218,12 @@ class DQN:
             self.env_id = spec.id if spec is not None else None
             self.env_kwargs = dict(spec.kwargs) if spec is not None else {}
         if not isinstance(env.action_space, gym.spaces.Discrete):
+            if made:
+                env.close()
             raise UserError(
                 f"DQN needs a Discrete action space, got {type(env.action_space).__name__}"
             )
-        shape, dtype, n_inputs, one_hot = observation_shape(env.observation_space)
-        A = int(env.action_space.n)
-        self.spec = {
-            "shape": shape,
-            "dtype": np.dtype(dtype).name,
-            "n_inputs": n_inputs,
-            "one_hot": one_hot,
-            "n_actions": A,
-        }
-        c = self.config
-        rs = streams(seed)
-        rng = rs.agent_rng
-        gen = torch.Generator().manual_seed(int(rng.integers(2**63)))
-        self.online = self._build(self.spec, gen)
-        learner = Learner(
-            self.online,
-            self._build(self.spec, None),
-            lr=c.lr,
-            double_dqn=c.double_dqn,
-            max_grad_norm=c.max_grad_norm,
-            tau=c.tau,
-            target_update_interval=c.target_update_interval,
-            device=self._device,
-        )
-        per_step = 2 * int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize + 16 + A
-        affordable(c.buffer_size * per_step, f"a replay buffer of {c.buffer_size:,} transitions")
-        buffer = ReplayBuffer(c.buffer_size, shape, dtype, A, gamma=c.gamma, n_step=c.n_step)
-        self.mask_table = np.ones((n_inputs, A), bool) if one_hot else None
-        curves: dict[str, list[float]] = {
-            "returns": [],
-            "lengths": [],
-            "end_steps": [],
-            "losses": [],
-        }
-        step, elapsed = 0, 0.0
-        # Selection plays on a second env made from the first one's spec (an env without a
-        # spec has no recipe for one: its run keeps the last weights).
-        best = None
-        env_spec = getattr(env, "spec", None)
-        if c.select_every and env_spec is not None:
-            best = BestWeights(
-                gym.make(env_spec),
-                episodes=c.select_episodes,
-                seed=selection_seed(rs.seed),
-                threshold=env_spec.reward_threshold if c.stop_at_threshold else None,
-            )
-        parts = RunParts(self, learner, buffer, rng, env, best)
-        obs, info = env.reset(seed=rs.env_seed)
-        if resume and checkpoint is not None and Path(checkpoint).is_file():
-            step, elapsed, curves = load_checkpoint(checkpoint, parts)
-            obs, info = env.reset()
-        self.seed = rs.seed
-        show = progress if progress is not None else (steps - step) > 2_000
-        log = RunLog(
-            total_steps=steps,
-            start_step=step,
-            csv_path=metrics,
-            tensorboard=tensorboard,
-            progress=show,
-        )
-        t0 = time.perf_counter() - elapsed
-        G, length, losses = 0.0, 0, []
-        last_checkpoint = step
-        threads = torch.get_num_threads()
-        torch.set_num_threads(c.threads)  # put back when the run ends
-        try:
-            while step < steps and not (best is not None and best.reached):
-                epsilon = c.epsilon_at(step, steps)
-                mask = info.get("action_mask") if c.use_action_mask else None
-                mask = None if mask is None else np.asarray(mask, bool)
-                if one_hot and mask is not None:
-                    self.mask_table[int(obs)] = mask  # type: ignore[index]
-                u, v = rng.random(), rng.random()  # two draws every step, used or not
-                if step < c.learning_starts or u < epsilon:
-                    allowed = np.flatnonzero(mask) if mask is not None else np.arange(A)
-                    a = uniform_pick(allowed, v)
-                else:
-                    a = self.act(obs, mask)
-                next_obs, r, terminated, truncated, info = env.step(a)
-                step += 1
-                G, length = G + float(r), length + 1
-                next_mask = info.get("action_mask") if c.use_action_mask else None
-                buffer.push(
-                    obs,
-                    a,
-                    float(r),
-                    next_obs,
-                    next_mask,
-                    terminated=bool(terminated),
-                    truncated=bool(truncated),
-                )
-                obs = next_obs
-                if step > c.learning_starts and step % c.train_freq == 0:
-                    lr = c.lr_at(step, steps)
-                    for _ in range(c.gradient_steps):
-                        losses.append(learner.step(buffer, buffer.sample(rng, c.batch_size), lr))
-                if best is not None and (step % c.select_every == 0 or step == steps):
-                    best.evaluate(self, step)
-                    if best.reached:  # as good as the env asks: more training can only lose it
-                        break
-                if step % 1000 == 0:
-                    log.tick(step)
-                if terminated or truncated:
-                    loss = float(np.mean(losses)) if losses else float("nan")
-                    for k, x in (
-                        ("returns", G),
-                        ("lengths", length),
-                        ("end_steps", step),
-                        ("losses", loss),
-                    ):
-                        curves[k].append(x)
-                    log.episode(
-                        step, len(curves["returns"]), G, length, epsilon, c.lr_at(step, steps), loss
-                    )
-                    G, length, losses = 0.0, 0, []
-                    if checkpoint is not None and step - last_checkpoint >= checkpoint_every:
-                        log.flush()
-                        save_checkpoint(checkpoint, parts, step, time.perf_counter() - t0, curves)
-                        last_checkpoint = step
-                    if callback is not None:
-                        callback(step, self._result(step, t0, rs.seed, curves, best))
-                    obs, info = env.reset()
-            if checkpoint is not None:
-                save_checkpoint(checkpoint, parts, step, time.perf_counter() - t0, curves)
-            if best is not None:
-                best.restore(self)
-        finally:
-            log.close()
-            torch.set_num_threads(threads)
-            if made:
-                env.close()
-            if best is not None:
-                best.env.close()
-        return self._result(step, t0, rs.seed, curves, best)
-
-    def _result(
-        self,
-        step: int,
-        t0: float,
-        seed: int,
-        curves: dict[str, list[float]],
-        best: BestWeights | None = None,
-    ) -> DQNResult:
-        return DQNResult(
-            steps=step,
-            episodes=len(curves["returns"]),
-            seconds=time.perf_counter() - t0,
-            seed=seed,
-            returns=np.array(curves["returns"], np.float64),
-            lengths=np.array(curves["lengths"], np.int64),
-            end_steps=np.array(curves["end_steps"], np.int64),
-            losses=np.array(curves["losses"], np.float64),
-            eval_steps=np.array(best.steps if best else [], np.int64),
-            eval_returns=np.array(best.returns if best else [], np.float64),
-            eval_episodes=best.episodes_played if best else 0,
-            eval_env_steps=best.env_steps if best else 0,
-            best_step=best.best_step if best and best.best_state is not None else None,
-            reached_threshold=bool(best and best.reached),
-        )
+        return env, made
 
     # ------------------------------------------------------------- save, load
     def metadata(self) -> dict[str, Any]:
@@ -399,7 +257,7 @@ class DQN:
             agent.spec = spec
             agent.env_id, agent.env_kwargs = meta.get("env_id"), dict(meta.get("env_kwargs") or {})
             agent.seed = meta.get("seed")
-            net = agent._build(spec, None)
+            net = agent.build_network(spec, None)
             state = {
                 k[len("online.") :]: torch.from_numpy(np.array(v))
                 for k, v in arrays.items()

@@ -1,12 +1,12 @@
 """The seminar's factory robot: routes between nine locations L1..L9.
 
 layout.py the locations, corridors and layout files; model.py the MDP and the
-greedy route; routes.py the seminar's training recipe; cli.py ``qlearn route``.
+greedy route; report.py the seminar's training recipe and its route; cli.py ``qlearn route``.
 """
 
 from qlearn.apps.factory.layout import CORRIDORS, LOCATIONS, load_layout, reward_matrix
 from qlearn.apps.factory.model import factory_mdp, greedy_route
-from qlearn.apps.factory.routes import RouteResult, optimal_route
+from qlearn.apps.factory.report import RouteResult, optimal_route
 
 __all__ = [
     "CORRIDORS",

@@ -5,15 +5,14 @@ from __future__ import annotations
 import click
 
 from qlearn.apps.factory.plots import route_figure
-from qlearn.apps.factory.routes import optimal_route
+from qlearn.apps.factory.report import RouteResult, optimal_route
 from qlearn.console import (
     json_option,
     option,
     plot_option,
     positive_int_option,
-    print_report_json,
+    run_report,
     seed_option,
-    writable_file,
 )
 
 
@@ -50,22 +49,26 @@ def route(
     plot: str | None,
 ) -> None:
     """The factory robot: the best route from START to END (locations L1..L9)."""
-    writable_file(plot, "--plot")
-    result = optimal_route(
-        start, end, layout=layout, gamma=gamma, alpha=alpha, iterations=iterations, seed=seed
+    run_report(
+        lambda: optimal_route(
+            start, end, layout=layout, gamma=gamma, alpha=alpha, iterations=iterations, seed=seed
+        ),
+        route_lines,
+        as_json=as_json,
+        plot=plot,
+        draw=route_figure,
     )
-    if plot:
-        route_figure(result, plot)
-    if as_json:
-        data = {"route": result.route, "locations": list(result.locations), "q": result.q.tolist()}
-        print_report_json(data, plot)
-        return
-    click.echo("Optimal route: " + " -> ".join(result.route))
-    click.echo("Q-table (rows: from, columns: to):")
+
+
+def route_lines(result: RouteResult) -> list[str]:
+    """The route and its Q-table as ``qlearn route`` prints them."""
     width = max(9, max(len(x) for x in result.locations) + 1)
-    click.echo(" " * 4 + "".join(f"{x:>{width}}" for x in result.locations))
+    lines = [
+        "Optimal route: " + " -> ".join(result.route),
+        "Q-table (rows: from, columns: to):",
+        " " * 4 + "".join(f"{x:>{width}}" for x in result.locations),
+    ]
     for name, row in zip(result.locations, result.q, strict=True):
         cells = "".join(f"{v:>{width}.2f}" if v else f"{'.':>{width}}" for v in row)
-        click.echo(f"{name:<4}{cells}")
-    if plot:
-        click.echo(f"Plot: {plot}")
+        lines.append(f"{name:<4}{cells}")
+    return lines

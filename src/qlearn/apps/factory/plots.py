@@ -4,12 +4,13 @@ and the route drawn over them."""
 from __future__ import annotations
 
 import os
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.apps.factory.layout import LOCATIONS
-from qlearn.apps.factory.routes import RouteResult
+from qlearn.apps.factory.report import RouteResult
 from qlearn.plots import figure, save_figure
 
 
@@ -35,41 +36,45 @@ def route_figure(result: RouteResult, path: str | os.PathLike[str]) -> None:
     moves = result.moves if result.moves is not None else q != 0
     xy = positions(names)
     fig, ax = figure(figsize=(7.5, 7), dpi=100)
-    n = len(names)
-    for i in range(n):
-        for j in range(i + 1, n):
-            if moves[i, j] or moves[j, i]:
-                ax.plot(*xy[[i, j]].T, color="0.75", lw=6, zorder=1, solid_capstyle="round")
-                for a, b in ((i, j), (j, i)):
-                    if moves[a, b]:
-                        x, y = xy[a] + (xy[b] - xy[a]) * 0.3
-                        ax.text(
-                            x,
-                            y,
-                            f"{q[a, b]:.0f}",
-                            fontsize=8,
-                            ha="center",
-                            va="center",
-                            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "0.8"},
-                            zorder=5,
-                        )
+    _corridors(ax, xy, moves, q)
     index = {name: k for k, name in enumerate(names)}
     steps = [index[x] for x in result.route]
+    _route(ax, xy, steps, q)
+    for k, name in enumerate(names):
+        on = k in steps
+        ax.scatter(*xy[k], s=900, color="tab:red" if on else "tab:blue", zorder=6)
+        ax.text(*xy[k], name, ha="center", va="center", color="white", weight="bold", zorder=7)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.margins(0.15)
+    ax.set_title("route " + " -> ".join(result.route) + "\nQ(from, to) written near 'from'")
+    save_figure(fig, path)
+
+
+def _corridors(ax: Any, xy: NDArray[np.float64], moves: Any, q: NDArray[np.float64]) -> None:
+    """Each corridor as a grey band, Q(from, to) written a third of the way from 'from'."""
+    n = len(xy)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if not (moves[i, j] or moves[j, i]):
+                continue
+            ax.plot(*xy[[i, j]].T, color="0.75", lw=6, zorder=1, solid_capstyle="round")
+            for a, b in ((i, j), (j, i)):
+                if moves[a, b]:
+                    x, y = xy[a] + (xy[b] - xy[a]) * 0.3
+                    box = {"boxstyle": "round,pad=0.15", "fc": "white", "ec": "0.8"}
+                    ax.text(
+                        x, y, f"{q[a, b]:.0f}", fontsize=8, ha="center", va="center",
+                        bbox=box, zorder=5,
+                    )  # fmt: skip
+
+
+def _route(ax: Any, xy: NDArray[np.float64], steps: list[int], q: NDArray[np.float64]) -> None:
+    """The route's moves as red arrows, and Q of staying at its end written under it."""
+    arrow = {"arrowstyle": "-|>", "color": "tab:red", "lw": 2.5, "shrinkA": 16, "shrinkB": 16}
     for a, b in zip(steps, steps[1:], strict=False):
         if a != b:
-            ax.annotate(
-                "",
-                xy=xy[b],
-                xytext=xy[a],
-                zorder=4,
-                arrowprops={
-                    "arrowstyle": "-|>",
-                    "color": "tab:red",
-                    "lw": 2.5,
-                    "shrinkA": 16,
-                    "shrinkB": 16,
-                },
-            )
+            ax.annotate("", xy=xy[b], xytext=xy[a], zorder=4, arrowprops=arrow)
     end = steps[-1]
     ax.text(
         xy[end, 0],
@@ -80,12 +85,3 @@ def route_figure(result: RouteResult, path: str | os.PathLike[str]) -> None:
         fontsize=8,
         color="tab:red",
     )
-    for k, name in enumerate(names):
-        on = k in steps
-        ax.scatter(*xy[k], s=900, color="tab:red" if on else "tab:blue", zorder=6)
-        ax.text(*xy[k], name, ha="center", va="center", color="white", weight="bold", zorder=7)
-    ax.set_aspect("equal")
-    ax.axis("off")
-    ax.margins(0.15)
-    ax.set_title("route " + " -> ".join(result.route) + "\nQ(from, to) written near 'from'")
-    save_figure(fig, path)

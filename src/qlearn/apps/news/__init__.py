@@ -1,8 +1,18 @@
 """News recommendation: articles for readers of several segments, as a contextual
-bandit (gamma 0) and as sessions where what a reader was shown changes what they
-click next (gamma 0.9); bandit learners by exact regret; offline evaluation."""
+bandit (gamma 0, ``qlearn/NewsBandit-v0``, also known as ``news``) and as sessions
+where what a reader was shown changes what they click next (gamma 0.9); the bandit
+learners by exact regret; offline evaluation."""
 
-from qlearn.apps.news.bandit import NewsBanditEnv
+from qlearn.apps.news.env import ENV_ID, NewsBanditEnv
 from qlearn.apps.news.model import NewsProblem, news_mdp
+from qlearn.envs.registry import register
 
-__all__ = ["NewsBanditEnv", "NewsProblem", "news_mdp"]
+# One reader an episode: Q-learning with gamma 0 is a sample-average bandit per segment.
+register(
+    ENV_ID,
+    "qlearn.apps.news.env:NewsBanditEnv",
+    max_episode_steps=1,
+    hyperparameters={"alpha": 0.05, "gamma": 0.0, "epsilon": 0.1},
+)
+
+__all__ = ["ENV_ID", "NewsBanditEnv", "NewsProblem", "news_mdp"]

@@ -5,15 +5,8 @@ from __future__ import annotations
 import click
 
 from qlearn.apps.news.plots import regret_figure
-from qlearn.apps.news.report import ROUNDS, SESSION_EPISODES, news_report
-from qlearn.console import (
-    json_option,
-    plot_option,
-    positive_int_option,
-    print_report_json,
-    seed_option,
-    writable_file,
-)
+from qlearn.apps.news.report import ROUNDS, SESSION_EPISODES, NewsReport, news_report
+from qlearn.console import json_option, plot_option, positive_int_option, run_report, seed_option
 
 
 @click.command("news")
@@ -36,25 +29,27 @@ from qlearn.console import (
 @plot_option("write the bandit learners' regret curves (5 seeds, 95% band) to this PNG")
 def news(rounds: int, sessions: int, seed: int, as_json: bool, plot: str | None) -> None:
     """News recommendation: bandit learners by exact regret, sessions, offline estimates."""
-    writable_file(plot, "--plot")
-    r = news_report(rounds=rounds, session_episodes=sessions, seed=seed)
-    if plot:
-        regret_figure(plot, rounds=rounds, seeds=range(seed, seed + 5))
-    if as_json:
-        print_report_json(r.to_json(), plot)
-        return
+    run_report(
+        lambda: news_report(rounds=rounds, session_episodes=sessions, seed=seed),
+        lambda r: report_lines(r, rounds),
+        as_json=as_json,
+        plot=plot,
+        draw=lambda r, path: regret_figure(path, rounds=rounds, seeds=range(seed, seed + 5)),
+    )
+
+
+def report_lines(r: NewsReport, rounds: int) -> list[str]:
+    """The report as the command prints it."""
     s, b = r.sessions, r.bandit
-    click.echo("Sessions (gamma 0.9), expected discounted clicks per session (exact):")
-    click.echo(f"  optimal (value iteration) {s['optimal'].value:.4f}")
-    click.echo(
+    lines = [
+        "Sessions (gamma 0.9), expected discounted clicks per session (exact):",
+        f"  optimal (value iteration) {s['optimal'].value:.4f}",
         f"  Q-learning (greedy)       {s['q_learning'].value:.4f}  "
-        f"({100 * (1 - s['q_learning'].value / s['optimal'].value):.2f}% below the optimum)"
-    )
-    click.echo(
+        f"({100 * (1 - s['q_learning'].value / s['optimal'].value):.2f}% below the optimum)",
         f"  greedy bandit             {s['greedy_bandit'].value:.4f}  "
-        f"(Q-learning: {r.q_learning_over_greedy():+.1f}%)"
-    )
-    click.echo(f"Bandit, {rounds:,} readers (seed {seed}): exact regret, final clicks per reader")
+        f"(Q-learning: {r.q_learning_over_greedy():+.1f}%)",
+        f"Bandit, {rounds:,} readers (seed {r.seed}): exact regret, final clicks per reader",
+    ]
     for name, label in (
         ("epsilon_greedy", "epsilon-greedy"),
         ("ucb1", "UCB1"),
@@ -62,17 +57,16 @@ def news(rounds: int, sessions: int, seed: int, as_json: bool, plot: str | None)
     ):
         e = b[name]
         assert e.regret is not None
-        click.echo(
+        lines.append(
             f"  {label:<15} regret {e.regret[-1]:8.1f}   "
             f"{e.value:.4f} (optimum {b['optimal'].value:.4f})"
         )
-    click.echo(
+    lines.append(
         f"Offline, from {r.ips.used:,} uniformly logged readers (exact {r.offline_value:.4f}):"
     )
     for name, est in (("IPS", r.ips), ("replay", r.replay)):
-        click.echo(
-            f"  {name:<7} {est.estimate:.4f}  95% [{est.low:.4f}, {est.high:.4f}]  "
+        lines.append(
+            f"  {name:<7} {est.value:.4f}  95% [{est.low:.4f}, {est.high:.4f}]  "
             f"held the exact value in {r.coverage[name.lower()]} of 100 logs"
         )
-    if plot:
-        click.echo(f"Plot: {plot}")
+    return lines

@@ -6,14 +6,14 @@ import os
 
 import numpy as np
 
-from qlearn.apps.news import bandit
+from qlearn.apps.news import baselines
 from qlearn.apps.news.model import NewsProblem
 from qlearn.plots import band, figure, save_figure
 
 LEARNERS = {
-    "epsilon-greedy (0.1)": bandit.epsilon_greedy,
-    "UCB1": bandit.ucb1,
-    "Q-learning (gamma 0, alpha 0.05, epsilon 0.1)": bandit.q_learning,
+    "epsilon-greedy (0.1)": baselines.epsilon_greedy,
+    "UCB1": baselines.ucb1,
+    "Q-learning (gamma 0, alpha 0.05, epsilon 0.1)": baselines.q_learning,
 }
 
 

@@ -10,11 +10,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.agents.tabular import QLearning
-from qlearn.apps.news import bandit
-from qlearn.apps.news.bandit import Estimate
+from qlearn.apps.news import baselines, offline
 from qlearn.apps.news.model import NewsProblem
+from qlearn.apps.news.offline import Estimate
 from qlearn.planning import evaluate_policy, value_iteration
 from qlearn.schedules import linear
+from qlearn.scores import Scored
 
 SESSION_GAMMA = 0.9
 SESSION_EPISODES = 1_000_000  # sessions Q-learning learns from (0.15 s in the kernel)
@@ -24,19 +25,14 @@ REPETITIONS = 100  # seeded logs for the intervals' coverage
 
 
 @dataclass(frozen=True)
-class Entry:
+class Entry(Scored):
     """A policy and its exact value (clicks per reader, or discounted clicks per
-    session); bandit learners also carry their regret curve."""
+    session); bandit learners also carry their regret curve (its end in JSON)."""
 
-    value: float
-    policy: NDArray[np.int64]
     regret: NDArray[np.float64] | None = field(default=None, repr=False)
 
-    def to_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"value": self.value, "policy": self.policy.tolist()}
-        if self.regret is not None:
-            out["regret"] = float(self.regret[-1])
-        return out
+    def figures(self) -> dict[str, Any]:
+        return {} if self.regret is None else {"regret": float(self.regret[-1])}
 
 
 @dataclass(frozen=True)
@@ -74,9 +70,9 @@ def coverage(
     value = problem.bandit_value(policy)
     held = {"ips": 0, "replay": 0}
     for seed in range(repetitions):
-        log = bandit.log_uniform(problem, rounds, seed=seed)
-        held["ips"] += bandit.ips(log, policy).covers(value)
-        held["replay"] += bandit.replay(log, policy).covers(value)
+        log = offline.log_uniform(problem, rounds, seed=seed)
+        held["ips"] += offline.ips(log, policy).covers(value)
+        held["replay"] += offline.replay(log, policy).covers(value)
     return held
 
 
@@ -113,19 +109,19 @@ def news_report(
     }
     best = p.best_articles()
     runs = {
-        "epsilon_greedy": bandit.epsilon_greedy(p, rounds, seed=seed),
-        "ucb1": bandit.ucb1(p, rounds, seed=seed),
-        "q_learning": bandit.q_learning(p, rounds, seed=seed),
+        "epsilon_greedy": baselines.epsilon_greedy(p, rounds, seed=seed),
+        "ucb1": baselines.ucb1(p, rounds, seed=seed),
+        "q_learning": baselines.q_learning(p, rounds, seed=seed),
     }
     bandits = {"optimal": Entry(p.bandit_value(best), best)}
     for name, run in runs.items():
-        bandits[name] = Entry(p.bandit_value(run.policy), run.policy, run.regret)
-    log = bandit.log_uniform(p, LOG_ROUNDS, seed=seed)
+        bandits[name] = Entry(p.bandit_value(run.policy), run.policy, regret=run.regret)
+    log = offline.log_uniform(p, LOG_ROUNDS, seed=seed)
     return NewsReport(
         sessions,
         bandits,
-        bandit.ips(log, best),
-        bandit.replay(log, best),
+        offline.ips(log, best),
+        offline.replay(log, best),
         p.bandit_value(best),
         coverage(p, best, repetitions=repetitions),
         seed,

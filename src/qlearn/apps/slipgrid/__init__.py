@@ -3,7 +3,8 @@
 
 from typing import Any
 
-from qlearn.apps.slipgrid.env import CLASSIC, SlipGridEnv
+from qlearn.apps.slipgrid.env import SlipGridEnv
+from qlearn.apps.slipgrid.model import CLASSIC, slipgrid_mdp
 from qlearn.envs.grids import LEFT_DOWN_RIGHT_UP, Grid, register_grid
 from qlearn.envs.registry import register
 from qlearn.schedules import linear
@@ -23,4 +24,4 @@ def _grid(kwargs: dict[str, Any]) -> Grid:
 
 register_grid("qlearn/SlipGrid-v0", _grid)
 
-__all__ = ["CLASSIC", "SlipGridEnv"]
+__all__ = ["CLASSIC", "SlipGridEnv", "slipgrid_mdp"]

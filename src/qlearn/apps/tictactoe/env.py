@@ -1,163 +1,23 @@
-"""Tic-tac-toe against a fixed opponent: a Gymnasium env and the same game as a FiniteMDP."""
+"""Tic-tac-toe against a fixed opponent as a Gymnasium env, its model ``tictactoe_mdp``'s
+arrays."""
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cached_property
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.envs.toy_text.utils import categorical_sample
-from numpy.typing import NDArray
 
-from qlearn.apps.tictactoe.game import EMPTY, O, X, game, other, render
-from qlearn.apps.tictactoe.opponents import move_table, parse_opponent
+from qlearn.apps.tictactoe.game import game, render
+from qlearn.apps.tictactoe.model import ENV_ID, parse_side, tictactoe_mdp
+from qlearn.envs.toytext import PTable, check_render_mode, p_table, sample_outcome
 from qlearn.errors import UserError
 from qlearn.mdp import FiniteMDP
+from qlearn.scores import categorical
 
-ENV_ID = "qlearn/TicTacToe-v0"
-WIN_REWARD, DRAW_REWARD, LOSS_REWARD = 1.0, 0.0, -1.0
-ILLEGAL_REWARD = -1.0  # marking a taken cell forfeits the game, as in PettingZoo
-SIDES = {"x": X, "o": O}
-CELL_NAMES = tuple(f"r{c // 3}c{c % 3}" for c in range(9))
-
-
-@lru_cache(maxsize=1)
-def _position_names() -> tuple[str, ...]:
-    """Every position's board as nine characters, row by row ("X...O....")."""
-    return tuple("".join("." if v == EMPTY else "XO"[v - 1] for v in b) for b in game().boards)
-
-
-def parse_side(side: str | int) -> int:
-    """X or O from "x", "o" (any case) or the mark itself."""
-    if side in (X, O):
-        return int(side)
-    if isinstance(side, str) and side.lower() in SIDES:
-        return SIDES[side.lower()]
-    raise UserError(f"unknown side {side!r}; valid: x, o")
-
-
-@lru_cache(maxsize=16)
-def _tables(side: int, random_share: float) -> dict[str, NDArray[Any]]:
-    """The model of playing ``side`` against the opponent: arrays of shape (N, 9, K)."""
-    g = game()
-    n, opp = g.n_positions, other(side)
-    replies = move_table(random_share, g)
-    allowed = (g.child >= 0) & (g.mover[:, None] == side) & ~g.over[:, None]
-    after = g.child[allowed]  # the positions the agent's moves lead to
-    K = max(1, int((replies[after] > 0).sum(axis=1).max()))  # the most replies anywhere
-    prob = np.zeros((n, 9, K))
-    next_state = np.repeat(np.arange(n)[:, None, None], 9, axis=1).repeat(K, axis=2)
-    reward = np.zeros((n, 9, K))
-    terminated = np.ones((n, 9, K), bool)
-    prob[:, :, 0] = 1.0  # by default: a forfeit (taken cell) or a dead row
-    reward[:, :, 0] = ILLEGAL_REWARD
-    for s, a in np.argwhere(allowed):
-        s1 = g.child[s, a]
-        if g.over[s1]:  # the agent's move ends the game
-            reward[s, a, 0] = WIN_REWARD if g.winner[s1] == side else DRAW_REWARD
-            next_state[s, a, 0] = s1
-            continue
-        cells = np.flatnonzero(replies[s1] > 0)
-        s2 = g.child[s1, cells]
-        k = len(cells)
-        prob[s, a, :k] = replies[s1, cells]
-        next_state[s, a, :k] = s2
-        terminated[s, a, :k] = g.over[s2]
-        reward[s, a, :k] = np.where(g.winner[s2] == opp, LOSS_REWARD, DRAW_REWARD)
-        next_state[s, a, k:] = s2[0]
-    if side == X:
-        initial = np.zeros(n)
-        initial[0] = 1.0
-    else:  # the opponent opens
-        initial = np.zeros(n)
-        for c in np.flatnonzero(replies[0] > 0):
-            initial[g.child[0, c]] += replies[0, c]
-    tables = {"prob": prob, "next_state": next_state, "reward": reward}
-    tables.update(terminated=terminated, allowed=allowed, initial=initial)
-    for t in tables.values():
-        t.setflags(write=False)
-    return tables
-
-
-def tictactoe_mdp(
-    side: str | int = "x", opponent: str | float = "random", *, starts: str = "empty"
-) -> FiniteMDP:
-    """Tic-tac-toe for one side against a fixed opponent, as a FiniteMDP.
-
-    States are the 5,478 positions of ``game()``; the agent acts where it is to
-    move, on the empty cells (the action mask). The opponent's reply is part of
-    the transition. Rewards: +1 win, -1 loss, 0 draw. ``starts="all"`` begins
-    episodes uniformly in every position where the agent is to move (exploring
-    starts), so learning reaches positions a good opponent never allows.
-
-    Example:
-        >>> mdp = tictactoe_mdp("o", "perfect")
-        >>> mdp.n_states, mdp.n_actions, int(mdp.allowed.any(axis=1).sum())
-        (5478, 9, 2097)
-    """
-    mark, share = parse_side(side), parse_opponent(opponent)
-    t = _tables(mark, share)
-    initial = t["initial"]
-    if starts == "all":
-        live = t["allowed"].any(axis=1)
-        initial = live / live.sum()
-    elif starts != "empty":
-        raise UserError(f"unknown starts {starts!r}; valid: empty, all")
-    return FiniteMDP(
-        prob=t["prob"],
-        next_state=t["next_state"],
-        reward=t["reward"],
-        terminated=t["terminated"],
-        allowed=t["allowed"],
-        initial=initial,
-        max_steps=None,
-        state_names=_position_names(),
-        action_names=CELL_NAMES,
-        env_id=ENV_ID,
-        env_kwargs={"side": "xo"[mark - 1], "opponent": opponent},
-    )
-
-
-def selfplay_mdp(*, starts: str = "empty") -> FiniteMDP:
-    """Tic-tac-toe with the agent on both sides: each step is one move by whoever
-    is to move, and the reward (+1 for a winning move) is the mover's.
-
-    Learn it with ``zero_sum=True`` (negamax: the next position's value counts
-    against the mover); the table then plays X and O. ``starts="all"`` begins
-    episodes uniformly in every unfinished position.
-
-    Example:
-        >>> mdp = selfplay_mdp()
-        >>> mdp.n_outcomes, int(mdp.allowed.sum())  # one outcome per move; 16,167 moves
-        (1, 16167)
-    """
-    g = game()
-    n = g.n_positions
-    allowed = (g.child >= 0) & ~g.over[:, None]
-    nxt = np.where(allowed, g.child, np.arange(n)[:, None])
-    won = g.winner[nxt] != EMPTY
-    live = ~g.over
-    if starts == "all":
-        initial = live / live.sum()
-    elif starts == "empty":
-        initial = np.zeros(n)
-        initial[0] = 1.0
-    else:
-        raise UserError(f"unknown starts {starts!r}; valid: empty, all")
-    return FiniteMDP(
-        prob=np.ones((n, 9, 1)),
-        next_state=nxt[:, :, None],
-        reward=np.where(allowed & won, WIN_REWARD, DRAW_REWARD)[:, :, None],
-        terminated=(g.over[nxt] | ~allowed)[:, :, None],
-        allowed=allowed,
-        initial=initial,
-        max_steps=None,
-        state_names=_position_names(),
-        action_names=CELL_NAMES,
-        env_id=None,
-    )
+__all__ = ["ENV_ID", "TicTacToeEnv"]
 
 
 class TicTacToeEnv(gym.Env):
@@ -185,8 +45,9 @@ class TicTacToeEnv(gym.Env):
     ## Episode End
     Terminated when the game ends (a line of three, a full board, a forfeit).
 
-    The dynamics are in ``P[s][a]`` (toy-text style) and the legal moves in
-    ``action_mask_table``, so ``FiniteMDP.from_gymnasium`` and value iteration apply.
+    The model is ``tictactoe_mdp``'s arrays (``finite_mdp()``, what
+    ``qlearn.from_gymnasium`` reads), shown toy-text style in ``P[s][a]``; the legal
+    moves are also in ``action_mask_table``.
 
     Example:
         >>> env = TicTacToeEnv(side="o", opponent="perfect")
@@ -204,41 +65,25 @@ class TicTacToeEnv(gym.Env):
         side: str = "x",
         opponent: str | float = "random",
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise UserError(f"unknown render_mode {render_mode!r}; valid: ansi, human, None")
-        self.render_mode = render_mode
+        self.render_mode = check_render_mode(render_mode, self.metadata)
         self.side = parse_side(side)
         self.opponent = opponent
-        t = _tables(self.side, parse_opponent(opponent))
+        self.model = tictactoe_mdp(side, opponent)
         self.observation_space = spaces.Discrete(game().n_positions)
         self.action_space = spaces.Discrete(9)
-        self.initial_state_distrib = t["initial"]
-        self.action_mask_table = t["allowed"]
-        self._t = t
+        self.initial_state_distrib = self.model.initial
+        self.action_mask_table = self.model.allowed
         self.s = 0
-        self._P: dict[int, dict[int, list[tuple[float, int, float, bool]]]] | None = None
 
-    @property
-    def P(self) -> dict[int, dict[int, list[tuple[float, int, float, bool]]]]:
-        """``P[s][a]``: (probability, next state, reward, terminated) outcomes."""
-        if self._P is None:
-            t = self._t
-            self._P = {
-                s: {
-                    a: [
-                        (
-                            float(t["prob"][s, a, k]),
-                            int(t["next_state"][s, a, k]),
-                            float(t["reward"][s, a, k]),
-                            bool(t["terminated"][s, a, k]),
-                        )
-                        for k in np.flatnonzero(t["prob"][s, a] > 0)
-                    ]
-                    for a in range(9)
-                }
-                for s in range(game().n_positions)
-            }
-        return self._P
+    def finite_mdp(self) -> FiniteMDP:
+        """The model as arrays (``tictactoe_mdp``; what ``qlearn.from_gymnasium`` reads)."""
+        return self.model
+
+    @cached_property
+    def P(self) -> PTable:  # noqa: N802  (Gymnasium's name)
+        """``P[s][a]``: (probability, next state, reward, terminated) outcomes of the
+        same model (``envs.toytext.p_table``)."""
+        return p_table(self.model)
 
     def _info(self) -> dict[str, Any]:
         return {
@@ -250,7 +95,7 @@ class TicTacToeEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[int, dict[str, Any]]:
         super().reset(seed=seed)
-        self.s = int(categorical_sample(self.initial_state_distrib, self.np_random))
+        self.s = int(categorical(np.cumsum(self.initial_state_distrib), self.np_random.random()))
         if self.render_mode == "human":
             self.render()
         return self.s, self._info()
@@ -259,11 +104,11 @@ class TicTacToeEnv(gym.Env):
         a = int(action)
         if not 0 <= a < 9:
             raise UserError(f"action {action!r} is not a cell 0..8")
-        t = self._t
-        k = int(categorical_sample(t["prob"][self.s, a], self.np_random))
-        r = float(t["reward"][self.s, a, k])
-        terminated = bool(t["terminated"][self.s, a, k])
-        self.s = int(t["next_state"][self.s, a, k])
+        m = self.model
+        k = sample_outcome(m, self.s, a, self.np_random)
+        r = float(m.reward[self.s, a, k])
+        terminated = bool(m.terminated[self.s, a, k])
+        self.s = int(m.next_state[self.s, a, k])
         if self.render_mode == "human":
             self.render()
         return self.s, r, terminated, False, self._info()

@@ -14,8 +14,8 @@ from pathlib import Path
 
 from qlearn.agents.config import TrainResult
 from qlearn.agents.tabular import QLearning, TabularAgent
-from qlearn.apps.tictactoe.env import ENV_ID, parse_side, selfplay_mdp, tictactoe_mdp
 from qlearn.apps.tictactoe.game import game
+from qlearn.apps.tictactoe.model import ENV_ID, parse_side, selfplay_mdp, tictactoe_mdp
 from qlearn.errors import UserError
 
 MODELS = Path(__file__).resolve().parent / "models"

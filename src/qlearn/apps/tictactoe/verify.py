@@ -10,8 +10,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.agents.tabular import TabularAgent
-from qlearn.apps.tictactoe.env import parse_side, tictactoe_mdp
 from qlearn.apps.tictactoe.game import game, outcome_probabilities, render
+from qlearn.apps.tictactoe.model import parse_side, tictactoe_mdp
 from qlearn.apps.tictactoe.opponents import move_table
 from qlearn.apps.tictactoe.training import parse_side_name, sides_of
 from qlearn.errors import UserError

@@ -2,10 +2,7 @@
 ``traffic``): the model, the engineers' baselines, exact long-run metrics; and a
 corridor of intersections (``qlearn/TrafficCorridor-v0``), generative, for the DQN."""
 
-import gymnasium as gym
-
-from qlearn.apps.traffic.corridor import CORRIDOR_ID, TrafficCorridorEnv
-from qlearn.apps.traffic.env import ENV_ID, TrafficSignalEnv
+from qlearn.apps.traffic.env import CORRIDOR_ID, ENV_ID, TrafficCorridorEnv, TrafficSignalEnv
 from qlearn.apps.traffic.model import Intersection, intersection_mdp
 from qlearn.envs.registry import register
 from qlearn.schedules import linear
@@ -22,12 +19,12 @@ register(
 )
 
 # No tabular hyperparameters: its states are too many for a table.
-if CORRIDOR_ID not in gym.registry:
-    gym.register(
-        CORRIDOR_ID,
-        entry_point="qlearn.apps.traffic.corridor:TrafficCorridorEnv",
-        max_episode_steps=360,
-    )
+register(
+    CORRIDOR_ID,
+    "qlearn.apps.traffic.env:TrafficCorridorEnv",
+    max_episode_steps=360,
+    hyperparameters={},
+)
 
 __all__ = [
     "CORRIDOR_ID",

@@ -15,7 +15,8 @@ keeps the same minimum and maximum green (``Intersection.allowed``):
   phases it picks what longest queue first picks; on the corridor it does not.
 
 Phase lengths are whole decision intervals: a phase of D intervals lasts D x
-step_seconds, its switch's lost time included.
+step_seconds, its switch's lost time included. The corridor's controllers (max
+pressure and fixed time at every intersection) act on the live corridor env.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.apps.traffic.model import KEEP, SWITCH, Intersection
+from qlearn.apps.traffic.env import TrafficCorridorEnv
+from qlearn.apps.traffic.model import EAST_WEST, KEEP, SWITCH, Intersection
 
 
 def _by_duration(x: Intersection, durations: tuple[int, int]) -> NDArray[np.int64]:
@@ -124,3 +126,29 @@ BASELINES = {
     "longest_queue": longest_queue,
     "max_pressure": max_pressure,
 }
+
+
+# ------------------------------------------------------- the corridor's controllers
+def max_pressure_action(env: TrafficCorridorEnv) -> int:
+    """Max pressure (Varaiya 2013) at every intersection: serve the phase of larger
+    pressure, saturation flow x (queue - the queue it feeds), the arterial's feeding
+    the next intersection's (0 after the last), a cross street's feeding nothing;
+    within the minimum and maximum green."""
+    keep, may_switch = env.allowed_bits()
+    downstream = np.append(env.q_ew[1:], 0)
+    pressure_ew, pressure_ns = env.q_ew - downstream, env.q_ns
+    green_ew = env.phase == EAST_WEST
+    green, red = (
+        np.where(green_ew, pressure_ew, pressure_ns),
+        np.where(green_ew, pressure_ns, pressure_ew),
+    )
+    switch = ~keep | (may_switch & (red > green))
+    return int((switch.astype(np.int64) << np.arange(env.n)).sum())
+
+
+def fixed_time_action(env: TrafficCorridorEnv, cycle: float = 60.0) -> int:
+    """Equal splits of a fixed cycle at every intersection (switch after cycle / 2)."""
+    x = env.signal
+    d = min(max(int(round(cycle / 2 / x.step_seconds)), x.min_intervals), x.max_intervals)
+    switch = env.elapsed >= d
+    return int((switch.astype(np.int64) << np.arange(env.n)).sum())

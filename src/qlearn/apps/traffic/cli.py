@@ -1,4 +1,5 @@
-"""``qlearn traffic``: every controller of one intersection, scored exactly."""
+"""``qlearn traffic``: every controller of one intersection, scored exactly; and
+``qlearn corridor``: a corridor of intersections, the DQN against max pressure."""
 
 from __future__ import annotations
 
@@ -6,15 +7,22 @@ import click
 
 from qlearn.apps.traffic.model import Intersection
 from qlearn.apps.traffic.plots import traffic_figure
-from qlearn.apps.traffic.report import CONTROLLERS, EPISODES, compare_controllers
+from qlearn.apps.traffic.report import (
+    CONTROLLERS,
+    DQN_STEPS,
+    EPISODES,
+    CorridorReport,
+    TrafficReport,
+    compare_controllers,
+    compare_corridor,
+)
 from qlearn.console import (
     json_option,
     option,
     plot_option,
     positive_int_option,
-    print_report_json,
+    run_report,
     seed_option,
-    writable_file,
 )
 
 _NAMES = {
@@ -57,30 +65,78 @@ def traffic(
     plot: str | None,
 ) -> None:
     """Traffic signal control: the baselines, the optimum and Q-learning, scored exactly."""
-    writable_file(plot, "--plot")
     x = Intersection(arrival_rates=(arrival_rate, arrival_rate), queue_cap=queue_cap)
-    report = compare_controllers(x, episodes=episodes, seed=seed)
-    if plot:
-        traffic_figure(report, plot, seed=seed)
-    if as_json:
-        print_report_json(report.to_json(), plot)
-        return
-    click.echo(
-        f"One intersection, {arrival_rate:g} vehicles/s on each approach, "
-        f"{x.n_states:,} states; Webster's cycle {report.webster_cycle:.1f} s; "
-        f"Q-learning trained on {report.q_learning_steps:,} decisions (seed {seed})"
+    run_report(
+        lambda: compare_controllers(x, episodes=episodes, seed=seed),
+        traffic_lines,
+        as_json=as_json,
+        plot=plot,
+        draw=lambda r, path: traffic_figure(r, path, seed=seed),
     )
-    click.echo(f"{'controller':<28}{'delay/vehicle':>15}{'mean queue':>12}{'turned away/h':>15}")
+
+
+def traffic_lines(report: TrafficReport) -> list[str]:
+    """The intersection's report as ``qlearn traffic`` prints it."""
+    x = report.intersection
+    lines = [
+        f"One intersection, {x.arrival_rates[0]:g} vehicles/s on each approach, "
+        f"{x.n_states:,} states; Webster's cycle {report.webster_cycle:.1f} s; "
+        f"Q-learning trained on {report.q_learning_steps:,} decisions (seed {report.seed})",
+        f"{'controller':<28}{'delay/vehicle':>15}{'mean queue':>12}{'turned away/h':>15}",
+    ]
     for name in CONTROLLERS:
         s = report.scores[name]
-        click.echo(
+        lines.append(
             f"{_NAMES[name]:<28}{s.delay_per_vehicle:>13.2f} s{s.mean_queue:>12.2f}"
             f"{s.turned_away:>15.3f}"
         )
     for of in ("optimal", "q_learning"):
-        click.echo(
+        lines.append(
             f"{_NAMES[of]}: {report.improvement('fixed_time', of):.1f}% less delay than fixed "
             f"time, {report.improvement('webster', of):.1f}% less than Webster"
         )
-    if plot:
-        click.echo(f"Plot: {plot}")
+    return lines
+
+
+@click.command("corridor")
+@option(
+    "--intersections",
+    type=click.IntRange(2, 6),
+    default=2,
+    show_default=True,
+    help="signals along the arterial, 2 to 6",
+)
+@positive_int_option(
+    "--steps", section="Options", default=DQN_STEPS, maximum=10_000_000, help="DQN training steps"
+)
+@positive_int_option(
+    "--episodes", section="Options", default=20, maximum=10_000, help="half-hours each is scored on"
+)
+@seed_option(section="Options")
+@json_option()
+def corridor(intersections: int, steps: int, episodes: int, seed: int, as_json: bool) -> None:
+    """Traffic corridor (no model): the DQN against max pressure and fixed time."""
+    run_report(
+        lambda: compare_corridor(intersections, steps=steps, seed=seed, episodes=episodes),
+        lambda r: corridor_lines(r, episodes),
+        as_json=as_json,
+    )
+
+
+def corridor_lines(r: CorridorReport, episodes: int) -> list[str]:
+    """The corridor's report as ``qlearn corridor`` prints it."""
+    lines = [
+        f"A corridor of {r.intersections} intersections; the DQN trained on {r.steps:,} "
+        f"decisions (seed {r.seed}); scored on {episodes} half-hours it never saw"
+    ]
+    for name, label in (
+        ("dqn", "DQN (greedy)"),
+        ("max_pressure", "max pressure"),
+        ("fixed_time", "fixed time"),
+    ):
+        d = r.scores[name]
+        lines.append(
+            f"  {label:<14} delay {d.value:6.2f} s a vehicle  "
+            f"95% [{d.low:.2f}, {d.high:.2f}]  turned away {d.turned_away:.2f}/h"
+        )
+    return lines

@@ -1,5 +1,7 @@
-"""The intersection as a Gymnasium environment, its model in ``P`` as Gymnasium's toy
-text environments keep theirs."""
+"""The traffic environments: one intersection, its model as arrays (``finite_mdp()``)
+shown in ``P`` as Gymnasium's toy-text environments show theirs; and a corridor of
+intersections on one arterial, generative (no P table: its states are too many to
+list), for the DQN."""
 
 from __future__ import annotations
 
@@ -9,13 +11,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.envs.toy_text.utils import categorical_sample
+from numpy.typing import NDArray
 
-from qlearn.apps.traffic.model import PHASES, Intersection
+from qlearn.apps.traffic.model import EAST_WEST, PHASES, Intersection
+from qlearn.envs.toytext import PTable, check_render_mode, p_table, sample_outcome
 from qlearn.errors import UserError
 from qlearn.mdp import FiniteMDP
 
 ENV_ID = "qlearn/Traffic-v0"
+CORRIDOR_ID = "qlearn/TrafficCorridor-v0"
 
 
 class TrafficSignalEnv(gym.Env):
@@ -60,15 +64,13 @@ class TrafficSignalEnv(gym.Env):
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
 
     def __init__(self, render_mode: str | None = None, **settings: Any) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise UserError(f"render_mode {render_mode!r} is not one of ['ansi']")
         if "arrival_rates" in settings:
             settings["arrival_rates"] = tuple(settings["arrival_rates"])
         try:
             self.intersection = Intersection(**settings)
         except TypeError as e:
             raise UserError(f"{ENV_ID}: {e}") from None
-        self.render_mode = render_mode
+        self.render_mode = check_render_mode(render_mode, self.metadata)
         x = self.intersection
         self.observation_space = spaces.Discrete(x.n_states)
         self.action_space = spaces.Discrete(2)
@@ -84,23 +86,9 @@ class TrafficSignalEnv(gym.Env):
         return self._model
 
     @cached_property
-    def P(self) -> dict[int, dict[int, list[tuple[float, int, float, bool]]]]:  # noqa: N802
-        m = self._model
-        table: dict[int, dict[int, list[tuple[float, int, float, bool]]]] = {}
-        for s in range(m.n_states):
-            table[s] = {}
-            for a in range(2):
-                live = np.flatnonzero(m.prob[s, a] > 0)
-                table[s][a] = [
-                    (
-                        float(m.prob[s, a, k]),
-                        int(m.next_state[s, a, k]),
-                        float(m.reward[s, a, k]),
-                        False,
-                    )
-                    for k in live
-                ]
-        return table
+    def P(self) -> PTable:  # noqa: N802  (Gymnasium's name)
+        """The toy-text table of the same model (``envs.toytext.p_table``)."""
+        return p_table(self._model)
 
     def _mask(self) -> np.ndarray:
         return self.intersection.allowed[self.s].astype(np.int8)
@@ -122,7 +110,7 @@ class TrafficSignalEnv(gym.Env):
                 f"of {PHASES[phase]} green (see info['action_mask'])"
             )
         m = self._model
-        k = int(categorical_sample(m.prob[self.s, a], self.np_random))  # as toy text does
+        k = sample_outcome(m, self.s, a, self.np_random)  # as toy text does
         reward = float(m.reward[self.s, a, k])
         self.s, self.lastaction = int(m.next_state[self.s, a, k]), a
         return self.s, reward, False, False, {"action_mask": self._mask()}
@@ -135,3 +123,158 @@ class TrafficSignalEnv(gym.Env):
             f"north-south queue {q_ns:>3} | east-west queue {q_ew:>3} | "
             f"{PHASES[phase]} green for {elapsed * self.intersection.step_seconds:g} s\n"
         )
+
+
+class TrafficCorridorEnv(gym.Env):
+    """Signals at ``n`` intersections along an eastbound arterial, one decision every 5 s.
+
+    ## Description
+    Vehicles enter the arterial at its west end (``main_rate`` vehicles/s) and queue
+    at each intersection's east-west approach; those let through at intersection i
+    join the queue at i + 1 (leaving the corridor after the last) if it has room, and
+    wait where they are if it has none (spillback). Each intersection also has a
+    cross street (``side_rate``), whose vehicles leave once through. Each
+    intersection has the single intersection's rules (``Intersection``): saturation
+    flow, 4 s lost on a switch, greens of 10 to 60 s, queues capped (more are turned
+    away at the entries).
+
+    ## Action Space
+    ``Discrete(2 ** n)``: bit i switches intersection i. ``info["action_mask"]`` marks
+    the actions every intersection's minimum and maximum green allow. A bit that breaks
+    one is overridden, as a signal controller's own timing rules would: no switch
+    before the minimum green, a switch at the maximum (``info["overridden"]`` counts
+    them).
+
+    ## Observation Space
+    ``Box(0, 1, (4 n,))``: per intersection its east-west and cross queue (over the
+    cap), whether east-west is green, and the phase's age (over the maximum green).
+
+    ## Rewards
+    Minus the vehicle-seconds of waiting in every queue, minus ``turned_away_penalty``
+    for each vehicle turned away, times ``reward_scale`` (1; the DQN trains with 0.01:
+    rewards of hundreds of vehicle-seconds upset a network's loss, measured: 28.9 s of
+    delay a vehicle unscaled against 15.4 s scaled, 50,000 steps).
+
+    ## Episode End
+    Never terminated; truncated after ``max_episode_steps`` (360 decisions, half an
+    hour, when made with ``gymnasium.make("qlearn/TrafficCorridor-v0")``). Episodes
+    start with empty queues and every arterial approach green.
+
+    Example:
+        >>> env = TrafficCorridorEnv(n=2)
+        >>> obs, info = env.reset(seed=0)
+        >>> obs.shape, int(env.action_space.n), info["action_mask"].tolist()
+        ((8,), 4, [1, 0, 0, 0])
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        n: int = 2,
+        *,
+        main_rate: float = 0.15,
+        side_rate: float = 0.1,
+        queue_cap: int = 20,
+        reward_scale: float = 1.0,
+        **settings: Any,
+    ) -> None:
+        if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 6:
+            raise UserError(f"a corridor has 2 to 6 intersections, got {n!r}")
+        self.n = n
+        self.signal = Intersection(
+            arrival_rates=(side_rate, main_rate), queue_cap=queue_cap, **settings
+        )
+        self.main_rate, self.side_rate = float(main_rate), float(side_rate)
+        if not (isinstance(reward_scale, (int, float)) and reward_scale > 0):
+            raise UserError(f"reward_scale must be a positive number, got {reward_scale!r}")
+        self.reward_scale = float(reward_scale)
+        self.observation_space = spaces.Box(0.0, 1.0, (4 * n,), np.float32)
+        self.action_space = spaces.Discrete(2**n)
+        x = self.signal
+        self._capacity = (x.saturation_flow / 3600.0) * np.array(
+            [x.step_seconds, x.step_seconds - x.lost_time]
+        )  # vehicles a green lets through in an interval: kept, just switched
+        self.q_ew = np.zeros(n, np.int64)
+        self.q_ns = np.zeros(n, np.int64)
+        self.phase = np.full(n, EAST_WEST)
+        self.elapsed = np.ones(n, np.int64)
+        self.waited = 0.0  # vehicle-seconds, since reset
+        self.admitted = 0  # vehicles, since reset
+        self.turned_away = 0
+
+    # ------------------------------------------------------------------ rules
+    def allowed_bits(self) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        """Per intersection: whether its phase may be kept (below the maximum green)
+        and whether it may switch (past the minimum green)."""
+        x = self.signal
+        return self.elapsed < x.max_intervals, self.elapsed >= x.min_intervals  # keep, switch
+
+    def action_mask(self) -> NDArray[np.int8]:
+        keep, switch = self.allowed_bits()
+        bits = (np.arange(2**self.n)[:, None] >> np.arange(self.n)[None, :]) & 1
+        ok = np.where(bits == 1, switch[None, :], keep[None, :]).all(axis=1)
+        return np.asarray(ok, dtype=np.int8)
+
+    def _obs(self) -> NDArray[np.float32]:
+        x = self.signal
+        cols = [
+            self.q_ew / x.queue_cap,
+            self.q_ns / x.queue_cap,
+            (self.phase == EAST_WEST).astype(np.float64),
+            self.elapsed / x.max_intervals,
+        ]
+        return np.stack(cols, axis=1).ravel().astype(np.float32)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        self.q_ew[:] = 0
+        self.q_ns[:] = 0
+        self.phase[:] = EAST_WEST
+        self.elapsed[:] = 1
+        self.waited, self.admitted, self.turned_away = 0.0, 0, 0
+        return self._obs(), {"action_mask": self.action_mask()}
+
+    def step(self, action: int) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        a = int(action)
+        if not 0 <= a < 2**self.n:
+            raise UserError(f"action {action!r} is out of range 0..{2**self.n - 1}")
+        x, rng, cap = self.signal, self.np_random, self.signal.queue_cap
+        asked = ((a >> np.arange(self.n)) & 1).astype(bool)
+        keep_ok, switch_ok = self.allowed_bits()
+        switch = np.where(asked, switch_ok, ~keep_ok)
+        overridden = int((switch != asked).sum())
+        self.phase = np.where(switch, 1 - self.phase, self.phase)
+        self.elapsed = np.where(switch, 1, np.minimum(self.elapsed + 1, x.max_intervals))
+        capacity = self._capacity[switch.astype(np.int64)]
+        through = np.floor(capacity + rng.random(self.n)).astype(np.int64)  # rounded at random
+        before = int(self.q_ew.sum() + self.q_ns.sum())
+        ew_green = self.phase == EAST_WEST
+        moved = np.zeros(self.n, np.int64)
+        for i in range(self.n - 1, -1, -1):  # downstream first: its room is known
+            if ew_green[i]:
+                room = cap - self.q_ew[i + 1] if i + 1 < self.n else cap
+                moved[i] = min(self.q_ew[i], through[i], max(room, 0))
+                self.q_ew[i] -= moved[i]
+                if i + 1 < self.n:
+                    self.q_ew[i + 1] += moved[i]
+            else:
+                self.q_ns[i] -= min(self.q_ns[i], through[i])
+        dt = x.step_seconds
+        main = int(rng.poisson(self.main_rate * dt))
+        side = rng.poisson(self.side_rate * dt, self.n)
+        entered_main = min(main, cap - int(self.q_ew[0]))
+        entered_side = np.minimum(side, cap - self.q_ns)
+        self.q_ew[0] += entered_main
+        self.q_ns += entered_side
+        turned = (main - entered_main) + int((side - entered_side).sum())
+        after = int(self.q_ew.sum() + self.q_ns.sum())
+        waited = dt * (before + after) / 2.0
+        self.waited += waited
+        self.admitted += entered_main + int(entered_side.sum())
+        self.turned_away += turned
+        reward = self.reward_scale * (-waited - x.turned_away_penalty * turned)
+        info = {"action_mask": self.action_mask(), "turned_away": turned, "overridden": overridden}
+        return self._obs(), float(reward), False, False, info

@@ -12,6 +12,7 @@ from qlearn.apps.traffic.model import PHASES, Intersection
 from qlearn.apps.traffic.report import TrafficReport
 from qlearn.mdp import FiniteMDP
 from qlearn.plots import figure, save_figure
+from qlearn.scores import categorical
 
 
 def simulate_queues(
@@ -33,7 +34,7 @@ def simulate_queues(
     out[0] = x.states[s, :2]
     for t in range(steps):
         a = int(policy[s])
-        k = min(int(np.searchsorted(cdf[s, a], rng.random(), side="right")), mdp.n_outcomes - 1)
+        k = categorical(cdf[s, a], rng.random())
         s = int(mdp.next_state[s, a, k])
         out[t + 1] = x.states[s, :2]
     return out
@@ -55,7 +56,7 @@ def traffic_figure(report: TrafficReport, path: str | os.PathLike[str], *, seed:
     fig, axes = figure(1, 3, figsize=(15, 4.6), dpi=100)
     e = x.min_intervals
     for phase, ax in enumerate(axes[:2]):
-        m = policy_map(x, report.scores["optimal"].policy, phase, e)
+        m = policy_map(x, report.scores["optimal"].actions(), phase, e)
         ax.imshow(m, origin="lower", cmap="coolwarm", vmin=0, vmax=1, interpolation="nearest")
         ax.set_xlabel("east-west queue (vehicles)")
         ax.set_ylabel("north-south queue (vehicles)")
@@ -65,7 +66,7 @@ def traffic_figure(report: TrafficReport, path: str | os.PathLike[str], *, seed:
     ax = axes[2]
     hours = np.arange(721) * x.step_seconds / 60.0
     for name, color in (("fixed_time", "tab:orange"), ("optimal", "tab:blue")):
-        q = simulate_queues(x, mdp, report.scores[name].policy, seed=seed)
+        q = simulate_queues(x, mdp, report.scores[name].actions(), seed=seed)
         label = "fixed time" if name == "fixed_time" else "optimal"
         ax.plot(hours, q.sum(axis=1), lw=1.0, color=color, label=label)
     ax.set_xlabel("minute")

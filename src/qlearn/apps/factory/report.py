@@ -1,9 +1,10 @@
-"""The factory robot's route finding, trained as the seminar trains it."""
+"""The factory robot's report: the route found, trained as the seminar trains it."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +24,9 @@ class RouteResult:
     locations: tuple[str, ...]
     train: TrainResult
     moves: NDArray[np.bool_] | None = None  # (from, to): the playable moves, corridors
+
+    def to_json(self) -> dict[str, Any]:
+        return {"route": self.route, "locations": list(self.locations), "q": self.q.tolist()}
 
 
 def optimal_route(

@@ -1,0 +1,263 @@
+"""The HTTP API under /api, one router per area of the page: the tic-tac-toe games,
+the training runs, and the worked examples (the factory's route, Taxi's episodes).
+
+Every request body and parameter is validated by pydantic (a bad one is a 422 with
+the reason); a user's mistake the library catches is a 400 (``app.py`` turns every
+UserError into one); a missing game or run is a 404.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
+from fastapi.responses import StreamingResponse
+from pydantic import BaseModel, ConfigDict, Field
+
+from qlearn.apps.factory import LOCATIONS, optimal_route
+from qlearn.apps.tictactoe.game import X
+from qlearn.errors import UserError
+from qlearn.web import taxi
+from qlearn.web.games import Game, Models, new_game
+from qlearn.web.sessions import Session, SessionStore
+from qlearn.web.training import PROBLEMS, Run, defaults, most_episodes, start_run
+
+COOKIE = "qlearn_session"
+Rule = Literal["q", "sarsa", "expected-sarsa", "double-q"]
+Problem = Literal["factory", "slipgrid", "frozenlake", "cliffwalking", "taxi", "traffic"]
+Location = Literal["L1", "L2", "L3", "L4", "L5", "L6", "L7", "L8", "L9"]
+
+
+class Body(BaseModel):
+    """A request body: types as the schema says them (no "1" for 1, no false for 0)."""
+
+    model_config = ConfigDict(strict=True, extra="forbid")
+
+
+class Problem400(BaseModel):
+    detail: str = Field(description="what was wrong, in one line")
+
+
+ERRORS: dict[int | str, dict[str, Any]] = {
+    400: {"model": Problem400, "description": "a request the library refuses, with the reason"},
+    404: {"model": Problem400, "description": "no such game or run in this session"},
+}
+MOST_EVENTS = 1_000  # events one stream may send
+
+
+class NewGame(Body):
+    side: Literal["x", "o"] = Field(description="the person's side: X moves first")
+    model: str = Field(
+        "shipped", max_length=200, description="'shipped' or a name /api/models lists"
+    )
+    seed: int = Field(0, ge=0, le=2**32 - 1, description="the agent's tie-breaks")
+
+
+class Move(Body):
+    cell: int = Field(ge=0, le=8, description="0..8, row by row")
+
+
+class NewRun(Body):
+    problem: Problem
+    rule: Rule = "q"
+    alpha: float | None = Field(None, gt=0, le=1)
+    gamma: float | None = Field(None, ge=0, le=1)
+    epsilon: float | None = Field(None, ge=0, le=1)
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+
+
+class Episodes(Body):
+    episodes: int = Field(ge=1, le=1_000_000, description="training episodes to run now")
+
+
+def _game_state(gid: str, g: Game) -> dict[str, Any]:
+    return {
+        "id": gid,
+        "side": "x" if g.human == X else "o",
+        "board": ["" if v == 0 else "XO"[v - 1] for v in g.board],
+        "status": g.status(),
+        "score": dict(g.score),
+        "model": g.model,
+        "agent_q": g.last_q,
+    }
+
+
+async def session(request: Request, response: Response) -> Session:
+    """The browser's session (made, and its cookie set, on its first request)."""
+    store: SessionStore = request.app.state.store
+    sid, s = store.get_or_create(request.cookies.get(COOKIE))
+    if request.cookies.get(COOKIE) != sid:
+        response.set_cookie(COOKIE, sid, httponly=True, samesite="strict")
+    return s
+
+
+Sess = Annotated[Session, Depends(session)]
+
+
+def game_of(s: Session, game_id: str) -> Game:
+    """The session's game ``game_id`` (a 404 where it has none)."""
+    g = s.games.get(game_id)
+    if g is None:
+        raise HTTPException(404, f"no game {game_id!r} in this session")
+    return g
+
+
+def run_of(s: Session, run_id: str) -> Run:
+    """The session's training run ``run_id`` (a 404 where it has none)."""
+    r = s.runs.get(run_id)
+    if r is None:
+        raise HTTPException(404, f"no training run {run_id!r} in this session")
+    return r
+
+
+def games_router(known: Models) -> APIRouter:
+    """Tic-tac-toe against the agent: the models, a game, its moves."""
+    router = APIRouter()
+
+    @router.get("/api/models", summary="The tic-tac-toe models a game may use", responses=ERRORS)
+    async def list_models() -> dict[str, list[str]]:
+        return {"models": known.names()}
+
+    @router.post("/api/games", summary="Start a game against the agent", responses=ERRORS)
+    async def create_game(body: NewGame, s: Sess) -> dict[str, Any]:
+        with s.lock:
+            g = new_game(known, body.side, body.model, body.seed)
+            return _game_state(s.games.add(g), g)
+
+    @router.get(
+        "/api/games/{game_id}", summary="A game's board, status and score", responses=ERRORS
+    )
+    async def get_game(game_id: str, s: Sess) -> dict[str, Any]:
+        with s.lock:
+            return _game_state(game_id, game_of(s, game_id))
+
+    @router.post(
+        "/api/games/{game_id}/move", summary="Mark a square; the agent answers", responses=ERRORS
+    )
+    async def move(game_id: str, body: Move, s: Sess) -> dict[str, Any]:
+        with s.lock:
+            g = game_of(s, game_id)
+            g.move(body.cell)
+            return _game_state(game_id, g)
+
+    @router.post(
+        "/api/games/{game_id}/new",
+        summary="A new game on the same side, score kept",
+        responses=ERRORS,
+    )
+    async def again(game_id: str, s: Sess) -> dict[str, Any]:
+        with s.lock:
+            g = game_of(s, game_id)
+            g.new_game()
+            return _game_state(game_id, g)
+
+    return router
+
+
+def runs_router() -> APIRouter:
+    """Watching a TD rule learn: the problems, a run, its training a piece at a time."""
+    router = APIRouter()
+
+    @router.get(
+        "/api/problems",
+        summary="The problems a run may learn, with their defaults",
+        responses=ERRORS,
+    )
+    async def problems() -> dict[str, Any]:
+        return {name: defaults(name) for name in PROBLEMS}
+
+    @router.post("/api/runs", summary="Start a training run", responses=ERRORS)
+    def create_run(body: NewRun, s: Sess) -> dict[str, Any]:
+        settings = {"alpha": body.alpha, "gamma": body.gamma, "epsilon": body.epsilon}
+        with s.lock:
+            r = start_run(body.problem, body.rule, settings, body.seed)
+            rid = s.runs.add(r)
+            return {"id": rid, **r.state()}
+
+    @router.get(
+        "/api/runs/{run_id}",
+        summary="A run's table, policies, certificate and curve",
+        responses=ERRORS,
+    )
+    def get_run(run_id: str, s: Sess) -> dict[str, Any]:
+        with s.lock:
+            return {"id": run_id, **run_of(s, run_id).state()}
+
+    @router.post("/api/runs/{run_id}/train", summary="Train some episodes more", responses=ERRORS)
+    def train(run_id: str, body: Episodes, s: Sess) -> dict[str, Any]:
+        with s.lock:
+            r = run_of(s, run_id)
+            r.train(body.episodes)
+            return {"id": run_id, **r.state()}
+
+    @router.post("/api/runs/{run_id}/step", summary="One TD update", responses=ERRORS)
+    def step(run_id: str, s: Sess) -> dict[str, Any]:
+        with s.lock:
+            r = run_of(s, run_id)
+            r.step()
+            return {"id": run_id, **r.state()}
+
+    router.add_api_route(
+        "/api/runs/{run_id}/stream",
+        stream,
+        methods=["GET"],
+        summary="Train in pieces, each piece's state an event",
+        responses=ERRORS,
+    )
+    return router
+
+
+def stream(
+    run_id: str,
+    s: Sess,
+    episodes: Annotated[int, Query(ge=1, le=1_000_000)] = 1_000,
+    piece: Annotated[int, Query(ge=1, le=1_000_000)] = 100,
+) -> StreamingResponse:
+    """Train ``episodes`` in pieces of ``piece``, each piece's state a server-sent event."""
+    r = run_of(s, run_id)
+    if episodes > MOST_EVENTS * piece:
+        raise UserError(
+            f"{episodes:,} episodes in pieces of {piece:,} are more than {MOST_EVENTS:,} "
+            "events: ask for bigger pieces"
+        )
+    if episodes > most_episodes(r.name):
+        raise UserError(f"at most {most_episodes(r.name):,} episodes of {r.name} a request")
+
+    def events() -> Iterator[str]:
+        done = 0
+        while done < episodes:
+            n = min(piece, episodes - done)
+            with s.lock:
+                r.train(n)
+                state = r.state()
+            done += n
+            yield f"data: {json.dumps({'id': run_id, **state})}\n\n"
+        yield "event: done\ndata: {}\n\n"
+
+    return StreamingResponse(events(), media_type="text/event-stream")
+
+
+def examples_router() -> APIRouter:
+    """The worked examples the page shows: the factory robot's route, Taxi's episodes."""
+    router = APIRouter()
+
+    @router.get("/api/route", summary="The factory robot's route and its Q-table", responses=ERRORS)
+    def route(start: Location, end: Location) -> dict[str, Any]:
+        result = optimal_route(start, end)
+        corridors = [
+            [a, b] for i, a in enumerate(LOCATIONS) for j, b in enumerate(LOCATIONS)
+            if i < j and result.moves is not None and result.moves[i, j]
+        ]  # fmt: skip
+        return {**result.to_json(), "corridors": corridors}
+
+    @router.get(
+        "/api/taxi/episodes",
+        summary="A trained and a random Taxi agent, one episode each",
+        responses=ERRORS,
+    )
+    def taxi_episodes(seed: Annotated[int, Query(ge=0, le=2**32 - 1)] = 0) -> dict[str, Any]:
+        return taxi.episodes(seed)
+
+    return router
