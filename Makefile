@@ -29,8 +29,10 @@ lint: $(DEV_STAMP)
 	$(BIN)/ruff format --check src tests benchmarks examples
 	$(BIN)/mypy
 
+# Over every core (pytest-xdist); tests that share a costly fixture (the Ray cluster, the
+# browser, a module's model) stay on one worker (tests/conftest.py); the slowest 15 shown.
 test: lint
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -n auto --dist loadgroup --durations=15
 
 bench: $(RUN_STAMP)
 	$(BIN)/python benchmarks/bench_taxi.py

@@ -1,4 +1,7 @@
+import os
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -6,6 +9,49 @@ import pytest
 import qlearn
 
 sys.path.insert(0, str(Path(__file__).parent))
+
+
+def pytest_configure(config):
+    """Under pytest-xdist, before its workers start: the kernels the suite uses compiled
+    into numba's on-disk cache by as many processes as there are workers, each a share
+    (tests/warm_kernels.py). A fresh clone then compiles each kernel once, all cores
+    busy, instead of two workers compiling the same kernel at the same moment."""
+    n = getattr(config.option, "numprocesses", None)
+    if hasattr(config, "workerinput") or not n:
+        return
+    parts = (os.cpu_count() or 1) if n in ("auto", "logical") else int(n)
+    script = Path(__file__).parent / "warm_kernels.py"
+    t0 = time.perf_counter()
+    procs = [
+        subprocess.Popen(
+            [sys.executable, str(script), str(i), str(parts)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(parts)
+    ]
+    failed = [p.communicate()[1] for p in procs if p.wait() != 0]
+    took = time.perf_counter() - t0
+    print(f"kernels warmed in {took:.0f} s by {parts} processes", file=sys.stderr)
+    for err in failed:  # the tests that need those kernels compile them, and say why not
+        print(f"warming the kernels failed:\n{err[-2000:]}", file=sys.stderr)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (--dist loadgroup): the tests that share a costly fixture run
+    on one worker, so it is made once: the Ray cluster (session-wide), and each
+    module's module-scoped fixtures (the browser, a model built once per module)."""
+    for item in items:
+        fixtures = set(getattr(item, "fixturenames", ()))
+        if "ray_cluster" in fixtures:
+            item.add_marker(pytest.mark.xdist_group("ray"))
+            continue
+        module = getattr(item, "module", None)
+        defs = getattr(getattr(item, "_fixtureinfo", None), "name2fixturedefs", {})
+        shared = any(d[-1].scope == "module" for d in defs.values() if d)
+        if module is not None and shared:
+            item.add_marker(pytest.mark.xdist_group(module.__name__))
 
 
 @pytest.fixture(scope="session")

@@ -1,0 +1,94 @@
+"""Compile the kernels the suite uses into numba's on-disk cache before the tests start,
+in several processes at once, each a share of them (``python tests/warm_kernels.py
+PART PARTS``; tests/conftest.py runs it under pytest-xdist).
+
+On a fresh clone nothing is compiled yet: without this, two test workers that reach
+the same kernel at once both compile it, and a worker waits on compiles it could have
+shared. With the cache warm each task only loads its kernels (milliseconds).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+
+import qlearn
+from qlearn.envs.generated import random_mdp
+from qlearn.planning import load_kernels
+
+RULES = ("q", "sarsa", "expected-sarsa", "double-q")
+
+
+def _limited(mdp: qlearn.FiniteMDP) -> qlearn.FiniteMDP:
+    return dataclasses.replace(mdp, max_steps=40)
+
+
+def _models() -> dict[str, Callable[[], qlearn.FiniteMDP]]:
+    """One model for each way the TD kernel reads one (tests/kernels/test_td.py's):
+    the step table or the outcomes, with or without prefetching."""
+    return {
+        "taxi": lambda: qlearn.from_gymnasium("taxi"),  # step table
+        "frozenlake": lambda: qlearn.from_gymnasium("FrozenLake-v1"),  # outcomes
+        "random-12k": lambda: _limited(random_mdp(12_000, 4, 2, seed=1)),  # prefetched
+        "deterministic-float32": lambda: _limited(  # step table, prefetched
+            random_mdp(33_000, 4, 1, seed=2, float32_rewards=True)
+        ),
+    }
+
+
+def _fit(rule: str, model: str) -> Callable[[], object]:
+    def task() -> object:
+        return ALGORITHMS[rule]().fit(_models()[model](), episodes=3, seed=0, progress=False)
+
+    return task
+
+
+def _step_by_step() -> None:
+    """The compiled single step: the Python loop on a live env, TrainingRun.step."""
+    for rule in RULES:
+        ALGORITHMS[rule]().fit(gym.make("FrozenLake-v1"), episodes=2, seed=0, progress=False)
+        run = qlearn.TrainingRun(ALGORITHMS[rule](), "FrozenLake-v1", seed=0)
+        run.step()
+
+
+def _evaluate() -> None:
+    agent = qlearn.QLearning()
+    agent.fit("taxi", episodes=10, seed=0, progress=False)
+    qlearn.evaluate(agent, "taxi", episodes=2, seed=0)
+    qlearn.evaluate("random", "FrozenLake-v1", episodes=2, seed=0)
+
+
+ALGORITHMS = {
+    "q": qlearn.QLearning,
+    "sarsa": qlearn.Sarsa,
+    "expected-sarsa": qlearn.ExpectedSarsa,
+    "double-q": qlearn.DoubleQLearning,
+}
+
+
+def tasks() -> list[tuple[str, Callable[[], object]]]:
+    """Every task, the costliest (a TD kernel each) first."""
+    out: list[tuple[str, Callable[[], object]]] = [
+        (f"{rule} on {model}", _fit(rule, model)) for model in _models() for rule in RULES
+    ]
+    out += [(f"planning, {k} outcomes", lambda k=k: load_kernels(k)) for k in range(1, 9)]
+    out += [("step by step", _step_by_step), ("evaluate", _evaluate)]
+    return out
+
+
+def main(part: int, parts: int) -> None:
+    for i, (name, task) in enumerate(tasks()):
+        if i % parts == part:
+            t0 = time.perf_counter()
+            task()
+            print(f"warm {part}/{parts}: {name} {time.perf_counter() - t0:.1f} s", flush=True)
+
+
+if __name__ == "__main__":
+    np.seterr(all="ignore")
+    main(int(sys.argv[1]), int(sys.argv[2]))
