@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import qlearn
+from qlearn.bench import planning, scale
 from qlearn.envs.generated import random_mdp
 from qlearn.planning import load_kernels
 
@@ -56,6 +57,22 @@ def _step_by_step() -> None:
         run.step()
 
 
+def _bench_scale(rule: str) -> Callable[[], object]:
+    """``qlearn bench scale``'s other layout (four separate arrays, never prefetched,
+    so one kernel a rule at any size)."""
+
+    def task() -> object:
+        mdp = scale.scale_mdp(500)
+        return scale.compare(mdp, rule, episodes=2, seed=0, repeats=1, name="warm")
+
+    return task
+
+
+def _bench_planning() -> None:
+    """QuantEcon's solvers, which numba compiles too (``qlearn bench planning``)."""
+    planning.compare(random_mdp(200, 4, 3, seed=0), 0.9, tol=1e-4, name="warm")
+
+
 def _evaluate() -> None:
     agent = qlearn.QLearning()
     agent.fit("taxi", episodes=10, seed=0, progress=False)
@@ -76,8 +93,10 @@ def tasks() -> list[tuple[str, Callable[[], object]]]:
     out: list[tuple[str, Callable[[], object]]] = [
         (f"{rule} on {model}", _fit(rule, model)) for model in _models() for rule in RULES
     ]
+    out += [(f"bench scale, {rule}", _bench_scale(rule)) for rule in scale.RULES]
     out += [(f"planning, {k} outcomes", lambda k=k: load_kernels(k)) for k in range(1, 9)]
     out += [("step by step", _step_by_step), ("evaluate", _evaluate)]
+    out += [("bench planning (QuantEcon)", _bench_planning)]
     return out
 
 

@@ -17,17 +17,28 @@ import numpy as np
 class UserError(ValueError):
     """A mistake in what the user gave: the message names the bad value and what is valid.
 
-    Example:
-        >>> try:
-        ...     positive_int("episodes", 0)
-        ... except UserError as e:
-        ...     print(e)
-        episodes must be a positive integer, got 0
+    Examples
+    --------
+    >>> try:
+    ...     positive_int("episodes", 0)
+    ... except UserError as e:
+    ...     print(e)
+    episodes must be a positive integer, got 0
     """
 
 
 class ModelFileError(UserError):
-    """A file that is missing, corrupt, foreign or from a newer format."""
+    """A file that is missing, corrupt, foreign or from a newer format.
+
+    Examples
+    --------
+    >>> from qlearn import QLearning
+    >>> try:
+    ...     QLearning.load("nowhere.npz")
+    ... except ModelFileError as e:
+    ...     print(e)
+    nowhere.npz: no such file
+    """
 
 
 def positive_int(name: str, value: Any) -> int:

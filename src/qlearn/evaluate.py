@@ -38,6 +38,29 @@ class Optimality:
     episodes end or are time-limited, else discounted with ``gamma``);
     ``agreement`` is the share of reachable non-terminal states where the
     policy's action is optimal (ties count as optimal).
+
+    Attributes
+    ----------
+    gamma : float
+        The discount the values are compared with.
+    policy_return, optimal_return : float
+        The expected returns from the start, exactly.
+    gap : float
+        optimal_return - policy_return.
+    policy_mean_steps, optimal_mean_steps : float
+        Expected episode lengths.
+    agreement : float
+        The share of states checked where the policy's action is optimal.
+    states_checked : int
+        The reachable non-terminal states.
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
+    >>> cert = optimality(mdp, qlearn.value_iteration(mdp, 0.9).policy, gamma=0.9)
+    >>> cert.gap, cert.states_checked
+    (0.0, 11)
     """
 
     gamma: float
@@ -50,12 +73,46 @@ class Optimality:
     states_checked: int
 
     def to_dict(self) -> dict[str, Any]:
+        """The certificate as JSON.
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> import qlearn
+        >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
+        >>> sorted(optimality(mdp, [0] * 16, gamma=0.9).to_dict())[:3]
+        ['agreement', 'gamma', 'gap']
+        """
         return asdict(self)
 
 
 @dataclass(frozen=True)
 class EvalReport:
-    """Sampled performance over ``episodes`` episodes (and, given a model, the certificate)."""
+    """Sampled performance over ``episodes`` episodes (and, given a model, the certificate).
+
+    Attributes
+    ----------
+    episodes : int
+    mean_return, std_return, mean_steps, mean_penalties : float
+        Over the episodes played.
+    success_rate : float or None
+        Episodes that ended on the best terminal reward (None on a live env).
+    truncation_rate : float
+        Episodes cut by the time limit.
+    optimality : Optimality or None
+        The certificate, on a model.
+    returns : ndarray, optional
+        Every episode's return.
+
+    Examples
+    --------
+    >>> report = evaluate("random", "FrozenLake-v1", episodes=20, seed=0)
+    >>> report.episodes, 0.0 <= report.success_rate <= 1.0
+    (20, True)
+    """
 
     episodes: int
     mean_return: float
@@ -69,6 +126,17 @@ class EvalReport:
     returns: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
+        """The report as JSON (without the per-episode returns).
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> evaluate("random", "FrozenLake-v1", episodes=5).to_dict()["episodes"]
+        5
+        """
         d = asdict(self)
         d.pop("returns")
         d["optimality"] = self.optimality.to_dict() if self.optimality else None

@@ -136,14 +136,25 @@ def outcome_table(n_states: int, n_actions: int, n_outcomes: int) -> NDArray[np.
     and hand to FiniteMDP as ``table["prob"]``, ``table["next_state"]``, ...: the MDP then
     keeps the table itself, with no copy (a big model is built in its own memory once).
 
-    Example:
-        >>> t = outcome_table(2, 1, 1)
-        >>> t["prob"] = 1.0; t["next_state"] = [[[1]], [[1]]]; t["reward"] = 0.0
-        >>> t["terminated"] = [[[False]], [[True]]]
-        >>> mdp = FiniteMDP(t["prob"], t["next_state"], t["reward"], t["terminated"],
-        ...                 np.ones((2, 1), bool), np.array([1.0, 0.0]))
-        >>> mdp.outcomes is t, mdp.outcomes.itemsize
-        (True, 25)
+    Parameters
+    ----------
+    n_states, n_actions, n_outcomes : int
+        S, A and K.
+
+    Returns
+    -------
+    ndarray of OUTCOME records, shape (S, A, K)
+        Zeros, to fill field by field (prob, next_state, reward, terminated).
+
+    Examples
+    --------
+    >>> t = outcome_table(2, 1, 1)
+    >>> t["prob"] = 1.0; t["next_state"] = [[[1]], [[1]]]; t["reward"] = 0.0
+    >>> t["terminated"] = [[[False]], [[True]]]
+    >>> mdp = FiniteMDP(t["prob"], t["next_state"], t["reward"], t["terminated"],
+    ...                 np.ones((2, 1), bool), np.array([1.0, 0.0]))
+    >>> mdp.outcomes is t, mdp.outcomes.itemsize
+    (True, 25)
     """
     return np.zeros((n_states, n_actions, n_outcomes), OUTCOME)
 
@@ -155,13 +166,30 @@ class FiniteMDP:
     Build one with ``FiniteMDP.from_arrays`` (pymdptoolbox's layout) or
     ``qlearn.from_gymnasium`` (an env's ``P`` table), or give the arrays directly.
 
-    Example:
-        >>> import numpy as np
-        >>> P = np.array([[[0.0, 1.0]], [[0.0, 1.0]]])    # (S=2, A=1, S'=2)
-        >>> R = np.array([[1.0], [0.0]])
-        >>> mdp = FiniteMDP.from_arrays(P, R, terminal=[1])
-        >>> mdp.n_states, mdp.n_actions, mdp.n_outcomes
-        (2, 1, 1)
+    Attributes
+    ----------
+    prob, next_state, reward, terminated : ndarray, shape (S, A, K)
+        Outcome k of action a in state s: its probability, next state, reward, and
+        whether it ends the episode (fields of one packed table, ``outcomes``).
+    allowed : ndarray of bool, shape (S, A)
+        The action mask.
+    initial : ndarray, shape (S,)
+        The start distribution.
+    max_steps : int or None
+        Truncation after this many steps.
+    state_names, action_names : tuple of str, optional
+        For people.
+    env_id, env_kwargs
+        Where the model came from.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> P = np.array([[[0.0, 1.0]], [[0.0, 1.0]]])    # (S=2, A=1, S'=2)
+    >>> R = np.array([[1.0], [0.0]])
+    >>> mdp = FiniteMDP.from_arrays(P, R, terminal=[1])
+    >>> mdp.n_states, mdp.n_actions, mdp.n_outcomes
+    (2, 1, 1)
     """
 
     prob: NDArray[np.float64]
@@ -214,9 +242,45 @@ class FiniteMDP:
         return int(self.prob.shape[2])
 
     def state_name(self, s: int) -> str:
+        """A state's name, or its index as text.
+
+        Parameters
+        ----------
+        s : int
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> P = np.array([[[0.0, 1.0]], [[0.0, 1.0]]])    # (S=2, A=1, S'=2)
+        >>> mdp = FiniteMDP.from_arrays(P, np.array([[1.0], [0.0]]), terminal=[1])
+        >>> mdp.state_name(1)
+        '1'
+        """
         return self.state_names[s] if self.state_names else str(s)
 
     def action_name(self, a: int) -> str:
+        """An action's name, or its index as text.
+
+        Parameters
+        ----------
+        a : int
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> P = np.array([[[0.0, 1.0]], [[0.0, 1.0]]])    # (S=2, A=1, S'=2)
+        >>> mdp = FiniteMDP.from_arrays(P, np.array([[1.0], [0.0]]), terminal=[1])
+        >>> mdp.action_name(0)
+        '0'
+        """
         return self.action_names[a] if self.action_names else str(a)
 
     @cached_property
@@ -249,7 +313,20 @@ class FiniteMDP:
         return max(abs(top), abs(bottom))
 
     def episodes_end(self) -> bool:
-        """Whether some allowed action can end an episode (else only a time limit can)."""
+        """Whether some allowed action can end an episode (else only a time limit can).
+
+        Returns
+        -------
+        bool
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> P = np.array([[[0.0, 1.0]], [[0.0, 1.0]]])    # (S=2, A=1, S'=2)
+        >>> mdp = FiniteMDP.from_arrays(P, np.array([[1.0], [0.0]]), terminal=[1])
+        >>> mdp.episodes_end()
+        True
+        """
         return bool((self.terminated & (self.prob > 0) & self.allowed[:, :, None]).any())
 
     def _where(self, s: int, a: int) -> str:
@@ -321,11 +398,16 @@ class FiniteMDP:
     def reachable(self) -> NDArray[np.bool_]:
         """States an episode can be in: reachable from the start without terminating.
 
-        Example:
-            >>> import numpy as np
-            >>> P = np.zeros((3, 1, 3)); P[0, 0, 1] = P[1, 0, 1] = P[2, 0, 2] = 1
-            >>> FiniteMDP.from_arrays(P, np.zeros((3, 1)), initial=[1, 0, 0]).reachable().tolist()
-            [True, True, False]
+        Returns
+        -------
+        ndarray of bool, shape (S,)
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> P = np.zeros((3, 1, 3)); P[0, 0, 1] = P[1, 0, 1] = P[2, 0, 2] = 1
+        >>> FiniteMDP.from_arrays(P, np.zeros((3, 1)), initial=[1, 0, 0]).reachable().tolist()
+        [True, True, False]
         """
         live = self.allowed[:, :, None] & (self.prob > 0) & ~self.terminated
         S = self.n_states
@@ -335,12 +417,23 @@ class FiniteMDP:
     def rows_of(self, policy: NDArray[np.int64]) -> PolicyRows:
         """The outcomes of the action ``policy`` takes in each state.
 
-        Example:
-            >>> import numpy as np
-            >>> P = np.zeros((2, 2, 2)); P[:, 0, 0] = 1; P[:, 1, 1] = 1
-            >>> mdp = FiniteMDP.from_arrays(P, np.zeros((2, 2)))
-            >>> mdp.rows_of(np.array([1, 0])).next_state.tolist()
-            [[1], [0]]
+        Parameters
+        ----------
+        policy : ndarray of int64, shape (S,)
+            One action a state.
+
+        Returns
+        -------
+        PolicyRows
+            prob, next_state, reward and terminated, each (S, K).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> P = np.zeros((2, 2, 2)); P[:, 0, 0] = 1; P[:, 1, 1] = 1
+        >>> mdp = FiniteMDP.from_arrays(P, np.zeros((2, 2)))
+        >>> mdp.rows_of(np.array([1, 0])).next_state.tolist()
+        [[1], [0]]
         """
         rows = np.arange(self.n_states)
         return PolicyRows(
@@ -354,6 +447,18 @@ class FiniteMDP:
         """The highest reward any terminating outcome pays (-inf if none terminates).
 
         An episode that ends on such an outcome counts as a success in evaluation.
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> P = np.array([[[0.0, 1.0]], [[0.0, 1.0]]])    # (S=2, A=1, S'=2)
+        >>> mdp = FiniteMDP.from_arrays(P, np.array([[1.0], [0.0]]), terminal=[1])
+        >>> mdp.best_terminal_reward()
+        1.0
         """
         mask = self.allowed[:, :, None] & (self.prob > 0) & self.terminated
         return float(self.reward[mask].max()) if mask.any() else -np.inf
@@ -379,13 +484,41 @@ class FiniteMDP:
         ``(s, a)`` may have an all-zero row. ``initial`` defaults to uniform over
         the non-terminal states.
 
-        Example:
-            >>> import numpy as np
-            >>> P = np.zeros((2, 2, 2)); P[:, 0, 0] = 1; P[:, 1, 1] = 1
-            >>> R = np.array([[0.0, 1.0], [0.0, 0.0]])
-            >>> mdp = FiniteMDP.from_arrays(P, R, terminal=[1], initial=[1.0, 0.0])
-            >>> bool(mdp.terminated[0, 1, 0]), float(mdp.reward[0, 1, 0])
-            (True, 1.0)
+        Parameters
+        ----------
+        P : array_like, shape (S, A, S)
+            Transition probabilities P[s, a, s'].
+        R : array_like, shape (S, A) or (S, A, S)
+            Rewards of (s, a), or of each transition.
+        terminal : array_like, optional
+            Indices or a boolean mask of the states whose entry ends the episode.
+        allowed : array_like of bool, shape (S, A), optional
+            The action mask (default: every action).
+        initial : array_like, shape (S,), optional
+            The start distribution (default: uniform over the non-terminal states).
+        max_steps : int, optional
+            Truncation.
+        state_names, action_names : sequence of str, optional
+            For people.
+
+        Returns
+        -------
+        FiniteMDP
+
+        Raises
+        ------
+        UserError
+            Bad shapes, negative or NaN probabilities, rows that do not sum to 1, and
+            what the table's own checks refuse (naming the state and action).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> P = np.zeros((2, 2, 2)); P[:, 0, 0] = 1; P[:, 1, 1] = 1
+        >>> R = np.array([[0.0, 1.0], [0.0, 0.0]])
+        >>> mdp = FiniteMDP.from_arrays(P, R, terminal=[1], initial=[1.0, 0.0])
+        >>> bool(mdp.terminated[0, 1, 0]), float(mdp.reward[0, 1, 0])
+        (True, 1.0)
         """
         P_, R_, allowed_ = _dense_model(P, R, allowed)
         term = _terminal_mask(terminal, P_.shape[0])

@@ -42,7 +42,31 @@ LU_UP_TO = 5_000
 
 @dataclass(frozen=True)
 class PlanResult:
-    """What planning found: optimal values, action values and a greedy policy."""
+    """What planning found: optimal values, action values and a greedy policy.
+
+    Attributes
+    ----------
+    V : ndarray, shape (S,)
+        State values.
+    Q : ndarray, shape (S, A)
+        Action values (-inf where not allowed).
+    policy : ndarray of int64, shape (S,)
+        A greedy policy.
+    iterations : int
+        Sweeps (value iteration) or improvements.
+    gamma : float
+    residuals : ndarray
+        One residual an iteration.
+    bound : float
+        The sup-norm distance to V* the result guarantees (nan where none is known).
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> plan = value_iteration(qlearn.from_gymnasium("taxi"), 0.6)
+    >>> plan.V.shape, plan.bound < 1e-8
+    ((500,), True)
+    """
 
     V: NDArray[np.float64]
     Q: NDArray[np.float64]
@@ -57,14 +81,47 @@ class PlanResult:
     bound: float = float("nan")
 
     def optimal_actions(self, tol: float = 1e-9) -> NDArray[np.bool_]:
-        """(S, A) mask of the actions within ``tol`` (relative) of the best: ties count."""
+        """(S, A) mask of the actions within ``tol`` (relative) of the best: ties count.
+
+        Parameters
+        ----------
+        tol : float, default 1e-9
+            Relative tolerance.
+
+        Returns
+        -------
+        ndarray of bool, shape (S, A)
+
+        Examples
+        --------
+        >>> import qlearn
+        >>> plan = value_iteration(qlearn.from_gymnasium("taxi"), 0.6)
+        >>> bool(plan.optimal_actions()[np.arange(500), plan.policy].all())
+        True
+        """
         best = self.V[:, None]
         return self.Q >= best - tol * np.maximum(1.0, np.abs(best))
 
 
 @dataclass(frozen=True)
 class PolicyValue:
-    """Exact value of a deterministic policy, solved, not sampled."""
+    """Exact value of a deterministic policy, solved, not sampled.
+
+    Attributes
+    ----------
+    expected_return, expected_length : float
+        From the start distribution.
+    V, lengths : ndarray, shape (S,)
+        Per state.
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> mdp = qlearn.from_gymnasium("taxi")
+    >>> pv = evaluate_policy(mdp, value_iteration(mdp, 0.6).policy)
+    >>> round(pv.expected_length, 2)
+    13.07
+    """
 
     expected_return: float
     expected_length: float

@@ -62,17 +62,56 @@ class Scored:
     has_policy: ClassVar[bool] = True  # False: a controller that is never a policy
 
     def covers(self, x: float) -> bool:
-        """Whether ``x`` lies in the interval (False where there is none)."""
+        """Whether ``x`` lies in the interval (False where there is none).
+
+        Parameters
+        ----------
+        x : float
+
+        Returns
+        -------
+        bool
+
+        Examples
+        --------
+        >>> Scored(1.0, low=0.5, high=1.5).covers(1.2), Scored(1.0).covers(1.0)
+        (True, False)
+        """
         return self.low is not None and self.high is not None and self.low <= x <= self.high
 
     def actions(self) -> NDArray[np.int64]:
-        """The policy, of a controller that is one (a UserError for one that is not)."""
+        """The policy, of a controller that is one (a UserError for one that is not).
+
+        Returns
+        -------
+        ndarray of int64
+
+        Raises
+        ------
+        UserError
+            A controller without a policy.
+
+        Examples
+        --------
+        >>> Scored(0.0, np.array([1, 0])).actions().tolist()
+        [1, 0]
+        """
         if self.policy is None:
             raise UserError(f"this controller ({self.value_name} {self.value:g}) is no policy")
         return self.policy
 
     def figures(self) -> dict[str, Any]:
-        """The subclass's own fields, as ``to_json`` writes them (arrays as lists)."""
+        """The subclass's own fields, as ``to_json`` writes them (arrays as lists).
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> Scored(0.0).figures()
+        {}
+        """
         base = {f.name for f in dataclasses.fields(Scored)}
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
@@ -83,7 +122,17 @@ class Scored:
 
     def to_json(self) -> dict[str, Any]:
         """The figure under its name, the subclass's figures, the interval where there
-        is one, and the policy (None for a controller that is not one)."""
+        is one, and the policy (None for a controller that is not one).
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> Scored(2.0, np.array([1])).to_json()
+        {'value': 2.0, 'policy': [1]}
+        """
         out: dict[str, Any] = {self.value_name: self.value, **self.figures()}
         if self.low is not None:
             out["low"], out["high"] = self.low, self.high

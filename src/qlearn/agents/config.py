@@ -4,6 +4,7 @@ a RunResult), and the two helpers every config dataclass shares."""
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from dataclasses import asdict, dataclass, field
 from typing import Any, TypeVar
 
@@ -33,6 +34,28 @@ def known_fields(cls: Any, d: Any, what: str) -> dict[str, Any]:
     return dict(d)
 
 
+def document_fields(cls: type[C]) -> type[C]:
+    """A config dataclass whose docstring gains an Attributes section (numpydoc) from
+    its fields' help, the text the CLI's options show: one text for both.
+
+    Examples
+    --------
+    >>> "epsilon : float | Schedule, default 0.1" in TabularConfig.__doc__
+    True
+    """
+    lines = ["Attributes", "----------"]
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        factory: Any = f.default_factory
+        default = f.default if f.default is not dataclasses.MISSING else factory()
+        lines += [f"{f.name} : {f.type}, default {default!r}", f"    {f.metadata.get('help', '')}"]
+    doc = inspect.cleandoc(cls.__doc__ or "")
+    head, sep, examples = doc.partition("Examples\n--------")
+    cls.__doc__ = (
+        head.rstrip() + "\n\n" + "\n".join(lines) + ("\n\n" + sep + examples if sep else "")
+    )
+    return cls
+
+
 def make_config(cls: type[C], config: C | None, overrides: dict[str, Any]) -> C:
     """``config`` as given, or ``cls(**overrides)``, never both: what an agent's
     ``__init__(config=None, **hyperparameters)`` builds."""
@@ -49,9 +72,16 @@ def _show(v: float | Schedule) -> str:
     return repr(v) if isinstance(v, Schedule) else str(v)
 
 
+@document_fields
 @dataclass(frozen=True)
 class TabularConfig:
-    """Hyperparameters of a tabular TD agent (the field docs are the CLI's help)."""
+    """Hyperparameters of a tabular TD agent (the field docs are the CLI's help).
+
+    Examples
+    --------
+    >>> TabularConfig(alpha=0.5).gamma
+    0.6
+    """
 
     alpha: float | Schedule = field(
         default=0.1, metadata={"help": "step size alpha, in (0, 1] (or a schedule)"}
@@ -94,6 +124,17 @@ class TabularConfig:
         return -self.gamma if self.zero_sum else self.gamma
 
     def to_json(self) -> dict[str, Any]:
+        """The config as JSON, schedules as their four fields.
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> TabularConfig().to_json()['alpha']
+        0.1
+        """
         d = asdict(self)
         for k in ("alpha", "epsilon"):
             v = getattr(self, k)
@@ -102,6 +143,27 @@ class TabularConfig:
 
     @classmethod
     def from_json(cls, d: dict[str, Any]) -> TabularConfig:
+        """The config a file holds; an unknown key is refused, naming it.
+
+        Parameters
+        ----------
+        d : dict
+            What ``to_json`` wrote.
+
+        Returns
+        -------
+        TabularConfig
+
+        Raises
+        ------
+        UserError
+            An unknown key or a bad value.
+
+        Examples
+        --------
+        >>> TabularConfig.from_json({'gamma': 0.9}).gamma
+        0.9
+        """
         kw = known_fields(cls, d, "hyperparameters")
         for k in ("alpha", "epsilon"):
             if isinstance(kw.get(k), dict):
@@ -111,7 +173,28 @@ class TabularConfig:
 
 @dataclass(frozen=True)
 class RunResult:
-    """What one fit of any agent did: counts, time, and the per-episode curves."""
+    """What one fit of any agent did: counts, time, and the per-episode curves.
+
+    Attributes
+    ----------
+    episodes, steps : int
+        What the fit ran.
+    seconds : float
+        Its time.
+    seed : int
+        The seed it ran with.
+    returns : ndarray
+        Each episode's return.
+    lengths : ndarray of int64
+        Each episode's steps.
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> r = qlearn.QLearning().fit("taxi", episodes=100, seed=0)
+    >>> r.episodes, len(r.returns)
+    (100, 100)
+    """
 
     episodes: int
     steps: int
@@ -127,6 +210,18 @@ class RunResult:
 
 @dataclass(frozen=True)
 class TrainResult(RunResult):
-    """What one fit of a tabular agent did; also each episode's penalties."""
+    """What one fit of a tabular agent did; also each episode's penalties.
+
+    Attributes
+    ----------
+    penalties : ndarray of int64
+        Each episode's rewards at or below the penalty threshold.
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> qlearn.QLearning().fit("taxi", episodes=100, seed=0).penalties.shape
+    (100,)
+    """
 
     penalties: NDArray[np.int64]

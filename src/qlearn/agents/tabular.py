@@ -229,6 +229,14 @@ class TabularAgent:
         ------
         UserError
             Bad arguments, an env without Discrete spaces, a warm start of another shape.
+
+        Examples
+        --------
+        >>> agent = QLearning()
+        >>> agent.fit("taxi", episodes=1_000, seed=0).episodes
+        1000
+        >>> agent.fit("taxi", episodes=1_000, seed=1, warm_start=True, first_episode=1_000).episodes
+        1000
         """
         episodes = positive_int("episodes", episodes)
         if (
@@ -688,11 +696,19 @@ def fit_many(
 class QLearning(TabularAgent):
     """Q-learning (Watkins): target r + gamma max_a' Q(s', a').
 
-    Example:
-        >>> agent = QLearning(alpha=0.1, gamma=0.6, epsilon=0.1)
-        >>> _ = agent.fit("FrozenLake-v1", episodes=2_000, seed=0)
-        >>> agent.act(0) in range(4)
-        True
+    Parameters
+    ----------
+    config : TabularConfig, optional
+        The hyperparameters, or give them as keywords.
+    **hyperparameters
+        TabularConfig's fields.
+
+    Examples
+    --------
+    >>> agent = QLearning(alpha=0.1, gamma=0.6, epsilon=0.1)
+    >>> _ = agent.fit("FrozenLake-v1", episodes=2_000, seed=0)
+    >>> agent.act(0) in range(4)
+    True
     """
 
     algorithm = "q"
@@ -700,21 +716,63 @@ class QLearning(TabularAgent):
 
 
 class Sarsa(TabularAgent):
-    """SARSA: on-policy, target r + gamma Q(s', a') with a' the action taken next."""
+    """SARSA: on-policy, target r + gamma Q(s', a') with a' the action taken next.
+
+    Parameters
+    ----------
+    config : TabularConfig, optional
+        The hyperparameters, or give them as keywords.
+    **hyperparameters
+        TabularConfig's fields.
+
+    Examples
+    --------
+    >>> agent = Sarsa(epsilon=0.2)
+    >>> agent.fit("taxi", episodes=1_000, seed=0).episodes
+    1000
+    """
 
     algorithm = "sarsa"
     rule = Rule.SARSA
 
 
 class ExpectedSarsa(TabularAgent):
-    """Expected SARSA: target r + gamma sum_a' pi(a'|s') Q(s', a') under epsilon-greedy."""
+    """Expected SARSA: target r + gamma sum_a' pi(a'|s') Q(s', a') under epsilon-greedy.
+
+    Parameters
+    ----------
+    config : TabularConfig, optional
+        The hyperparameters, or give them as keywords.
+    **hyperparameters
+        TabularConfig's fields.
+
+    Examples
+    --------
+    >>> ExpectedSarsa().fit("FrozenLake-v1", episodes=500, seed=0).steps > 0
+    True
+    """
 
     algorithm = "expected-sarsa"
     rule = Rule.EXPECTED_SARSA
 
 
 class DoubleQLearning(TabularAgent):
-    """Double Q-learning (van Hasselt): two tables, each evaluated by the other."""
+    """Double Q-learning (van Hasselt): two tables, each evaluated by the other.
+
+    Parameters
+    ----------
+    config : TabularConfig, optional
+        The hyperparameters, or give them as keywords.
+    **hyperparameters
+        TabularConfig's fields.
+
+    Examples
+    --------
+    >>> agent = DoubleQLearning()
+    >>> _ = agent.fit("taxi", episodes=500, seed=0)
+    >>> agent.tables.shape, agent.q.shape
+    ((2, 500, 6), (500, 6))
+    """
 
     algorithm = "double-q"
     rule = Rule.DOUBLE_Q

@@ -36,11 +36,19 @@ def _device(name: str) -> torch.device:
 class DQN:
     """Deep Q-Network (Mnih et al. 2015), Double DQN by default, n-step returns.
 
-    Example:
-        >>> agent = DQN(hidden=(32,), learning_starts=100)
-        >>> result = agent.fit("CartPole-v1", steps=500, seed=0, progress=False)
-        >>> result.steps, agent.act(np.zeros(4, np.float32)) in (0, 1)
-        (500, True)
+    Parameters
+    ----------
+    config : DQNConfig, optional
+        The hyperparameters, or give them as keywords.
+    **hyperparameters
+        DQNConfig's fields.
+
+    Examples
+    --------
+    >>> agent = DQN(hidden=(32,), learning_starts=100)
+    >>> result = agent.fit("CartPole-v1", steps=500, seed=0, progress=False)
+    >>> result.steps, agent.act(np.zeros(4, np.float32)) in (0, 1)
+    (500, True)
     """
 
     algorithm = "dqn"
@@ -64,7 +72,32 @@ class DQN:
     def build_network(self, spec: dict[str, Any], generator: torch.Generator | None) -> QNetwork:
         """A Q-network of this config's layers for ``spec`` (``training.network_spec``),
         its first weights drawn from ``generator`` (torch's default one where None, as
-        for the target network, which copies the online one)."""
+        for the target network, which copies the online one).
+
+        Parameters
+        ----------
+        spec : dict
+            ``training.network_spec`` of an env.
+        generator : torch.Generator or None
+            Where the first weights come from.
+
+        Returns
+        -------
+        QNetwork
+
+        Raises
+        ------
+        UserError
+            Layers too big for this machine.
+
+        Examples
+        --------
+        >>> from qlearn.agents.dqn.training import network_spec
+        >>> import gymnasium as gym
+        >>> net = DQN(hidden=(8,)).build_network(network_spec(gym.make("CartPole-v1")), None)
+        >>> [m.out_features for m in net.linears]
+        [8, 2]
+        """
         sizes = (int(spec["n_inputs"]), *self.config.hidden, int(spec["n_actions"]))
         params = sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
         # weights, gradients, Adam's two moments, and the target network: 5 copies
@@ -90,7 +123,31 @@ class DQN:
 
     # ----------------------------------------------------------------- acting
     def q_values(self, obs: Any) -> NDArray[np.float32]:
-        """Q(obs, .) for one observation (or a batch of them)."""
+        """Q(obs, .) for one observation (or a batch of them).
+
+        Parameters
+        ----------
+        obs : array_like
+            One observation, or a batch of them.
+
+        Returns
+        -------
+        ndarray of float32
+            (A,) for one, (N, A) for a batch.
+
+        Raises
+        ------
+        UserError
+            Untrained.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> agent = DQN(hidden=(16,), learning_starts=100)
+        >>> _ = agent.fit("CartPole-v1", steps=300, seed=0, progress=False)
+        >>> agent.q_values(np.zeros((3, 4), np.float32)).shape
+        (3, 2)
+        """
         net = self._net()
         x = torch.as_tensor(np.asarray(obs, dtype=self.spec["dtype"]), device=self.device)
         single = x.dim() == len(self.spec["shape"])
@@ -121,7 +178,32 @@ class DQN:
         return q
 
     def act(self, obs: Any, action_mask: Any = None) -> int:
-        """The greedy action for ``obs`` (among ``action_mask``'s, if given)."""
+        """The greedy action for ``obs`` (among ``action_mask``'s, if given).
+
+        Parameters
+        ----------
+        obs : array_like
+            One observation of the training env's shape.
+        action_mask : array_like of bool, optional
+            The actions it may take.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        UserError
+            Untrained, or an observation of another shape.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> agent = DQN(hidden=(16,), learning_starts=100)
+        >>> _ = agent.fit("CartPole-v1", steps=300, seed=0, progress=False)
+        >>> agent.act(np.zeros(4, np.float32), [True, False])
+        0
+        """
         self._net()  # trained?
         if np.shape(obs) != self.spec.get("shape"):
             raise UserError(
@@ -144,14 +226,50 @@ class DQN:
 
     def policy(self) -> NDArray[np.int64]:
         """For a Discrete observation space: the greedy action in every state (masks
-        seen in training respected)."""
+        seen in training respected).
+
+        Returns
+        -------
+        ndarray of int64, shape (S,)
+
+        Raises
+        ------
+        UserError
+            A Box observation space (no states to list).
+
+        Examples
+        --------
+        >>> agent = DQN(hidden=(16,), learning_starts=100)
+        >>> _ = agent.fit("FrozenLake-v1", steps=300, seed=0, progress=False)
+        >>> agent.policy().shape
+        (16,)
+        """
         q = self.q
         if self.mask_table is not None and self.config.use_action_mask:
             q = np.where(self.mask_table, q, -np.inf)
         return np.argmax(q, axis=1).astype(np.int64)
 
     def evaluate(self, env: Any, *, episodes: int = 100, seed: int | None = 0) -> EvalReport:
-        """``qlearn.evaluate`` of the greedy policy (with the certificate on a model)."""
+        """``qlearn.evaluate`` of the greedy policy (with the certificate on a model).
+
+        Parameters
+        ----------
+        env : FiniteMDP, gymnasium.Env or str
+        episodes : int, default 100
+        seed : int or None, default 0
+
+        Returns
+        -------
+        EvalReport
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> agent = DQN(hidden=(16,), learning_starts=100)
+        >>> _ = agent.fit("CartPole-v1", steps=300, seed=0, progress=False)
+        >>> agent.evaluate("CartPole-v1", episodes=3).episodes
+        3
+        """
         return evaluate(self, env, episodes=episodes, seed=seed)
 
     # --------------------------------------------------------------------- fit
@@ -177,6 +295,48 @@ class DQN:
         never stopped). ``callback(step, partial_result)`` runs after each episode.
         The run's steps are ``training.Training``'s: setup, then collect, train and
         select each step, and an episode's end where one ends.
+
+        Parameters
+        ----------
+        env : gymnasium.Env or str
+            An env with a Discrete action space (or its id).
+        steps : int
+            Environment steps.
+        seed : int or None
+            One seed for the env, the agent's draws and torch.
+        progress : bool or None
+            A progress bar: None past 2,000 steps.
+        metrics : str or PathLike, optional
+            A CSV of one row per episode.
+        tensorboard : str or PathLike, optional
+            A folder for TensorBoard's events.
+        checkpoint : str or PathLike, optional
+            Where to keep the run's whole state.
+        checkpoint_every : int, default 10_000
+            Steps between checkpoints (taken at an episode's end).
+        resume : bool, default False
+            Continue from ``checkpoint``.
+        callback : callable, optional
+            ``callback(step, partial_result)`` after each episode.
+
+        Returns
+        -------
+        DQNResult
+            The curves, the evaluations during training and the best step kept.
+
+        Raises
+        ------
+        UserError
+            A bad argument, an env without a Discrete action space, a checkpoint of
+            other hyperparameters.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> agent = DQN(hidden=(16,), learning_starts=100)
+        >>> _ = agent.fit("CartPole-v1", steps=300, seed=0, progress=False)
+        >>> _.steps, len(_.returns) > 0
+        (300, True)
         """
         steps = positive_int("steps", steps)
         if resume and checkpoint is None:
@@ -227,6 +387,20 @@ class DQN:
 
     # ------------------------------------------------------------- save, load
     def metadata(self) -> dict[str, Any]:
+        """What a saved model says of itself: kind, algorithm, config, env, seed, network spec.
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> agent = DQN(hidden=(16,), learning_starts=100)
+        >>> _ = agent.fit("CartPole-v1", steps=300, seed=0, progress=False)
+        >>> agent.metadata()["algorithm"]
+        'dqn'
+        """
         return {
             "kind": "dqn",
             "algorithm": self.algorithm,
@@ -238,7 +412,29 @@ class DQN:
         }
 
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the network and metadata as one .safetensors file (atomic, no pickle)."""
+        """Write the network and metadata as one .safetensors file (atomic, no pickle).
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The .safetensors file.
+
+        Raises
+        ------
+        UserError
+            Untrained.
+
+        Examples
+        --------
+        >>> import os, tempfile
+        >>> import numpy as np
+        >>> agent = DQN(hidden=(16,), learning_starts=100)
+        >>> _ = agent.fit("CartPole-v1", steps=300, seed=0, progress=False)
+        >>> path = os.path.join(tempfile.mkdtemp(), "cp.safetensors")
+        >>> agent.save(path)
+        >>> DQN.load(path).env_id
+        'CartPole-v1'
+        """
         net = self._net()
         arrays = {f"online.{k}": v.detach().cpu().numpy() for k, v in net.state_dict().items()}
         if self.mask_table is not None:
@@ -247,7 +443,33 @@ class DQN:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], *, device: str = "auto") -> DQN:
-        """Read an agent written by ``save``; corrupt or foreign files are refused."""
+        """Read an agent written by ``save``; corrupt or foreign files are refused.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            A file ``save`` wrote.
+        device : str, default "auto"
+            Where the network goes.
+
+        Returns
+        -------
+        DQN
+
+        Raises
+        ------
+        ModelFileError
+            A missing, corrupt or foreign file.
+        UserError
+            An unknown device.
+
+        Examples
+        --------
+        >>> DQN.load("missing.safetensors")
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.ModelFileError: missing.safetensors: no such file
+        """
         _device(DQNConfig(device=device).device)  # a bad device is the caller's, not the file's
         arrays, meta = load_safetensors(path, kind="dqn")
         try:

@@ -6,7 +6,7 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any, ClassVar
 
-from qlearn.agents.config import known_fields
+from qlearn.agents.config import document_fields, known_fields
 from qlearn.errors import UserError, unit_interval, whole_number
 
 
@@ -36,11 +36,20 @@ def split_target_update(value: Any) -> dict[str, Any]:
     return {"tau": 1.0, "target_update_interval": int(value)}
 
 
+@document_fields
 @dataclass(frozen=True)
 class DQNConfig:
     """Hyperparameters of a Deep Q-Network. The defaults were chosen by measurement on
     CartPole-v1 seeds 0-39 (50,000 steps) and reported on seeds 1000-1019, which no
-    choice looked at (benchmarks/bench_dqn_cartpole.py)."""
+    choice looked at (benchmarks/bench_dqn_cartpole.py).
+
+    Examples
+    --------
+    >>> DQNConfig(lr=1e-3).batch_size
+    64
+    >>> DQNConfig(tau=1.0, target_update_interval=500).tau
+    1.0
+    """
 
     renamed: ClassVar[dict[str, str]] = RENAMED  # older names a caller may still use
 
@@ -163,6 +172,17 @@ class DQNConfig:
                 raise UserError(f"{name} must be True or False, got {getattr(self, name)!r}")
 
     def to_json(self) -> dict[str, Any]:
+        """The config as JSON (what a saved model and a checkpoint hold).
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> DQNConfig().to_json()['hidden']
+        [64, 64]
+        """
         d = asdict(self)
         d["hidden"] = list(self.hidden)
         return d
@@ -171,7 +191,27 @@ class DQNConfig:
     def from_json(cls, d: Any) -> DQNConfig:
         """The config a file holds; a file of the older format, with one
         ``target_update`` (a soft rate below 1, a hard-copy period at 1 or more), reads
-        as the same updates in ``tau`` and ``target_update_interval``."""
+        as the same updates in ``tau`` and ``target_update_interval``.
+
+        Parameters
+        ----------
+        d : dict
+            What ``to_json`` wrote (or an older file's config).
+
+        Returns
+        -------
+        DQNConfig
+
+        Raises
+        ------
+        UserError
+            An unknown key or a bad value.
+
+        Examples
+        --------
+        >>> DQNConfig.from_json({'target_update': 500}).target_update_interval
+        500
+        """
         if isinstance(d, dict) and "target_update" in d:
             rest = {k: v for k, v in d.items() if k != "target_update"}
             d = {**rest, **split_target_update(d["target_update"])}
@@ -179,13 +219,43 @@ class DQNConfig:
         return cls(**{**kw, "hidden": tuple(kw.get("hidden", (64, 64)))})
 
     def epsilon_at(self, step: int, total: int) -> float:
-        """Linear decay from epsilon_start to epsilon_end over exploration_fraction of total."""
+        """Linear decay from epsilon_start to epsilon_end over exploration_fraction of total.
+
+        Parameters
+        ----------
+        step, total : int
+            The step, of a run of ``total``.
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> DQNConfig().epsilon_at(0, 1000), round(DQNConfig().epsilon_at(1000, 1000), 6)
+        (1.0, 0.02)
+        """
         span = max(1.0, self.exploration_fraction * total)
         frac = min(1.0, step / span)
         return self.epsilon_start + frac * (self.epsilon_end - self.epsilon_start)
 
     def lr_at(self, step: int, total: int) -> float:
-        """Linear decay from lr to lr_final over the run (constant without lr_final)."""
+        """Linear decay from lr to lr_final over the run (constant without lr_final).
+
+        Parameters
+        ----------
+        step, total : int
+            The step, of a run of ``total``.
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> DQNConfig(lr=1e-3, lr_final=1e-4).lr_at(500, 1000)
+        0.00055
+        """
         if self.lr_final is None:
             return self.lr
         frac = min(1.0, step / max(1, total))

@@ -31,10 +31,26 @@ def reward_matrix(
 ) -> NDArray[np.float64]:
     """The seminar's reward matrix: 1 where a corridor joins two locations, both ways.
 
-    Example:
-        >>> R = reward_matrix()
-        >>> int(R[1, 4]), int(R[4, 1]), int(R[0, 8])
-        (1, 1, 0)
+    Parameters
+    ----------
+    locations : sequence of str
+    corridors : sequence of (str, str)
+        The pairs of locations a corridor joins.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+
+    Raises
+    ------
+    UserError
+        A corridor of an unknown location, or from one to itself.
+
+    Examples
+    --------
+    >>> R = reward_matrix()
+    >>> int(R[1, 4]), int(R[4, 1]), int(R[0, 8])
+    (1, 1, 0)
     """
     index = index_of(locations)
     R = np.zeros((len(locations), len(locations)))
@@ -103,6 +119,30 @@ def load_layout(path: str | Path) -> tuple[tuple[str, ...], NDArray[np.float64]]
 
     Returns the location names and the reward matrix. Anything else is a UserError
     that says what a layout file holds.
+
+    Parameters
+    ----------
+    path : str or Path
+        A .json or .csv layout file.
+
+    Returns
+    -------
+    tuple
+        (location names, reward matrix).
+
+    Raises
+    ------
+    UserError
+        A file that is no layout (saying what one holds).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> p = os.path.join(tempfile.mkdtemp(), "f.csv")
+    >>> _ = open(p, "w").write("A,B\\nB,C\\n")
+    >>> names, R = load_layout(p)
+    >>> names, int(R[0, 1])
+    (('A', 'B', 'C'), 1)
     """
     p = Path(path)
     try:

@@ -33,10 +33,31 @@ def factory_mdp(
 ) -> FiniteMDP:
     """The route-finding MDP towards ``end``: move along positive-reward entries.
 
-    Example:
-        >>> mdp = factory_mdp("L9")
-        >>> [mdp.action_name(a) for a in range(9) if mdp.allowed[1, a]]
-        ['L1', 'L3', 'L5']
+    Parameters
+    ----------
+    end : str
+        The goal location.
+    rewards : ndarray, shape (n, n), optional
+        The reward matrix (default: the seminar's, ``reward_matrix()``).
+    locations : sequence of str
+        The locations' names.
+    goal_reward : float
+        What reaching ``end`` pays.
+
+    Returns
+    -------
+    FiniteMDP
+
+    Raises
+    ------
+    UserError
+        An unknown location or a bad matrix.
+
+    Examples
+    --------
+    >>> mdp = factory_mdp("L9")
+    >>> [mdp.action_name(a) for a in range(9) if mdp.allowed[1, a]]
+    ['L1', 'L3', 'L5']
     """
     R = reward_matrix() if rewards is None else np.asarray(rewards, dtype=np.float64)
     n = len(locations)
@@ -86,11 +107,30 @@ def greedy_route(
 ) -> list[str]:
     """Follow the highest Q from ``start`` until ``end``; a loop is an error, not a hang.
 
-    Example:
-        >>> import numpy as np
-        >>> q = np.zeros((3, 3)); q[0, 1] = 2; q[1, 2] = 3
-        >>> greedy_route(q, "A", "C", ["A", "B", "C"])
-        ['A', 'B', 'C']
+    Parameters
+    ----------
+    q : ndarray, shape (n, n)
+        Q(from, to).
+    start, end : str
+        Locations.
+    locations : sequence of str
+
+    Returns
+    -------
+    list of str
+        The locations visited, start to end.
+
+    Raises
+    ------
+    UserError
+        A route that loops.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> q = np.zeros((3, 3)); q[0, 1] = 2; q[1, 2] = 3
+    >>> greedy_route(q, "A", "C", ["A", "B", "C"])
+    ['A', 'B', 'C']
     """
     index = index_of(locations)
     s, g = lookup(index, start), lookup(index, end)

@@ -17,7 +17,26 @@ from qlearn.apps.factory.model import check_reachable, factory_mdp, greedy_route
 
 @dataclass(frozen=True)
 class RouteResult:
-    """The route found, the Q-table it was read from, and the training run."""
+    """The route found, the Q-table it was read from, and the training run.
+
+    Attributes
+    ----------
+    route : list of str
+        The locations visited.
+    q : ndarray, shape (n, n)
+        The learned Q(from, to), 0 where no move is playable.
+    locations : tuple of str
+    train : TrainResult
+        The training run.
+    moves : ndarray of bool, optional
+        The playable moves.
+
+    Examples
+    --------
+    >>> r = optimal_route("L9", "L1")
+    >>> r.route[0], r.route[-1]
+    ('L9', 'L1')
+    """
 
     route: list[str]
     q: NDArray[np.float64]
@@ -26,6 +45,17 @@ class RouteResult:
     moves: NDArray[np.bool_] | None = None  # (from, to): the playable moves, corridors
 
     def to_json(self) -> dict[str, Any]:
+        """The route, the locations and Q, as ``qlearn route --json`` prints them.
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> sorted(optimal_route("L1", "L3").to_json())
+        ['locations', 'q', 'route']
+        """
         return {"route": self.route, "locations": list(self.locations), "q": self.q.tolist()}
 
 
@@ -44,9 +74,31 @@ def optimal_route(
     Each iteration is one update from a random location with a random playable
     move, as in the seminar.
 
-    Example:
-        >>> optimal_route("L1", "L9").route
-        ['L1', 'L2', 'L5', 'L8', 'L9']
+    Parameters
+    ----------
+    start, end : str
+        Locations.
+    layout : str or Path, optional
+        A layout file (default: the seminar's factory).
+    gamma, alpha : float
+        Q-learning's discount and step size.
+    iterations : int
+        Updates, each from a random location with a random playable move.
+    seed : int or None
+
+    Returns
+    -------
+    RouteResult
+
+    Raises
+    ------
+    UserError
+        Unknown locations, an unreachable end, or too few iterations to learn a route.
+
+    Examples
+    --------
+    >>> optimal_route("L1", "L9").route
+    ['L1', 'L2', 'L5', 'L8', 'L9']
     """
     if layout is None:
         locations, R = LOCATIONS, reward_matrix()

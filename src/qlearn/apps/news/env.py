@@ -45,12 +45,18 @@ class NewsBanditEnv(gym.Env):
     Made with ``gymnasium.make("qlearn/NewsBandit-v0")`` (or by name, ``news``), the
     problem is ``NewsProblem()``'s.
 
-    Example:
-        >>> env = NewsBanditEnv()
-        >>> s, _ = env.reset(seed=0)
-        >>> _, r, terminated, *_ = env.step(0)
-        >>> terminated, len(env.served)
-        (True, 1)
+    Parameters
+    ----------
+    problem : NewsProblem, optional
+        The click rates and segments (default: ``NewsProblem()``).
+
+    Examples
+    --------
+    >>> env = NewsBanditEnv()
+    >>> s, _ = env.reset(seed=0)
+    >>> _, r, terminated, *_ = env.step(0)
+    >>> terminated, len(env.served)
+    (True, 1)
     """
 
     metadata = {"render_modes": []}
@@ -67,12 +73,50 @@ class NewsBanditEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[int, dict[str, Any]]:
+        """Start an episode (Gymnasium's reset).
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the env's generator.
+        options : dict, optional
+            Unused.
+
+        Returns
+        -------
+        tuple
+            (int observation, info).
+
+        Examples
+        --------
+        >>> env = NewsBanditEnv()
+        >>> obs, info = env.reset(seed=0)
+        """
         super().reset(seed=seed)
         u = self.np_random.random()
         self.segment = categorical(self._cdf, u)
         return self.segment, {}
 
     def step(self, a: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
+        """One step (Gymnasium's step).
+
+        Parameters
+        ----------
+        action : int
+            An element of the action space.
+
+        Returns
+        -------
+        tuple
+            (int observation, reward, terminated, truncated, info).
+
+        Examples
+        --------
+        >>> env = NewsBanditEnv()
+        >>> _ = env.reset(seed=0)
+        >>> len(env.step(0))
+        5
+        """
         a = int(a)
         if not 0 <= a < self.problem.n_articles:
             raise UserError(f"article {a} is out of range 0..{self.problem.n_articles - 1}")

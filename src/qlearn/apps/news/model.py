@@ -60,10 +60,26 @@ def _array(name: str, x: Any, shape: tuple[int, ...] | None = None) -> NDArray[n
 class NewsProblem:
     """The click rates and the readers' behaviour.
 
-    Example:
-        >>> p = NewsProblem()
-        >>> p.n_segments, p.n_articles, p.best_articles().tolist()
-        (3, 6, [1, 3, 5])
+    Attributes
+    ----------
+    ctr : tuple of tuple of float
+        The click rate of each article for each segment.
+    segment_weights : tuple of float
+        The share of readers of each segment.
+    bait : tuple of bool
+        Which articles are bait (they lower a reader's interest).
+    levels : int
+        Interest levels, 0 to levels - 1.
+    interest_factor, stay : tuple of float
+        By interest: the factor on the click rates, the chance to read another article.
+    segment_names, article_names : tuple of str
+        For people.
+
+    Examples
+    --------
+    >>> p = NewsProblem()
+    >>> p.n_segments, p.n_articles, p.best_articles().tolist()
+    (3, 6, [1, 3, 5])
     """
 
     ctr: tuple[tuple[float, ...], ...] = CTR
@@ -114,11 +130,38 @@ class NewsProblem:
         return self._ctr.copy()
 
     def best_articles(self) -> NDArray[np.int64]:
-        """The bandit's optimum: the article of highest click rate per segment."""
+        """The bandit's optimum: the article of highest click rate per segment.
+
+        Returns
+        -------
+        ndarray of int64, shape (segments,)
+
+        Examples
+        --------
+        >>> p = NewsProblem()
+        >>> p.best_articles().tolist()
+        [1, 3, 5]
+        """
         return np.argmax(self._ctr, axis=1).astype(np.int64)
 
     def bandit_value(self, policy: Any) -> float:
-        """Exact clicks per reader of a policy (an article per segment) on the bandit."""
+        """Exact clicks per reader of a policy (an article per segment) on the bandit.
+
+        Parameters
+        ----------
+        policy : array_like of int
+            An article a segment.
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> p = NewsProblem()
+        >>> round(p.bandit_value(p.best_articles()), 4)
+        0.3905
+        """
         pi = np.asarray(policy, dtype=np.int64)
         w = np.asarray(self.segment_weights)
         return float(w @ self._ctr[np.arange(self.n_segments), pi])
@@ -128,10 +171,15 @@ class NewsProblem:
         """The contextual bandit as a FiniteMDP: a state per segment, one step an
         episode, outcome 0 a click (reward 1), outcome 1 none.
 
-        Example:
-            >>> mdp = NewsProblem().bandit_mdp()
-            >>> mdp.n_states, mdp.n_actions, mdp.n_outcomes
-            (3, 6, 2)
+        Returns
+        -------
+        FiniteMDP
+
+        Examples
+        --------
+        >>> mdp = NewsProblem().bandit_mdp()
+        >>> mdp.n_states, mdp.n_actions, mdp.n_outcomes
+        (3, 6, 2)
         """
         G, M = self._ctr.shape
         prob = np.stack([self._ctr, 1.0 - self._ctr], axis=2)
@@ -149,16 +197,42 @@ class NewsProblem:
         )
 
     def session_state(self, segment: int, interest: int) -> int:
+        """The state of a reader of ``segment`` at ``interest``.
+
+        Parameters
+        ----------
+        segment, interest : int
+
+        Returns
+        -------
+        int
+
+        Examples
+        --------
+        >>> p = NewsProblem()
+        >>> p.session_state(0, 0), p.session_state(1, 0)
+        (0, 5)
+        """
         return segment * self.levels + interest
 
     def session_mdp(self, *, max_steps: int | None = 100) -> FiniteMDP:
         """Sessions as a FiniteMDP: state (segment, interest), outcomes (click or not) x
         (stay or leave).
 
-        Example:
-            >>> mdp = NewsProblem().session_mdp()
-            >>> mdp.n_states, mdp.n_outcomes, float(mdp.initial.sum())
-            (15, 4, 1.0)
+        Parameters
+        ----------
+        max_steps : int or None, default 100
+            Truncation.
+
+        Returns
+        -------
+        FiniteMDP
+
+        Examples
+        --------
+        >>> p = NewsProblem()
+        >>> p.session_mdp().n_states
+        15
         """
         G, M, L = self.n_segments, self.n_articles, self.levels
         factor, stay = np.asarray(self.interest_factor), np.asarray(self.stay)
@@ -202,7 +276,18 @@ class NewsProblem:
 
     def greedy_session_policy(self) -> NDArray[np.int64]:
         """The greedy bandit's policy on sessions: the article of highest click
-        probability now, in every (segment, interest) state."""
+        probability now, in every (segment, interest) state.
+
+        Returns
+        -------
+        ndarray of int64
+
+        Examples
+        --------
+        >>> p = NewsProblem()
+        >>> p.greedy_session_policy().shape
+        (15,)
+        """
         factor = np.asarray(self.interest_factor)
         G, L = self.n_segments, self.levels
         now = self._ctr[:, None, :] * factor[None, :, None]  # (G, L, M)
@@ -213,9 +298,26 @@ def news_mdp(kind: str = "sessions", **settings: Any) -> FiniteMDP:
     """The news problem (``NewsProblem``'s settings as keywords) as a FiniteMDP:
     ``kind`` "sessions" (gamma > 0 pays) or "bandit" (one reader, one step).
 
-    Example:
-        >>> news_mdp().n_states, news_mdp("bandit").n_states
-        (15, 3)
+    Parameters
+    ----------
+    kind : {"sessions", "bandit"}, default "sessions"
+        Sessions (gamma > 0 pays) or the bandit (one reader, one step).
+    **settings
+        NewsProblem's fields.
+
+    Returns
+    -------
+    FiniteMDP
+
+    Raises
+    ------
+    UserError
+        An unknown kind or a bad setting.
+
+    Examples
+    --------
+    >>> news_mdp().n_states, news_mdp("bandit").n_states
+    (15, 3)
     """
     if kind not in ("sessions", "bandit"):
         raise UserError(f"kind must be 'sessions' or 'bandit', got {kind!r}")

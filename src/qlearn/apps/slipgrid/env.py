@@ -43,11 +43,19 @@ class SlipGridEnv(gym.Env):
     ``qlearn.from_gymnasium`` reads), and ``P[s][a]`` shows them as Gymnasium's
     ``(probability, next_state, reward, terminated)`` lists.
 
-    Example:
-        >>> env = SlipGridEnv()
-        >>> s, info = env.reset(seed=0)
-        >>> s, int(env.observation_space.n)
-        (8, 12)
+    Parameters
+    ----------
+    render_mode : {"ansi", None}, optional
+        Text frames, or none.
+    layout, success_prob, step_reward, goal_reward, pit_reward
+        As ``slipgrid_mdp``'s.
+
+    Examples
+    --------
+    >>> env = SlipGridEnv()
+    >>> s, info = env.reset(seed=0)
+    >>> s, int(env.observation_space.n)
+    (8, 12)
     """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
@@ -79,7 +87,18 @@ class SlipGridEnv(gym.Env):
         self.lastaction: int | None = None
 
     def finite_mdp(self) -> FiniteMDP:
-        """The model as arrays (what ``qlearn.from_gymnasium`` reads)."""
+        """The model as arrays (what ``qlearn.from_gymnasium`` reads).
+
+        Returns
+        -------
+        FiniteMDP
+
+        Examples
+        --------
+        >>> env = SlipGridEnv(render_mode="ansi")
+        >>> bool(env.finite_mdp().n_states == env.observation_space.n)
+        True
+        """
         return self.model
 
     @cached_property
@@ -88,6 +107,25 @@ class SlipGridEnv(gym.Env):
         return p_table(self.model)
 
     def step(self, a: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
+        """One step (Gymnasium's step).
+
+        Parameters
+        ----------
+        action : int
+            An element of the action space.
+
+        Returns
+        -------
+        tuple
+            (int observation, reward, terminated, truncated, info).
+
+        Examples
+        --------
+        >>> env = SlipGridEnv(render_mode="ansi")
+        >>> _ = env.reset(seed=0)
+        >>> len(env.step(0))
+        5
+        """
         m, s, a = self.model, self.s, int(a)
         k = sample_outcome(m, s, a, self.np_random)
         self.s, self.lastaction = int(m.next_state[s, a, k]), a
@@ -97,12 +135,44 @@ class SlipGridEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[int, dict[str, Any]]:
+        """Start an episode (Gymnasium's reset).
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the env's generator.
+        options : dict, optional
+            Unused.
+
+        Returns
+        -------
+        tuple
+            (int observation, info).
+
+        Examples
+        --------
+        >>> env = SlipGridEnv(render_mode="ansi")
+        >>> obs, info = env.reset(seed=0)
+        """
         super().reset(seed=seed)
         self.s = int(categorical(np.cumsum(self.initial_state_distrib), self.np_random.random()))
         self.lastaction = None
         return int(self.s), {"prob": 1.0}
 
     def render(self) -> str | None:
+        """The state as text, with render_mode "ansi" (else None).
+
+        Returns
+        -------
+        str or None
+
+        Examples
+        --------
+        >>> env = SlipGridEnv(render_mode="ansi")
+        >>> _ = env.reset(seed=0)
+        >>> isinstance(env.render(), (str, type(None)))
+        True
+        """
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; use render_mode='ansi'")
             return None

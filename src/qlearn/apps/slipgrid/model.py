@@ -59,12 +59,31 @@ def slipgrid_mdp(
     ``success_prob``, each side with half of the rest; G and P end the episode (their
     own rows are never left, and kept well formed as one terminating self-loop).
 
-    Example:
-        >>> mdp = slipgrid_mdp()
-        >>> mdp.n_states, mdp.n_actions, mdp.n_outcomes
-        (12, 4, 3)
-        >>> mdp.prob[8, 2].round(6).tolist(), mdp.next_state[8, 2].tolist()   # right from S
-        ([0.8, 0.1, 0.1], [9, 4, 8])
+    Parameters
+    ----------
+    layout : sequence of str
+        Rows of S (start), G (goal), P (pit), # (wall) and . (floor).
+    success_prob : float
+        The intended move's probability.
+    step_reward, goal_reward, pit_reward : float
+        What a move pays, onto the floor, G or P.
+
+    Returns
+    -------
+    FiniteMDP
+
+    Raises
+    ------
+    UserError
+        A bad layout or probability.
+
+    Examples
+    --------
+    >>> mdp = slipgrid_mdp()
+    >>> mdp.n_states, mdp.n_actions, mdp.n_outcomes
+    (12, 4, 3)
+    >>> mdp.prob[8, 2].round(6).tolist(), mdp.next_state[8, 2].tolist()   # right from S
+    ([0.8, 0.1, 0.1], [9, 4, 8])
     """
     if not 0.0 <= success_prob <= 1.0:
         raise UserError(f"success_prob must be in [0, 1], got {success_prob}")

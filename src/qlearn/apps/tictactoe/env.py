@@ -49,11 +49,20 @@ class TicTacToeEnv(gym.Env):
     ``qlearn.from_gymnasium`` reads), shown toy-text style in ``P[s][a]``; the legal
     moves are also in ``action_mask_table``.
 
-    Example:
-        >>> env = TicTacToeEnv(side="o", opponent="perfect")
-        >>> s, info = env.reset(seed=0)
-        >>> int(info["action_mask"].sum())  # X has opened: eight cells left
-        8
+    Parameters
+    ----------
+    render_mode : {"ansi", "human", None}, optional
+    side : {"x", "o"}
+        The agent's side.
+    opponent : str or float
+        "random", "perfect" or "mixed:P".
+
+    Examples
+    --------
+    >>> env = TicTacToeEnv(side="o", opponent="perfect")
+    >>> s, info = env.reset(seed=0)
+    >>> int(info["action_mask"].sum())  # X has opened: eight cells left
+    8
     """
 
     metadata = {"render_modes": ["ansi", "human"], "render_fps": 2}
@@ -76,7 +85,18 @@ class TicTacToeEnv(gym.Env):
         self.s = 0
 
     def finite_mdp(self) -> FiniteMDP:
-        """The model as arrays (``tictactoe_mdp``; what ``qlearn.from_gymnasium`` reads)."""
+        """The model as arrays (``tictactoe_mdp``; what ``qlearn.from_gymnasium`` reads).
+
+        Returns
+        -------
+        FiniteMDP
+
+        Examples
+        --------
+        >>> env = TicTacToeEnv(render_mode="ansi")
+        >>> bool(env.finite_mdp().n_states == env.observation_space.n)
+        True
+        """
         return self.model
 
     @cached_property
@@ -94,6 +114,25 @@ class TicTacToeEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[int, dict[str, Any]]:
+        """Start an episode (Gymnasium's reset).
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the env's generator.
+        options : dict, optional
+            Unused.
+
+        Returns
+        -------
+        tuple
+            (int observation, info).
+
+        Examples
+        --------
+        >>> env = TicTacToeEnv(render_mode="ansi")
+        >>> obs, info = env.reset(seed=0)
+        """
         super().reset(seed=seed)
         self.s = int(categorical(np.cumsum(self.initial_state_distrib), self.np_random.random()))
         if self.render_mode == "human":
@@ -101,6 +140,25 @@ class TicTacToeEnv(gym.Env):
         return self.s, self._info()
 
     def step(self, action: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
+        """One step (Gymnasium's step).
+
+        Parameters
+        ----------
+        action : int
+            An element of the action space.
+
+        Returns
+        -------
+        tuple
+            (int observation, reward, terminated, truncated, info).
+
+        Examples
+        --------
+        >>> env = TicTacToeEnv(render_mode="ansi")
+        >>> _ = env.reset(seed=0)
+        >>> len(env.step(0))
+        5
+        """
         a = int(action)
         if not 0 <= a < 9:
             raise UserError(f"action {action!r} is not a cell 0..8")
@@ -114,6 +172,19 @@ class TicTacToeEnv(gym.Env):
         return self.s, r, terminated, False, self._info()
 
     def render(self) -> str | None:
+        """The state as text, with render_mode "ansi" (else None).
+
+        Returns
+        -------
+        str or None
+
+        Examples
+        --------
+        >>> env = TicTacToeEnv(render_mode="ansi")
+        >>> _ = env.reset(seed=0)
+        >>> isinstance(env.render(), (str, type(None)))
+        True
+        """
         text = render(game().boards[self.s])
         if self.render_mode == "ansi":
             return text

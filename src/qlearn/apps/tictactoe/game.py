@@ -28,9 +28,18 @@ Board = Sequence[int] | NDArray[np.int8]
 def winner(board: Board) -> int:
     """X or O if that side has three in a line, else EMPTY.
 
-    Example:
-        >>> winner((1, 1, 1, 2, 2, 0, 0, 0, 0))
-        1
+    Parameters
+    ----------
+    board : tuple of int
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> winner((1, 1, 1, 2, 2, 0, 0, 0, 0))
+    1
     """
     for a, b, c in LINES:
         if board[a] != EMPTY and board[a] == board[b] == board[c]:
@@ -53,11 +62,21 @@ def other(side: int) -> int:
 def render(board: Board) -> str:
     """The board as three rows of X, O and dots.
 
-    Example:
-        >>> print(render((1, 0, 0, 0, 2, 0, 0, 0, 0)))
-        X . .
-        . O .
-        . . .
+    Parameters
+    ----------
+    board : tuple of int
+        Nine cells, 0 empty, 1 X, 2 O.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> print(render((1, 0, 0, 0, 2, 0, 0, 0, 0)))
+    X . .
+    . O .
+    . . .
     """
     return "\n".join(" ".join(MARKS[int(board[3 * r + c])] for c in range(3)) for r in range(3))
 
@@ -72,6 +91,23 @@ class Game:
     ``value[s]`` is the minimax value for the player to move (WIN, DRAW, LOSS;
     for a finished game, from the view of the player who would move next) and
     ``move_value[s, c]`` the value to the mover of marking c (-2 where illegal).
+
+    Attributes
+    ----------
+    boards : ndarray of int8, shape (positions, 9)
+    child : ndarray of int64, shape (positions, 9)
+    mover, winner : ndarray of int8
+    over : ndarray of bool
+    value : ndarray of int8
+    move_value : ndarray of int8, shape (positions, 9)
+    index : dict
+        A board's position.
+
+    Examples
+    --------
+    >>> g = game()
+    >>> g.n_positions, int(g.child[0, 4]) > 0
+    (5478, True)
     """
 
     boards: NDArray[np.int8]
@@ -88,7 +124,27 @@ class Game:
         return len(self.boards)
 
     def position(self, board: Board) -> int:
-        """The index of a board; a ValueError if it cannot arise from the empty board."""
+        """The index of a board; a ValueError if it cannot arise from the empty board.
+
+        Parameters
+        ----------
+        board : tuple of int
+            Nine cells.
+
+        Returns
+        -------
+        int
+
+        Raises
+        ------
+        UserError
+            A board no game reaches.
+
+        Examples
+        --------
+        >>> game().position((0,) * 9)
+        0
+        """
         key = tuple(int(v) for v in board)
         if len(key) != 9 or any(v not in (EMPTY, X, O) for v in key):
             raise UserError(f"a board is 9 cells of 0 (empty), 1 (X) or 2 (O), got {key}")
@@ -104,10 +160,15 @@ class Game:
 def game() -> Game:
     """The solved game (built once per process, in about a tenth of a second).
 
-    Example:
-        >>> g = game()
-        >>> g.n_positions, int(g.value[0])  # 5,478 positions; a draw with best play
-        (5478, 0)
+    Returns
+    -------
+    Game
+
+    Examples
+    --------
+    >>> g = game()
+    >>> g.n_positions, int(g.value[0])  # 5,478 positions; a draw with best play
+    (5478, 0)
     """
     boards: list[tuple[int, ...]] = [(EMPTY,) * 9]
     index = {boards[0]: 0}

@@ -90,10 +90,29 @@ def tictactoe_mdp(
     episodes uniformly in every position where the agent is to move (exploring
     starts), so learning reaches positions a good opponent never allows.
 
-    Example:
-        >>> mdp = tictactoe_mdp("o", "perfect")
-        >>> mdp.n_states, mdp.n_actions, int(mdp.allowed.any(axis=1).sum())
-        (5478, 9, 2097)
+    Parameters
+    ----------
+    side : {"x", "o"} or int
+        The agent's side.
+    opponent : str or float
+        "random", "perfect" or "mixed:P".
+    starts : {"empty", "all"}
+        Episodes from the empty board, or from every position where the agent moves.
+
+    Returns
+    -------
+    FiniteMDP
+
+    Raises
+    ------
+    UserError
+        An unknown side, opponent or starts.
+
+    Examples
+    --------
+    >>> mdp = tictactoe_mdp("o", "perfect")
+    >>> mdp.n_states, mdp.n_actions, int(mdp.allowed.any(axis=1).sum())
+    (5478, 9, 2097)
     """
     mark, share = parse_side(side), parse_opponent(opponent)
     t = _tables(mark, share)
@@ -126,10 +145,25 @@ def selfplay_mdp(*, starts: str = "empty") -> FiniteMDP:
     against the mover); the table then plays X and O. ``starts="all"`` begins
     episodes uniformly in every unfinished position.
 
-    Example:
-        >>> mdp = selfplay_mdp()
-        >>> mdp.n_outcomes, int(mdp.allowed.sum())  # one outcome per move; 16,167 moves
-        (1, 16167)
+    Parameters
+    ----------
+    starts : {"empty", "all"}
+        As ``tictactoe_mdp``'s.
+
+    Returns
+    -------
+    FiniteMDP
+
+    Raises
+    ------
+    UserError
+        An unknown starts.
+
+    Examples
+    --------
+    >>> mdp = selfplay_mdp()
+    >>> mdp.n_outcomes, int(mdp.allowed.sum())  # one outcome per move; 16,167 moves
+    (1, 16167)
     """
     g = game()
     n = g.n_positions

@@ -14,7 +14,32 @@ from qlearn.seeding import streams, uniform_pick
 
 
 def agent_move(agent: TabularAgent, board: tuple[int, ...], rng: np.random.Generator) -> int:
-    """The agent's greedy cell on ``board``, ties broken at random with ``rng``."""
+    """The agent's greedy cell on ``board``, ties broken at random with ``rng``.
+
+    Parameters
+    ----------
+    agent : TabularAgent
+    board : tuple of int
+        Nine cells, 0 empty, 1 X, 2 O.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    int
+        The cell.
+
+    Raises
+    ------
+    UserError
+        A finished or impossible board.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from qlearn.apps.tictactoe import load_model
+    >>> agent_move(load_model(side="x"), (0,) * 9, np.random.default_rng(0)) in range(9)
+    True
+    """
     g = game()
     s = g.position(board)
     if g.over[s]:
@@ -25,7 +50,23 @@ def agent_move(agent: TabularAgent, board: tuple[int, ...], rng: np.random.Gener
 
 
 def q_values(agent: TabularAgent, board: tuple[int, ...]) -> NDArray[np.float64]:
-    """The agent's Q-values of the nine cells on ``board`` (NaN where taken)."""
+    """The agent's Q-values of the nine cells on ``board`` (NaN where taken).
+
+    Parameters
+    ----------
+    agent : TabularAgent
+    board : tuple of int
+
+    Returns
+    -------
+    ndarray, shape (9,)
+
+    Examples
+    --------
+    >>> from qlearn.apps.tictactoe import load_model
+    >>> q_values(load_model(side="o"), (1, 0, 0, 0, 0, 0, 0, 0, 0)).shape
+    (9,)
+    """
     g = game()
     s = g.position(board)
     return np.where(g.child[s] >= 0, agent.q[s], np.nan)
@@ -38,10 +79,23 @@ def play_pettingzoo(
     player_2; ``None`` plays uniformly random legal moves. Returns the counts of
     X wins, draws and O wins.
 
-    Example:
-        >>> from qlearn.apps.tictactoe.training import load_model
-        >>> play_pettingzoo(load_model(side="x"), None, games=20)["o_wins"]
-        0
+    Parameters
+    ----------
+    x, o : TabularAgent or None
+        The players (None: a uniformly random one).
+    games : int
+    seed : int
+
+    Returns
+    -------
+    dict
+        Wins of each side and draws.
+
+    Examples
+    --------
+    >>> from qlearn.apps.tictactoe.training import load_model
+    >>> play_pettingzoo(load_model(side="x"), None, games=20)["o_wins"]
+    0
     """
     rng = streams(seed).agent_rng
     env = make_pettingzoo()

@@ -24,7 +24,24 @@ SHIPPED = {"x": MODELS / "x.npz", "o": MODELS / "o.npz"}
 
 @dataclass(frozen=True)
 class TicTacToeTraining:
-    """How the shipped tic-tac-toe agents are trained (Q-learning in the kernel)."""
+    """How the shipped tic-tac-toe agents are trained (Q-learning in the kernel).
+
+    Attributes
+    ----------
+    opponent : str, default "perfect"
+        Who the agent learns against: perfect, random, mixed:P, or self.
+    episodes : int, default 200_000
+    alpha, gamma, epsilon : float
+        Q-learning's.
+    starts : str, default "all"
+        Games begin in every position (exploring starts), or on the empty board.
+    seed : int, default 0
+
+    Examples
+    --------
+    >>> TicTacToeTraining().episodes
+    200000
+    """
 
     opponent: str = field(
         default="perfect",
@@ -52,10 +69,24 @@ def train_tictactoe(
     of the transition); in self-play one table learns both sides with the
     negamax target r - gamma max_a' Q(s', a').
 
-    Example:
-        >>> agent, result = train_tictactoe("x", TicTacToeTraining(episodes=50_000))
-        >>> sides_of(agent), result.episodes
-        (['x'], 50000)
+    Parameters
+    ----------
+    side : str
+        "x" or "o" (ignored in self-play).
+    config : TicTacToeTraining, optional
+        The recipe (default: the shipped models').
+    progress : bool or None
+
+    Returns
+    -------
+    tuple
+        (the agent, its TrainResult).
+
+    Examples
+    --------
+    >>> agent, result = train_tictactoe("x", TicTacToeTraining(episodes=50_000))
+    >>> sides_of(agent), result.episodes
+    (['x'], 50000)
     """
     c = config or TicTacToeTraining()
     if c.opponent == "self":
@@ -71,7 +102,26 @@ def train_tictactoe(
 
 
 def sides_of(agent: TabularAgent) -> list[str]:
-    """The sides a tic-tac-toe model plays: its own, or both for self-play."""
+    """The sides a tic-tac-toe model plays: its own, or both for self-play.
+
+    Parameters
+    ----------
+    agent : TabularAgent
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    UserError
+        An agent whose table is not over the game's positions.
+
+    Examples
+    --------
+    >>> sides_of(load_model(side="x"))
+    ['x']
+    """
     if agent.tables is None or agent.tables.shape[1] != game().n_positions:
         raise UserError("not a tic-tac-toe model: its table does not cover the 5,478 positions")
     side = agent.env_kwargs.get("side")
@@ -79,7 +129,29 @@ def sides_of(agent: TabularAgent) -> list[str]:
 
 
 def load_model(path: str | Path | None = None, side: str = "x") -> TabularAgent:
-    """A saved tic-tac-toe agent; without a path, the shipped model for ``side``."""
+    """A saved tic-tac-toe agent; without a path, the shipped model for ``side``.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A saved model (default: the shipped one).
+    side : str
+        Which shipped model, without a path.
+
+    Returns
+    -------
+    TabularAgent
+
+    Raises
+    ------
+    UserError
+        A file that is no tic-tac-toe model.
+
+    Examples
+    --------
+    >>> sides_of(load_model(side="o"))
+    ['o']
+    """
     agent = TabularAgent.load(path if path is not None else SHIPPED[parse_side_name(side)])
     sides_of(agent)
     return agent

@@ -24,6 +24,24 @@ def greedy_moves(agent: TabularAgent, side: str, *, ties: str = "split") -> NDAr
     ``ties="split"`` spreads each position's probability evenly over the moves
     that tie for the highest Q (as random tie-breaking plays them);
     ``ties="first"`` puts it on the first of them (as ``agent.policy()`` plays).
+
+    Parameters
+    ----------
+    agent : TabularAgent
+    side : str
+    ties : {"split", "first"}
+        Ties shared evenly, or the first best move.
+
+    Returns
+    -------
+    ndarray, shape (positions, 9)
+        The probability of each move in each position.
+
+    Examples
+    --------
+    >>> from qlearn.apps.tictactoe import load_model
+    >>> greedy_moves(load_model(side="x"), "x").shape
+    (5478, 9)
     """
     g = game()
     mark = parse_side(side)
@@ -112,11 +130,28 @@ def verify(
     the exact win, draw and loss probabilities against the random opponent of
     that policy and of the perfect player (random among its best moves).
 
-    Example:
-        >>> from qlearn.apps.tictactoe.training import load_model
-        >>> report = verify(load_model(side="x"), games=200, perfect_games=50)
-        >>> len(report[0].flaws), report[0].games["random"]["losses"]
-        (0, 0)
+    Parameters
+    ----------
+    agent : TabularAgent
+    games : int
+        Games against the random opponent, per side.
+    perfect_games : int
+        Games against the perfect one, per side.
+    seed : int
+    sides : list of str, optional
+        The sides to check (default: those it plays).
+
+    Returns
+    -------
+    list of SideReport
+        Per side: flaws against minimax, results, exact probabilities.
+
+    Examples
+    --------
+    >>> from qlearn.apps.tictactoe.training import load_model
+    >>> report = verify(load_model(side="x"), games=200, perfect_games=50)
+    >>> len(report[0].flaws), report[0].games["random"]["losses"]
+    (0, 0)
     """
     out = []
     perfect, random_moves = move_table(0.0), move_table(1.0)

@@ -54,11 +54,19 @@ class TrafficSignalEnv(gym.Env):
     The dynamics are in ``P[s][a]`` as ``(probability, next_state, reward,
     terminated)`` lists (built when first read), and, as arrays, in ``finite_mdp()``.
 
-    Example:
-        >>> env = TrafficSignalEnv(queue_cap=5)
-        >>> s, info = env.reset(seed=0)
-        >>> int(env.observation_space.n), info["action_mask"].dtype.name
-        (864, 'int8')
+    Parameters
+    ----------
+    render_mode : {"ansi", None}, optional
+        Text frames, or none.
+    **settings
+        Intersection's fields.
+
+    Examples
+    --------
+    >>> env = TrafficSignalEnv(queue_cap=5)
+    >>> s, info = env.reset(seed=0)
+    >>> int(env.observation_space.n), info["action_mask"].dtype.name
+    (864, 'int8')
     """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
@@ -82,7 +90,18 @@ class TrafficSignalEnv(gym.Env):
         return self.intersection.mdp(max_steps=None)
 
     def finite_mdp(self) -> FiniteMDP:
-        """The model as arrays (what ``qlearn.from_gymnasium`` reads, without P)."""
+        """The model as arrays (what ``qlearn.from_gymnasium`` reads, without P).
+
+        Returns
+        -------
+        FiniteMDP
+
+        Examples
+        --------
+        >>> env = TrafficSignalEnv(render_mode="ansi", queue_cap=4)
+        >>> bool(env.finite_mdp().n_states == env.observation_space.n)
+        True
+        """
         return self._model
 
     @cached_property
@@ -96,12 +115,50 @@ class TrafficSignalEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[int, dict[str, Any]]:
+        """Start an episode (Gymnasium's reset).
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the env's generator.
+        options : dict, optional
+            Unused.
+
+        Returns
+        -------
+        tuple
+            (int observation, info).
+
+        Examples
+        --------
+        >>> env = TrafficSignalEnv(render_mode="ansi", queue_cap=4)
+        >>> obs, info = env.reset(seed=0)
+        """
         super().reset(seed=seed)
         self.s = int(self.np_random.integers(self.intersection.n_states))
         self.lastaction = None
         return self.s, {"prob": 1.0 / self.intersection.n_states, "action_mask": self._mask()}
 
     def step(self, a: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
+        """One step (Gymnasium's step).
+
+        Parameters
+        ----------
+        action : int
+            An element of the action space.
+
+        Returns
+        -------
+        tuple
+            (int observation, reward, terminated, truncated, info).
+
+        Examples
+        --------
+        >>> env = TrafficSignalEnv(render_mode="ansi", queue_cap=4)
+        >>> _ = env.reset(seed=0)
+        >>> len(env.step(0))
+        5
+        """
         a = int(a)
         if not self.intersection.allowed[self.s, a]:
             phase, elapsed = self.intersection.states[self.s, 2:]
@@ -116,6 +173,19 @@ class TrafficSignalEnv(gym.Env):
         return self.s, reward, False, False, {"action_mask": self._mask()}
 
     def render(self) -> str | None:
+        """The state as text, with render_mode "ansi" (else None).
+
+        Returns
+        -------
+        str or None
+
+        Examples
+        --------
+        >>> env = TrafficSignalEnv(render_mode="ansi", queue_cap=4)
+        >>> _ = env.reset(seed=0)
+        >>> isinstance(env.render(), (str, type(None)))
+        True
+        """
         if self.render_mode != "ansi":
             return None
         q_ns, q_ew, phase, elapsed = self.intersection.states[self.s]
@@ -160,11 +230,25 @@ class TrafficCorridorEnv(gym.Env):
     hour, when made with ``gymnasium.make("qlearn/TrafficCorridor-v0")``). Episodes
     start with empty queues and every arterial approach green.
 
-    Example:
-        >>> env = TrafficCorridorEnv(n=2)
-        >>> obs, info = env.reset(seed=0)
-        >>> obs.shape, int(env.action_space.n), info["action_mask"].tolist()
-        ((8,), 4, [1, 0, 0, 0])
+    Parameters
+    ----------
+    n : int
+        Intersections, 2 to 6.
+    main_rate, side_rate : float
+        Vehicles per second entering the arterial and each cross street.
+    queue_cap : int
+        Vehicles a queue holds.
+    reward_scale : float
+        The rewards' factor.
+    **settings
+        Intersection's other fields.
+
+    Examples
+    --------
+    >>> env = TrafficCorridorEnv(n=2)
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape, int(env.action_space.n), info["action_mask"].tolist()
+    ((8,), 4, [1, 0, 0, 0])
     """
 
     metadata = {"render_modes": []}
@@ -206,11 +290,37 @@ class TrafficCorridorEnv(gym.Env):
     # ------------------------------------------------------------------ rules
     def allowed_bits(self) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
         """Per intersection: whether its phase may be kept (below the maximum green)
-        and whether it may switch (past the minimum green)."""
+        and whether it may switch (past the minimum green).
+
+        Returns
+        -------
+        tuple of ndarray of bool
+            (may keep, may switch), one entry per intersection.
+
+        Examples
+        --------
+        >>> env = TrafficCorridorEnv(2)
+        >>> _ = env.reset(seed=0)
+        >>> [b.tolist() for b in env.allowed_bits()]
+        [[True, True], [False, False]]
+        """
         x = self.signal
         return self.elapsed < x.max_intervals, self.elapsed >= x.min_intervals  # keep, switch
 
     def action_mask(self) -> NDArray[np.int8]:
+        """Which of the 2^n actions every intersection's minimum and maximum green allow.
+
+        Returns
+        -------
+        ndarray of int8, shape (2^n,)
+
+        Examples
+        --------
+        >>> env = TrafficCorridorEnv(2)
+        >>> _ = env.reset(seed=0)
+        >>> env.action_mask().tolist()
+        [1, 0, 0, 0]
+        """
         keep, switch = self.allowed_bits()
         bits = (np.arange(2**self.n)[:, None] >> np.arange(self.n)[None, :]) & 1
         ok = np.where(bits == 1, switch[None, :], keep[None, :]).all(axis=1)
@@ -229,6 +339,25 @@ class TrafficCorridorEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Start an episode (Gymnasium's reset).
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds the env's generator.
+        options : dict, optional
+            Unused.
+
+        Returns
+        -------
+        tuple
+            (float32 array observation, info).
+
+        Examples
+        --------
+        >>> env = TrafficCorridorEnv(2)
+        >>> obs, info = env.reset(seed=0)
+        """
         super().reset(seed=seed)
         self.q_ew[:] = 0
         self.q_ns[:] = 0
@@ -238,6 +367,25 @@ class TrafficCorridorEnv(gym.Env):
         return self._obs(), {"action_mask": self.action_mask()}
 
     def step(self, action: int) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """One step (Gymnasium's step).
+
+        Parameters
+        ----------
+        action : int
+            An element of the action space.
+
+        Returns
+        -------
+        tuple
+            (float32 array observation, reward, terminated, truncated, info).
+
+        Examples
+        --------
+        >>> env = TrafficCorridorEnv(2)
+        >>> _ = env.reset(seed=0)
+        >>> len(env.step(0))
+        5
+        """
         a = int(action)
         if not 0 <= a < 2**self.n:
             raise UserError(f"action {action!r} is out of range 0..{2**self.n - 1}")

@@ -69,10 +69,28 @@ def poisson_counts(mean: float, tail: float = TAIL) -> NDArray[np.float64]:
 class Intersection:
     """The intersection's settings; ``mdp`` and ``quantities`` are built from them.
 
-    Example:
-        >>> x = Intersection(arrival_rates=(0.15, 0.15), queue_cap=5)
-        >>> x.n_states, x.max_intervals, x.min_intervals
-        (864, 12, 2)
+    Attributes
+    ----------
+    arrival_rates : tuple of float
+        Vehicles per second, north-south and east-west.
+    saturation_flow : float
+        Vehicles per hour of green, per lane.
+    step_seconds : float
+        A decision every this many seconds.
+    lost_time : float
+        Seconds of yellow and all-red a switch costs.
+    min_green, max_green : float
+        A phase's shortest and longest length, in seconds.
+    queue_cap : int
+        Vehicles an approach holds; more are turned away.
+    turned_away_penalty : float
+        Vehicle-seconds charged for each vehicle turned away.
+
+    Examples
+    --------
+    >>> x = Intersection(arrival_rates=(0.15, 0.15), queue_cap=5)
+    >>> x.n_states, x.max_intervals, x.min_intervals
+    (864, 12, 2)
     """
 
     arrival_rates: tuple[float, float] = (0.15, 0.15)  # vehicles per second, NS and EW
@@ -126,7 +144,27 @@ class Intersection:
         return n * n * 2 * self.max_intervals
 
     def state(self, q_ns: int, q_ew: int, phase: int, elapsed: int) -> int:
-        """The index of a state; ``elapsed`` counts the phase's intervals, 1..max."""
+        """The index of a state; ``elapsed`` counts the phase's intervals, 1..max.
+
+        Parameters
+        ----------
+        q_ns, q_ew : int
+            The queues.
+        phase : int
+            The green approach.
+        elapsed : int
+            The phase's intervals so far.
+
+        Returns
+        -------
+        int
+
+        Examples
+        --------
+        >>> x = Intersection(queue_cap=5)
+        >>> x.state(0, 0, 0, 1) in range(x.n_states)
+        True
+        """
         n = self.queue_cap + 1
         return ((q_ns * n + q_ew) * 2 + phase) * self.max_intervals + (elapsed - 1)
 
@@ -208,7 +246,24 @@ class Intersection:
 
     def mdp(self, *, max_steps: int | None = 720, env_id: str | None = None) -> FiniteMDP:
         """The FiniteMDP; episodes start at a random state (a moment of ongoing traffic)
-        and are cut after ``max_steps`` decisions (720: an hour of 5 s decisions)."""
+        and are cut after ``max_steps`` decisions (720: an hour of 5 s decisions).
+
+        Parameters
+        ----------
+        max_steps : int or None, default 720
+            Truncation (an hour of 5 s decisions).
+        env_id : str, optional
+
+        Returns
+        -------
+        FiniteMDP
+
+        Examples
+        --------
+        >>> x = Intersection(queue_cap=5)
+        >>> x.mdp().n_states == x.n_states
+        True
+        """
         arr = self._arrays
         S = self.n_states
         names = tuple(
@@ -230,7 +285,18 @@ class Intersection:
         )
 
     def kwargs(self) -> dict[str, Any]:
-        """The settings as the env's keyword arguments."""
+        """The settings as the env's keyword arguments.
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> x = Intersection(queue_cap=5)
+        >>> x.kwargs()["queue_cap"]
+        5
+        """
         return {
             "arrival_rates": list(self.arrival_rates),
             "saturation_flow": self.saturation_flow,
@@ -248,10 +314,27 @@ def intersection_mdp(
 ) -> FiniteMDP:
     """The intersection (``Intersection``'s settings as keywords) as a FiniteMDP.
 
-    Example:
-        >>> mdp = intersection_mdp((0.1, 0.2), queue_cap=4)
-        >>> mdp.n_states, mdp.n_actions, mdp.action_names
-        (600, 2, ('keep', 'switch'))
+    Parameters
+    ----------
+    arrival_rates : tuple of float
+        Vehicles per second on the two approaches.
+    **settings
+        Intersection's other fields.
+
+    Returns
+    -------
+    FiniteMDP
+
+    Raises
+    ------
+    UserError
+        A bad setting.
+
+    Examples
+    --------
+    >>> mdp = intersection_mdp((0.1, 0.2), queue_cap=4)
+    >>> mdp.n_states, mdp.n_actions, mdp.action_names
+    (600, 2, ('keep', 'switch'))
     """
     try:
         return Intersection(tuple(arrival_rates), **settings).mdp()  # type: ignore[arg-type]

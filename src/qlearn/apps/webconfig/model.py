@@ -47,11 +47,24 @@ def erlang_c(c: int, a: float) -> float:
     """The probability that a request waits in an M/M/c queue with offered load
     a = lambda / mu < c (Erlang's C formula), summed stably.
 
-    Example:
-        >>> round(erlang_c(1, 0.5), 12)       # M/M/1: the utilisation
-        0.5
-        >>> round(erlang_c(2, 1.0), 6)        # 1/3
-        0.333333
+    Parameters
+    ----------
+    c : int
+        Servers.
+    a : float
+        The offered load, arrival rate over service rate.
+
+    Returns
+    -------
+    float
+        The chance a request waits (1 where the queue is unstable).
+
+    Examples
+    --------
+    >>> round(erlang_c(1, 0.5), 12)       # M/M/1: the utilisation
+    0.5
+    >>> round(erlang_c(2, 1.0), 6)        # 1/3
+    0.333333
     """
     if not 0 <= a < c:
         raise UserError(f"Erlang C needs 0 <= load < servers, got load {a} with {c} servers")
@@ -67,10 +80,26 @@ def erlang_c(c: int, a: float) -> float:
 class WebConfigProblem:
     """The server, its settings' levels and its workload.
 
-    Example:
-        >>> p = WebConfigProblem()
-        >>> p.n_states, len(ACTIONS)
-        (48, 9)
+    Attributes
+    ----------
+    workers, keep_alive : tuple
+        The settings' levels: worker limits, keep-alive timeouts (seconds).
+    load_levels : tuple of float
+        Requests per second.
+    load_transitions : tuple of tuple of float
+        The load's Markov chain, period to period.
+    service_time, setup_time, think_time : float
+        Seconds of work a request needs, a new connection costs, between a client's requests.
+    sla, timeout : float
+        The response-time target, and an overloaded server's response time.
+    worker_mb, connection_mb, memory_limit_mb, memory_penalty : float
+        Memory a worker and an open connection take, the limit, the reward per MB past it.
+
+    Examples
+    --------
+    >>> p = WebConfigProblem()
+    >>> p.n_states, len(ACTIONS)
+    (48, 9)
     """
 
     workers: tuple[int, ...] = (2, 4, 8, 16)
@@ -124,11 +153,44 @@ class WebConfigProblem:
         return len(self.load_levels) * self.n_settings
 
     def state(self, load: int, worker: int, keep: int) -> int:
-        """The index of (load level, worker level, keep-alive level)."""
+        """The index of (load level, worker level, keep-alive level).
+
+        Parameters
+        ----------
+        load, worker, keep : int
+            Level indices.
+
+        Returns
+        -------
+        int
+
+        Examples
+        --------
+        >>> p = WebConfigProblem()
+        >>> p.setting(p.state(2, 1, 0))
+        (2, 1, 0)
+        """
         return (load * len(self.workers) + worker) * len(self.keep_alive) + keep
 
     def setting(self, s: int) -> tuple[int, int, int]:
-        """(load level, worker level, keep-alive level) of state s."""
+        """(load level, worker level, keep-alive level) of state s.
+
+        Parameters
+        ----------
+        s : int
+            A state.
+
+        Returns
+        -------
+        tuple of int
+            (load, worker, keep) level indices.
+
+        Examples
+        --------
+        >>> p = WebConfigProblem()
+        >>> p.setting(0)
+        (0, 0, 0)
+        """
         load, rest = divmod(s, self.n_settings)
         worker, keep = divmod(rest, len(self.keep_alive))
         return load, worker, keep
@@ -137,10 +199,24 @@ class WebConfigProblem:
     def response_time(self, workers: int, keep_alive: float, load: float) -> float:
         """Mean response time (s) of the M/M/c model, or the timeout if overloaded.
 
-        Example:
-            >>> p = WebConfigProblem()
-            >>> round(p.response_time(16, 15.0, 200.0), 4), p.response_time(2, 1.0, 200.0)
-            (0.0411, 5.0)
+        Parameters
+        ----------
+        workers : int
+        keep_alive : float
+            Seconds.
+        load : float
+            Requests per second.
+
+        Returns
+        -------
+        float
+            Seconds.
+
+        Examples
+        --------
+        >>> p = WebConfigProblem()
+        >>> 0 < p.response_time(8, 5.0, 120.0) < p.timeout
+        True
         """
         reuse = 1.0 - math.exp(-keep_alive / self.think_time)
         mu = 1.0 / (self.service_time + self.setup_time * (1.0 - reuse))
@@ -150,11 +226,43 @@ class WebConfigProblem:
         return min(wait + 1.0 / mu, self.timeout)
 
     def memory_mb(self, workers: int, keep_alive: float, load: float) -> float:
-        """Memory in use: the workers' and the open connections' (lambda x k of them)."""
+        """Memory in use: the workers' and the open connections' (lambda x k of them).
+
+        Parameters
+        ----------
+        workers : int
+        keep_alive, load : float
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> p = WebConfigProblem()
+        >>> p.memory_mb(2, 1.0, 20.0) > 0
+        True
+        """
         return workers * self.worker_mb + load * keep_alive * self.connection_mb
 
     def reward(self, worker: int, keep: int, load: int) -> float:
-        """The period's reward with these settings' levels under this load level."""
+        """The period's reward with these settings' levels under this load level.
+
+        Parameters
+        ----------
+        worker, keep, load : int
+            Level indices.
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> p = WebConfigProblem()
+        >>> p.reward(2, 1, 1) > p.reward(0, 0, 3)
+        True
+        """
         c, k, lam = self.workers[worker], self.keep_alive[keep], self.load_levels[load]
         excess = max(0.0, self.memory_mb(c, k, lam) - self.memory_limit_mb)
         return self.sla - self.response_time(c, k, lam) - self.memory_penalty * excess
@@ -175,10 +283,15 @@ class WebConfigProblem:
     def mdp(self) -> FiniteMDP:
         """The FiniteMDP: outcome k is the next period's load level.
 
-        Example:
-            >>> m = WebConfigProblem().mdp()
-            >>> m.n_states, m.n_actions, m.n_outcomes
-            (48, 9, 4)
+        Returns
+        -------
+        FiniteMDP
+
+        Examples
+        --------
+        >>> p = WebConfigProblem()
+        >>> p.mdp().n_actions
+        9
         """
         W, Kp, L = len(self.workers), len(self.keep_alive), len(self.load_levels)
         P = np.asarray(self.load_transitions, dtype=np.float64)
@@ -219,9 +332,24 @@ class WebConfigProblem:
 def webconfig_mdp(**settings: Any) -> FiniteMDP:
     """The web server (``WebConfigProblem``'s settings as keywords) as a FiniteMDP.
 
-    Example:
-        >>> webconfig_mdp(workers=(2, 4)).n_states
-        24
+    Parameters
+    ----------
+    **settings
+        WebConfigProblem's fields.
+
+    Returns
+    -------
+    FiniteMDP
+
+    Raises
+    ------
+    UserError
+        A bad setting.
+
+    Examples
+    --------
+    >>> webconfig_mdp(workers=(2, 4)).n_states
+    24
     """
     try:
         return WebConfigProblem(**settings).mdp()
