@@ -203,7 +203,7 @@ def chain_distribution(
     [0.666667, 0.333333]
     """
     P = sparse.csr_matrix(P if sparse.issparse(P) else np.asarray(P, dtype=np.float64))
-    P = P.astype(np.float64)
+    P = P.astype(np.float64, copy=False)
     S = P.shape[0]
     x0 = np.full(S, 1.0 / S) if start is None else np.asarray(start, dtype=np.float64)
     if P.shape != (S, S) or np.abs(np.asarray(P.sum(axis=1)).ravel() - 1.0).max() > 1e-9:

@@ -48,7 +48,9 @@ class StepLearner:
         rule: Rule,
         agent_rng: np.random.Generator,
     ) -> None:
-        self.Q, self.rule, self.rng = Q, rule, agent_rng
+        if not Q.flags.c_contiguous:  # reshape would copy, and updates would be lost
+            raise ValueError("StepLearner needs C-contiguous tables")
+        self.rule, self.rng = rule, agent_rng
         self.n_actions = Q.shape[2]
         self.double = rule == Rule.DOUBLE_Q
         self.flat_q = Q.reshape(Q.shape[0], -1)  # a view: updates land in Q
@@ -135,8 +137,9 @@ def fit_env(
             while True:
                 s_next, r, terminated, truncated, _ = env.step(a)
                 r, t = float(r), t + 1
-                hp = {"gamma": gamma, "alpha": alpha, "epsilon": epsilon}
-                a_next = learner.learn(s, a, r, s_next, terminated, **hp)
+                a_next = learner.learn(
+                    s, a, r, s_next, terminated, gamma=gamma, alpha=alpha, epsilon=epsilon
+                )
                 G += r
                 n_pen += r <= threshold
                 if terminated or truncated:

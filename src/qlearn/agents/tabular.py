@@ -609,8 +609,9 @@ class TrainingRun:
         s_next, r, terminated, t = int(s_next), float(r), bool(terminated), t + 1
         set_pcg_state(rs.env_rng, env_st)
         truncated = mdp.max_steps is not None and t >= mdp.max_steps
-        hp = {"gamma": c.signed_gamma, "alpha": alpha, "epsilon": epsilon}
-        a_next = learner.learn(s, a, r, s_next, terminated, **hp)
+        a_next = learner.learn(
+            s, a, r, s_next, terminated, gamma=c.signed_gamma, alpha=alpha, epsilon=epsilon
+        )
         if terminated or truncated:
             self._episode = None
             self.done += 1

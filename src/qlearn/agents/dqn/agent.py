@@ -342,9 +342,15 @@ class DQN:
         if resume and checkpoint is None:
             raise UserError("resume needs a checkpoint path")
         env, made = self._env_of(env)
-        log = {"progress": progress, "csv_path": metrics, "tensorboard": tensorboard}
         run = Training(
-            self, env, steps=steps, seed=seed, log=log, resume_from=checkpoint if resume else None
+            self,
+            env,
+            steps=steps,
+            seed=seed,
+            progress=progress,
+            metrics=metrics,
+            tensorboard=tensorboard,
+            resume_from=checkpoint if resume else None,
         )
         threads = torch.get_num_threads()
         torch.set_num_threads(self.config.threads)  # put back when the run ends

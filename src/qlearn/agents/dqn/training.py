@@ -68,12 +68,15 @@ class Training:
         *,
         steps: int,
         seed: int | None,
-        log: dict[str, Any],
+        progress: bool | None = None,
+        metrics: str | os.PathLike[str] | None = None,
+        tensorboard: str | os.PathLike[str] | None = None,
         resume_from: str | os.PathLike[str] | None = None,
     ) -> None:
         """Setup: the networks from the agent's stream, the buffer, the selection env
         made from the training env's spec, and, with ``resume_from``, the checkpoint's
-        state (the same numbers as a run never stopped)."""
+        state (the same numbers as a run never stopped). ``progress``, ``metrics`` and
+        ``tensorboard`` are the log's (``DQN.fit``'s)."""
         c, self.agent, self.env, self.steps = agent.config, agent, env, steps
         agent.spec = spec = network_spec(env)
         self.rs = streams(seed)
@@ -104,9 +107,14 @@ class Training:
             self.step, elapsed, self.curves = load_checkpoint(resume_from, self.parts)
             self.obs, self.info = env.reset()
         agent.seed = self.rs.seed
-        show = log.pop("progress")
-        show = show if show is not None else (steps - self.step) > 2_000
-        self.log = RunLog(total_steps=steps, start_step=self.step, progress=show, **log)
+        show = progress if progress is not None else (steps - self.step) > 2_000
+        self.log = RunLog(
+            total_steps=steps,
+            start_step=self.step,
+            csv_path=metrics,
+            tensorboard=tensorboard,
+            progress=show,
+        )
         self.t0 = time.perf_counter() - elapsed
         self.G, self.length = 0.0, 0  # the episode so far, and its losses
         self.losses: list[float] = []

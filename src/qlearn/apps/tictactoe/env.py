@@ -3,7 +3,7 @@ arrays."""
 
 from __future__ import annotations
 
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any
 
 import gymnasium as gym
@@ -18,6 +18,13 @@ from qlearn.mdp import FiniteMDP
 from qlearn.scores import categorical
 
 __all__ = ["ENV_ID", "TicTacToeEnv"]
+
+
+@lru_cache(maxsize=16)
+def _model(side: int, opponent: str | float) -> FiniteMDP:
+    """The env's model, built once per side and opponent (a FiniteMDP is read-only, so
+    envs share it; building it takes about 15 ms)."""
+    return tictactoe_mdp(side, opponent)
 
 
 class TicTacToeEnv(gym.Env):
@@ -77,7 +84,7 @@ class TicTacToeEnv(gym.Env):
         self.render_mode = check_render_mode(render_mode, self.metadata)
         self.side = parse_side(side)
         self.opponent = opponent
-        self.model = tictactoe_mdp(side, opponent)
+        self.model = _model(self.side, opponent)
         self.observation_space = spaces.Discrete(game().n_positions)
         self.action_space = spaces.Discrete(9)
         self.initial_state_distrib = self.model.initial
