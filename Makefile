@@ -8,16 +8,23 @@ DEV_STAMP := $(VENV)/.installed-dev
 .PHONY: demo test lint bench bench-dqn bench-planning bench-scale bench-serve clean
 
 # The demo needs the package and its runtime extras; the tests also the dev tools.
-$(RUN_STAMP): pyproject.toml constraints.txt
+# torch comes through pip, which finds a wheel where pip's own configuration points (a
+# CPU build on disk, on some machines); the rest through uv, which resolves and
+# installs the same pins in under half of pip's time (44 s against 101 here).
+INSTALL := $(BIN)/uv pip install --python $(BIN)/python --quiet -c constraints.txt
+
+$(BIN)/uv:
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[dqn,plot,pettingzoo]'
+	$(BIN)/python -m pip install --quiet --upgrade pip uv
+
+$(RUN_STAMP): pyproject.toml constraints.txt | $(BIN)/uv
+	$(BIN)/python -m pip install --quiet -c constraints.txt torch
+	$(INSTALL) -e '.[dqn,plot,pettingzoo]'
 	touch $(RUN_STAMP)
 
-$(DEV_STAMP): pyproject.toml constraints.txt
-	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[dev]'
+$(DEV_STAMP): pyproject.toml constraints.txt | $(BIN)/uv
+	$(BIN)/python -m pip install --quiet -c constraints.txt torch
+	$(INSTALL) -e '.[dev]'
 	touch $(DEV_STAMP) $(RUN_STAMP)
 
 demo: $(RUN_STAMP)
@@ -29,8 +36,11 @@ lint: $(DEV_STAMP)
 	$(BIN)/ruff format --check src tests benchmarks examples
 	$(BIN)/mypy
 
-# Over every core (pytest-xdist); tests that share a costly fixture (the Ray cluster, the
-# browser, a module's model) stay on one worker (tests/conftest.py); the slowest 15 shown.
+# Over every core (pytest-xdist), one worker a core (two a core measured slower: the
+# networks' and the Ray cluster's threads then fight for the cores); the costliest
+# tests start first, and tests that share a costly fixture (the Ray cluster, the
+# browser, a module's model) stay on one worker (tests/conftest.py); the slowest 15
+# shown.
 test: lint
 	$(BIN)/pytest -q -n auto --dist loadgroup --durations=15
 
@@ -38,11 +48,11 @@ bench: $(RUN_STAMP)
 	$(BIN)/python benchmarks/bench_taxi.py
 
 bench-dqn: $(RUN_STAMP)
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[bench]'
+	$(INSTALL) -e '.[bench]'
 	$(BIN)/python benchmarks/bench_dqn_cartpole.py
 
 bench-planning: $(RUN_STAMP)
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[bench]'
+	$(INSTALL) -e '.[bench]'
 	$(BIN)/python benchmarks/bench_planning.py
 
 bench-scale: $(RUN_STAMP)

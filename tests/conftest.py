@@ -38,10 +38,29 @@ def pytest_configure(config):
         print(f"warming the kernels failed:\n{err[-2000:]}", file=sys.stderr)
 
 
+# Tests that take tens of seconds each (trained networks, the README's commands, the
+# biggest models): started first, so that no worker is left with one of them while
+# the others are done.
+COSTLY = (
+    "tests/test_readme.py::",
+    "tests/agents/test_dqn.py::",
+    "tests/apps/traffic/test_corridor.py::",
+    "tests/cli/test_cli.py::test_train_dqn",
+    "tests/cli/test_cli.py::test_plan",
+    "tests/kernels/test_td.py::test_more_actions",
+    "tests/kernels/test_pcg.py::test_kernel_draws",
+    "tests/sweep/test_sweep.py::test_resume_after_kill",
+    "tests/test_gallery.py::",
+    "tests/test_planning.py::test_a_million",
+)
+
+
 def pytest_collection_modifyitems(config, items):
-    """Under pytest-xdist (--dist loadgroup): the tests that share a costly fixture run
-    on one worker, so it is made once: the Ray cluster (session-wide), and each
-    module's module-scoped fixtures (the browser, a model built once per module)."""
+    """Under pytest-xdist (--dist loadgroup): the costly tests first (COSTLY), and the
+    tests that share a costly fixture on one worker, so it is made once: the Ray
+    cluster (session-wide), and each module's module-scoped fixtures (the browser, a
+    model built once per module)."""
+    items.sort(key=lambda item: not item.nodeid.startswith(COSTLY))  # stable: order kept
     for item in items:
         fixtures = set(getattr(item, "fixturenames", ()))
         if "ray_cluster" in fixtures:

@@ -1,6 +1,6 @@
-"""Every code block of README.md runs as written: the Python blocks in order, in one
-namespace, and every command of the bash blocks (the Quickstart's make excepted),
-each in a fresh folder."""
+"""Every code block of README.md runs as written: each Python block in a namespace of
+its own, and every command of the bash blocks (the Quickstart's make excepted): each
+paragraph (commands between blank lines) in a fresh folder, its commands in order."""
 
 from __future__ import annotations
 
@@ -15,11 +15,19 @@ import pytest
 README = Path(__file__).resolve().parents[1] / "README.md"
 BLOCKS = re.findall(r"^```(\w+)\n(.*?)^```", README.read_text(), flags=re.M | re.S)
 PYTHON = [code for lang, code in BLOCKS if lang == "python"]
-BASH = [code for lang, code in BLOCKS if lang == "bash" and "make demo" not in code]
+BASH = [
+    paragraph
+    for lang, code in BLOCKS
+    if lang == "bash" and "make demo" not in code
+    for paragraph in re.split(r"\n\s*\n", code)
+    if paragraph.strip()
+]
 
 
 def test_the_readme_has_examples():
-    assert len(PYTHON) >= 4 and len(BASH) >= 1
+    assert len(PYTHON) >= 4 and len(BASH) >= 7
+    commands = [line for p in BASH for line in p.splitlines() if line.startswith("qlearn ")]
+    assert len(commands) >= 20
 
 
 @pytest.mark.parametrize("index", range(len(PYTHON)))

@@ -17,7 +17,7 @@ from typing import Any, Protocol, TypeVar
 
 import click
 
-from qlearn.errors import UserError
+from qlearn.errors import UserError, shown
 from qlearn.evaluate import EvalReport
 from qlearn.schedules import Schedule
 
@@ -145,11 +145,25 @@ def tol_option(help: str, section: str = "Options") -> Callable[[F], F]:
     """--tol: the distance to V* a planner stops at, relative to max |V|."""
     return option(
         "--tol",
-        type=click.FloatRange(min=1e-15, max=1e-2),
+        type=FiniteFloatRange(min=1e-15, max=1e-2),
         default=1e-10,
         show_default=True,
         section=section,
         help=help,
+    )
+
+
+def int_range_option(
+    *names: str, low: int, high: int, default: int, help: str, section: str = "Options"
+) -> Callable[[F], F]:
+    """A whole-number option in low..high, its range in its help."""
+    return option(
+        *names,
+        type=click.IntRange(low, high),
+        default=default,
+        show_default=True,
+        section=section,
+        help=f"{help}, {low:,} to {high:,}",
     )
 
 
@@ -166,9 +180,20 @@ def positive_int_option(
     )
 
 
+_PACKAGE = Path(__file__).resolve().parent  # the installed qlearn
+
+
 def writable_file(path: str | None, what: str) -> None:
     """A UserError now, before any work, if ``path`` cannot be written later: its
-    folder must exist and it must not be a folder itself."""
+    folder must exist and be writable, it must not be a folder itself, nor lie inside
+    the installed package.
+
+    Example:
+        >>> writable_file("no/such/x.png", "--plot")
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: --plot no/such/x.png: the folder no/such does not exist
+    """
     if path is None:
         return
     p = Path(path)
@@ -178,6 +203,47 @@ def writable_file(path: str | None, what: str) -> None:
         raise UserError(f"{what} {path}: the folder {p.parent} does not exist")
     if not os.access(p.parent, os.W_OK):
         raise UserError(f"{what} {path}: the folder {p.parent} is not writable")
+    _outside_the_package(p, what)
+
+
+def writable_folder(path: str | os.PathLike[str], what: str) -> None:
+    """A UserError now if the folder ``path`` cannot be made or written later: it is a
+    file, the nearest folder that exists above it is not writable, or it lies inside
+    the installed package. Nothing is made here (a refused command leaves no folder)."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UserError(f"{what} {path} is not a folder")
+    existing = p
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise UserError(f"{what} {path}: the folder {existing} is not writable")
+    _outside_the_package(p, what)
+
+
+def _outside_the_package(p: Path, what: str) -> None:
+    if p.resolve().is_relative_to(_PACKAGE):
+        raise UserError(f"{what} {p}: inside the installed qlearn package; write elsewhere")
+
+
+def distinct_outputs(outputs: dict[str, str | None]) -> None:
+    """A UserError if two of a command's outputs (option -> path) are one file: one
+    would overwrite the other.
+
+    Example:
+        >>> distinct_outputs({"--out": "a.npz", "--plot": "./a.npz"})
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: --out and --plot are the same file (./a.npz); give each its own
+    """
+    seen: dict[Path, str] = {}
+    for what, path in outputs.items():
+        if path is None:
+            continue
+        key = Path(path).resolve()
+        if key in seen:
+            raise UserError(f"{seen[key]} and {what} are the same file ({path}); give each its own")
+        seen[key] = what
 
 
 def success_text(rate: float | None) -> str:
@@ -217,9 +283,12 @@ class ScheduleType(click.ParamType):
 
 
 class SizesType(click.ParamType):
-    """Layer sizes written 64,64."""
+    """Whole numbers written 64,64: layer sizes, or (``example``) state counts."""
 
     name = "N,N,..."
+
+    def __init__(self, example: str = "layer sizes like 64,64") -> None:
+        self.example = example
 
     def convert(self, value: Any, param: Any, ctx: Any) -> tuple[int, ...]:
         if isinstance(value, tuple):
@@ -227,7 +296,17 @@ class SizesType(click.ParamType):
         try:
             return tuple(int(x) for x in str(value).split(",") if x.strip())
         except ValueError:
-            self.fail(f"{value!r}: give sizes like 64,64", param, ctx)
+            self.fail(f"{shown(value)}: give {self.example}", param, ctx)
+
+
+class FiniteFloatRange(click.FloatRange):
+    """click's FloatRange, refusing NaN too (its comparisons let NaN through)."""
+
+    def convert(self, value: Any, param: Any, ctx: Any) -> Any:
+        rv = super().convert(value, param, ctx)
+        if not math.isfinite(rv):
+            self.fail(f"{rv} is not in the range {self._describe_range()}.", param, ctx)
+        return rv
 
 
 def _click_type(hint: Any) -> Any:

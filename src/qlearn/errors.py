@@ -48,6 +48,18 @@ def positive_int(name: str, value: Any) -> int:
     return int(value)
 
 
+def shown(value: Any, most: int = 80) -> str:
+    """``repr(value)`` for a message, cut to ``most`` characters: an error names the
+    bad value, never echoes megabytes of it.
+
+    Example:
+        >>> shown("x" * 1000, most=12)
+        "'xxxxxxxx..."
+    """
+    text = repr(value)
+    return text if len(text) <= most else text[: most - 3] + "..."
+
+
 def unit_interval(name: str, value: Any, *, open_low: bool = False) -> float:
     """``value`` as a float in [0, 1] (or (0, 1] with ``open_low``), else a UserError.
 
@@ -55,14 +67,15 @@ def unit_interval(name: str, value: Any, *, open_low: bool = False) -> float:
         >>> unit_interval("gamma", 0.9)
         0.9
     """
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        v = math.nan
+    # a number, not text that reads as one ("0.6" from a TOML file) nor a bool
+    real = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
+    v = float(value) if real else math.nan
     low_ok = v > 0.0 if open_low else v >= 0.0
     if not (low_ok and v <= 1.0):
         bounds = "(0, 1]" if open_low else "[0, 1]"
-        raise UserError(f"{name} must be in {bounds}, got {value}")
+        raise UserError(f"{name} must be in {bounds}, got {value if real else repr(value)}")
     return v
 
 

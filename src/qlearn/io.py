@@ -60,6 +60,25 @@ def _remove_stale_temporaries(folder: Path) -> None:
             (folder / name).unlink(missing_ok=True)
 
 
+def file_path(path: Any) -> Path:
+    """``path`` as a Path, or a UserError naming what it is: the one check of every
+    save and load.
+
+    Example:
+        >>> file_path("q.npz").name
+        'q.npz'
+        >>> file_path(None)
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: a file path must be a str or os.PathLike, got NoneType
+    """
+    if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
+        raise UserError(f"a file path must be a str or os.PathLike, got {type(path).__name__}")
+    if not os.fspath(path):
+        raise UserError("a file path must not be empty")
+    return Path(path)
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """Write to a temporary file in the same folder, then rename over ``path``.
 
@@ -67,7 +86,7 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     temporary a killed writer leaves is removed by the next save or load there.
     An OSError names ``path``, never the temporary.
     """
-    path = Path(path)
+    path = file_path(path)
     _remove_stale_temporaries(path.parent)
     tmp: str | None = None
     try:
@@ -116,7 +135,7 @@ def load_npz(
     path: str | os.PathLike[str], *, kind: str | None = None
 ) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     """Load what ``save_npz`` wrote; never unpickles. Refuses other files with a reason."""
-    p = Path(path)
+    p = file_path(path)
     _remove_stale_temporaries(p.parent)
     if not p.is_file():
         raise ModelFileError(f"{p}: no such file")
@@ -216,7 +235,7 @@ def load_safetensors(
     path: str | os.PathLike[str], *, kind: str | None = None
 ) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     """Load what ``save_safetensors`` wrote (no pickle is involved in the format)."""
-    p = Path(path)
+    p = file_path(path)
     _remove_stale_temporaries(p.parent)
     if not p.is_file():
         raise ModelFileError(f"{p}: no such file")

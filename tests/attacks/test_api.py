@@ -3,6 +3,7 @@ names the bad value, never another exception."""
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -11,6 +12,7 @@ from qlearn import UserError
 from qlearn.apps.factory import factory_mdp, optimal_route, reward_matrix
 from qlearn.apps.tictactoe import TicTacToeEnv, tictactoe_mdp, train_tictactoe
 from qlearn.apps.tictactoe.training import TicTacToeTraining
+from qlearn.apps.traffic import Intersection
 
 P2 = np.zeros((2, 1, 2))
 P2[:, 0, 1] = 1.0
@@ -109,7 +111,47 @@ CALLS = {
     "tictactoe env action": lambda: _stepped(TicTacToeEnv(), 9),
     "tictactoe train episodes": lambda: train_tictactoe("x", TicTacToeTraining(episodes=0)),
     "seed text": lambda: qlearn.evaluate("random", "taxi", seed="seven"),
+    # the second round (issue 24)
+    "from_gymnasium number": lambda: qlearn.from_gymnasium(42),
+    "from_gymnasium None": lambda: qlearn.from_gymnasium(None),
+    "load None": lambda: qlearn.QLearning.load(None),
+    "load number": lambda: qlearn.TabularAgent.load(3),
+    "load empty path": lambda: qlearn.TabularAgent.load(""),
+    "save None": lambda: _trained().save(None),
+    "DQN load None": lambda: qlearn.DQN.load(None),
+    "DQN act nan": lambda: _dqn().act([np.nan] * 4),
+    "DQN act inf": lambda: _dqn().act(np.array([0.0, np.inf, 0.0, 0.0], np.float32)),
+    "DQN act text": lambda: _dqn().act(["a", "b", "c", "d"]),
+    "DQN q_values nan": lambda: _dqn().q_values(np.array([[0.0] * 4, [np.nan] * 4])),
+    "DQN evaluate nan env": lambda: qlearn.evaluate(_dqn(), _NanObservations()),
+    "Traffic env action 2": lambda: _stepped(gym.make("qlearn/Traffic-v0", queue_cap=3), 2),
+    "Traffic arrival tiny": lambda: Intersection(arrival_rates=(1e-300, 0.1)),
+    "config gamma text": lambda: qlearn.QLearning(gamma="0.6"),
+    "config gamma bool": lambda: qlearn.QLearning(gamma=True),
+    "config zero_sum text": lambda: qlearn.QLearning(zero_sum="yes"),
+    "config penalty text": lambda: qlearn.QLearning(penalty_threshold="-10"),
 }
+
+_DQN: list[qlearn.DQN] = []
+
+
+def _dqn() -> qlearn.DQN:
+    if not _DQN:  # one small trained network for every DQN case
+        agent = qlearn.DQN(hidden=(8,), learning_starts=50, batch_size=8)
+        agent.fit("CartPole-v1", steps=100, seed=0, progress=False)
+        _DQN.append(agent)
+    return _DQN[0]
+
+
+class _NanObservations(gym.Wrapper):
+    """CartPole whose observations turn to NaN after the reset."""
+
+    def __init__(self) -> None:
+        super().__init__(gym.make("CartPole-v1"))
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return np.full_like(obs, np.nan), reward, terminated, truncated, info
 
 
 def _trained():

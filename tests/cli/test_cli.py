@@ -1,20 +1,12 @@
 """The qlearn command: outputs and exit codes (run as a real process)."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
+from cli_runner import run_cli
 
-def qlearn(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "qlearn", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-    )
+qlearn = run_cli  # the command in this process (tests/cli_runner.py)
 
 
 def test_train_taxi_json_and_eval_round_trip(tmp_path):
@@ -215,10 +207,11 @@ def test_bench_scale_small():
     assert big["model_mb_packed"] == pytest.approx(12_000 * 4 * 2 * 25 / 2**20)
     assert big["peak_build_mb"] >= big["model_mb_packed"] and big["peak_fit_mb"] > 0
     assert [x["packed_reads"] for x in rows] == ["step table"] + ["outcomes"] * 4
-    # no floor where an action has one outcome: a walk from s alone circles in the caches
-    assert rows[0]["floor_ns_per_step"] is None and all(
-        x["floor_ns_per_step"] > 0 for x in rows[1:]
-    )
+    # no floor where an action has one outcome: the fit reads the step table instead
+    assert rows[0]["floor_ns_per_step"] is None and rows[0]["kernel_to_floor"] is None
+    for x in rows[1:]:
+        assert x["floor_ns_per_step"] > 0
+        assert x["kernel_to_floor"] == x["packed_ns_per_step"] / x["floor_ns_per_step"]
     assert big["step_table_mb"] == 0
     # One outcome an action: float32 rewards, so the packed side reads the step table.
     r = qlearn(
@@ -232,7 +225,7 @@ def test_bench_scale_small():
     assert row["step_table_mb"] == pytest.approx(2000 * 4 * 8 / 2**20)
     assert row["model_mb_packed"] == pytest.approx(2000 * 4 * 25 / 2**20)
     r = qlearn("bench", "scale", "--rules", "q,nope")
-    assert r.returncode == 2 and "unknown rule 'nope'; valid: q, sarsa" in r.stderr
+    assert r.returncode == 2 and "'nope': give TD rules from q, sarsa" in r.stderr
 
 
 # ------------------------------------------------------------------ tic-tac-toe
@@ -336,7 +329,7 @@ def test_train_dqn_run_folder_resume_and_plot(tmp_path):
     "args,message",
     [
         (["--lr", "-1"], "lr must be a positive number"),
-        (["--hidden", "a,b"], "give sizes like 64,64"),
+        (["--hidden", "a,b"], "give layer sizes like 64,64"),
         (["--device", "tpu"], "unknown device 'tpu'"),
         (["--alpha", "0.1"], "No such option '--alpha'"),
         (["--steps", "0"], "0 is not in the range x>=1"),

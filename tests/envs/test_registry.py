@@ -1,6 +1,7 @@
 """Environment names: aliases, old versions, qlearn's own, and recommended discounts."""
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 from qlearn import UserError
@@ -50,3 +51,29 @@ def test_unknown_keyword_is_a_user_error():
 )
 def test_recommended_discounts(env_id, gamma):
     assert recommended_gamma(env_id) == gamma
+
+
+# Long episodes cut short: a thousand of each still reach every kind of state these
+# envs have (the gymnasium contract is about each step, not about long episodes).
+_STEPS = {"qlearn/Traffic-v0": 30, "qlearn/TrafficCorridor-v0": 30}
+
+
+@pytest.mark.parametrize("env_id", sorted(k for k in gym.registry if k.startswith("qlearn/")))
+def test_every_env_takes_every_action_of_its_space(env_id):
+    # Gymnasium's contract: any element of action_space is a valid argument to step()
+    # (random exploration sends actions a mask forbids).
+    kwargs = {"max_episode_steps": _STEPS[env_id]} if env_id in _STEPS else {}
+    env = gym.make(env_id, **kwargs)
+    env.action_space.seed(0)
+    steps = 0
+    for episode in range(1_000):
+        obs, _ = env.reset(seed=episode)
+        assert env.observation_space.contains(obs)
+        done = False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+            assert env.observation_space.contains(obs), (env_id, obs)
+            assert np.isfinite(reward), (env_id, reward)
+            done = terminated or truncated
+            steps += 1
+    assert steps >= 1_000

@@ -115,8 +115,13 @@ class TabularConfig:
                     interval = "(0, 1]" if low_open else "[0, 1]"
                     raise UserError(f"{name} must be in {interval}, got {_show(value)}") from None
         unit_interval("gamma", self.gamma)
-        if not np.isfinite(self.penalty_threshold):
-            raise UserError(f"penalty_threshold must be finite, got {self.penalty_threshold}")
+        threshold = self.penalty_threshold
+        if isinstance(threshold, bool) or not isinstance(threshold, (int, float, np.number)):
+            raise UserError(f"penalty_threshold must be a number, got {threshold!r}")
+        if not np.isfinite(threshold):
+            raise UserError(f"penalty_threshold must be finite, got {threshold}")
+        if not isinstance(self.zero_sum, (bool, np.bool_)):
+            raise UserError(f"zero_sum must be True or False, got {self.zero_sum!r}")
 
     @property
     def signed_gamma(self) -> float:

@@ -17,10 +17,11 @@ Their Q-tables must be equal bit for bit (a ``RuntimeError`` otherwise). Each si
 timed as the fastest of ``repeats`` runs, alternating, since this machine's speed
 drifts by a third between moments. Memory: the model's bytes in each layout, and the
 peak that tracemalloc saw while building the model and fitting it. And the floor: a
-walk through the same table that only finds each s' in its row (one row a step, no
-learning), what no learner on this layout can beat on this machine. Not where every
-action has one outcome (Taxi, ``outcomes=1``): there a walk that picks its action
-from s alone follows one short cycle through the caches, which is no floor.
+walk through the same table that draws an action and an outcome, follows s' and reads
+and writes s''s Q row, each step waiting on the last (no learning): what no learner
+on this layout can beat on this machine; ``kernel_to_floor`` is the kernel's ns per
+step over it. Not where every action has one outcome (Taxi, ``outcomes=1``): there
+the fit reads its 8-byte step table, the walk the outcomes.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from qlearn.envs.generated import random_mdp
 from qlearn.errors import UserError
 from qlearn.kernels.model import OUTCOME_FIELDS, step_table
 from qlearn.kernels.pcg import pcg_state
-from qlearn.kernels.rollout import walk
+from qlearn.kernels.rollout import floor_walk
 from qlearn.mdp import FiniteMDP
 from qlearn.progress import TrialBar
 from qlearn.seeding import streams
@@ -133,19 +134,21 @@ def compare(
 
 
 def floor_ns_per_step(mdp: FiniteMDP, *, steps: int, seed: int, repeats: int) -> float:
-    """The memory's floor: ns per step of a walk through the packed table that reads one
-    row a step and learns nothing (``kernels.rollout.walk``), the fastest of its runs.
+    """The memory's floor: ns per step of a walk through the packed table that draws an
+    action and an outcome, follows s' and reads and writes s''s Q row, learning
+    nothing (``kernels.rollout.floor_walk``), the fastest of its runs.
 
     Example:
         >>> floor_ns_per_step(scale_mdp(500), steps=1000, seed=0, repeats=1) > 0
         True
     """
-    walk(mdp.flat, 1, pcg_state(streams(seed).env_rng))  # compiled, loaded
+    q = np.zeros(mdp.n_states * mdp.n_actions)
+    floor_walk(mdp.flat, q, 1, pcg_state(streams(seed).env_rng))  # compiled, loaded
     best = np.inf
     for _ in range(repeats):
         st = pcg_state(streams(seed).env_rng)
         t0 = time.perf_counter()
-        walk(mdp.flat, steps, st)
+        floor_walk(mdp.flat, q, steps, st)
         best = min(best, (time.perf_counter() - t0) / steps * 1e9)
     return float(best)
 
@@ -207,13 +210,16 @@ def run_scale_benchmark(
     with TrialBar(sum(len(r) for _, _, r in cases), progress, "bench scale") as bar:
         for name, build, case_rules in cases:
             mdp, memory = _measured_build(build)
-            floor = None  # one outcome an action: a walk from s alone is a short cycle
+            floor = None  # one outcome an action: the fit reads the step table instead
             if mdp.prob.shape[2] > 1:
                 floor = floor_ns_per_step(mdp, steps=2_000_000, seed=seed, repeats=repeats)
             for rule in case_rules:
                 row = compare(mdp, rule, episodes=episodes, seed=seed, repeats=repeats, name=name)
                 row |= memory | {"peak_fit_mb": _peak_fit_mb(mdp, rule, seed)}
                 row["floor_ns_per_step"] = floor
+                row["kernel_to_floor"] = (
+                    None if floor is None else row["packed_ns_per_step"] / floor
+                )
                 rows.append(row)
                 if report is not None:
                     report(row)

@@ -14,6 +14,7 @@ from qlearn.bench.scale import RULES, run_scale_benchmark
 from qlearn.bench.taxi import run_taxi_benchmark
 from qlearn.console import (
     SizesType,
+    int_range_option,
     json_option,
     option,
     positive_int_option,
@@ -21,6 +22,7 @@ from qlearn.console import (
     seed_option,
     tol_option,
 )
+from qlearn.errors import shown
 
 
 def _check_sizes(sizes: list[int]) -> None:
@@ -98,17 +100,17 @@ def taxi(
 @bench.command("planning")
 @option(
     "--sizes",
-    type=SizesType(),
+    type=SizesType("state counts like 1000,10000"),
     default="1000,10000,100000,1000000",
     show_default=True,
     help="states of the random MDPs, comma-separated",
 )
-@positive_int_option(
+@int_range_option(
     "--frozen-lake",
-    section="Options",
+    low=2,
+    high=2_000,
     default=500,
-    maximum=2_000,
-    help="side of the generated FrozenLake map",
+    help="side of the generated FrozenLake map (two at least: start and goal apart)",
 )
 @tol_option("the guarantee both solvers stop at, relative to max |V|")
 @seed_option(section="Options")
@@ -141,7 +143,7 @@ def planning(sizes: list[int], frozen_lake: int, tol: float, seed: int, as_json:
 @bench.command("scale")
 @option(
     "--sizes",
-    type=SizesType(),
+    type=SizesType("state counts like 500,100000"),
     default="500,10000,100000,1000000",
     show_default=True,
     help="states of the random MDPs (4 actions), comma-separated",
@@ -159,7 +161,7 @@ def planning(sizes: list[int], frozen_lake: int, tol: float, seed: int, as_json:
     default=",".join(RULES),
     show_default=True,
     section="Options",
-    help="TD rules, comma-separated: q, sarsa, expected-sarsa, double-q",
+    help=f"TD rules, comma-separated: {', '.join(RULES)}",
 )
 @positive_int_option(
     "--episodes", section="Options", default=20_000, maximum=10_000_000, help="episodes a run"
@@ -186,13 +188,20 @@ def scale(
     seed: int,
     as_json: bool,
 ) -> None:
-    """The TD kernel as the model grows: four separate arrays against the packed table."""
+    """The TD kernel as the model grows: four separate arrays against the packed table,
+    and each against the memory's floor: a walk through the same packed table that
+    draws an action and an outcome, follows s' and reads and writes s''s Q row, each
+    step waiting on the last, learning nothing (the kernel's ratio to it is printed)."""
 
     def line(row: dict[str, Any]) -> None:
         if as_json:
             return
         floor = row["floor_ns_per_step"]
-        floor = "no floor: one outcome" if floor is None else f"memory floor {floor:.1f}"
+        floor = (
+            "no floor: one outcome"
+            if floor is None
+            else f"memory floor {floor:.1f} ns/step, kernel {row['kernel_to_floor']:.2f}x it"
+        )
         click.echo(
             f"{row['case']:>9} {row['rule']:<15} {row['separate_ns_per_step']:7.1f} ns/step -> "
             f"{row['packed_ns_per_step']:7.1f} ns/step ({row['speedup']:.2f}x, reading the "
@@ -204,6 +213,12 @@ def scale(
 
     _check_sizes(sizes)
     names = [r.strip() for r in rules.split(",") if r.strip()]
+    unknown = [r for r in names if r not in RULES]
+    if not names or unknown:
+        raise click.BadParameter(
+            f"{shown(unknown[0] if unknown else rules)}: give TD rules from {', '.join(RULES)}",
+            param_hint="'--rules'",
+        )
     rows = run_scale_benchmark(
         sizes=sizes,
         rules=names,

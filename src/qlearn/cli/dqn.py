@@ -21,6 +21,7 @@ from qlearn.console import (
     SectionedCommand,
     config_from,
     config_options,
+    distinct_outputs,
     json_option,
     option,
     plot_option,
@@ -29,6 +30,7 @@ from qlearn.console import (
     report_fields,
     seed_option,
     writable_file,
+    writable_folder,
 )
 from qlearn.envs.registry import make
 from qlearn.evaluate import EvalReport
@@ -96,8 +98,10 @@ def train(
     config = config_from(DQNConfig, hyperparameters)
     writable_file(out, "--out")
     writable_file(plot, "--plot")
+    distinct_outputs({"--out": out, "--plot": plot})
     gym_env, env_id = make(env)
     folder = Path(run_dir or Path("runs") / f"{env_id.replace('/', '_')}-dqn-s{seed}")
+    writable_folder(folder, "--run-dir")
     with folder_lock(folder):  # a second run into the same folder is refused
         checkpoint = folder / "checkpoint.safetensors"
         if resume and not checkpoint.is_file():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import socket
 import threading
 import webbrowser
 from pathlib import Path
@@ -9,7 +10,7 @@ from pathlib import Path
 import click
 
 from qlearn.console import option
-from qlearn.errors import UserError
+from qlearn.errors import UserError, shown
 
 
 @click.command("serve")
@@ -31,9 +32,41 @@ def serve(host: str, port: int, open_page: bool, models: Path | None) -> None:
         raise UserError(
             f"qlearn serve needs the web extra: pip install 'qlearn[web]' ({e})"
         ) from None
+    sock = listening_socket(host, port)  # refused in one line, before the app is built
     app = create_app(models=models)
     url = f"http://{host}:{port}/"
     click.echo(f"qlearn serves {url} (API docs: {url}docs); Ctrl-C stops it")
     if open_page:
         threading.Timer(1.0, webbrowser.open, args=(url,)).start()
-    uvicorn.run(app, host=host, port=port, log_level="warning")
+    # SIGTERM or Ctrl-C: open streams get 5 s to end, then are cancelled (a piece of
+    # work in a thread is bounded, so the process ends soon after)
+    config = uvicorn.Config(app, log_level="warning", timeout_graceful_shutdown=5)
+    server = uvicorn.Server(config)
+    server.run(sockets=[sock])
+
+
+def listening_socket(host: str, port: int) -> socket.socket:
+    """A socket bound to (host, port) and listening, or a UserError naming why not: a
+    host that does not resolve or is not this machine's, a port in use or not allowed.
+
+    Example:
+        >>> listening_socket("no-such-host.invalid", 8000)
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: --host 'no-such-host.invalid': ...
+    """
+    try:
+        family, kind, proto, _, address = socket.getaddrinfo(
+            host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE
+        )[0]
+    except (socket.gaierror, UnicodeError) as e:
+        raise UserError(f"--host {shown(host)}: {getattr(e, 'strerror', None) or e}") from None
+    sock = socket.socket(family, kind, proto)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind(address)
+        sock.listen(128)
+    except OSError as e:
+        sock.close()
+        raise UserError(f"cannot listen on {shown(host)} port {port}: {e.strerror}") from None
+    return sock

@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from qlearn.console import json_option, option, print_json
+from qlearn.console import json_option, option, print_json, writable_folder
 from qlearn.sweep import load_spec
 from qlearn.sweep import sweep as run_sweep
 from qlearn.sweep.run import METRICS
@@ -49,6 +49,7 @@ def sweep(
         _dry_run(s, as_json)
         return
     folder = Path(out) if out else Path("sweeps") / Path(spec).stem
+    writable_folder(folder, "--out")
     result = run_sweep(
         s, out=folder, backend=backend, address=address, resume=resume, workers=workers
     )

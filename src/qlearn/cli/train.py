@@ -13,6 +13,7 @@ from qlearn.console import (
     SectionedCommand,
     config_from,
     config_options,
+    distinct_outputs,
     json_option,
     option,
     plot_option,
@@ -97,8 +98,10 @@ def train(
 
     alpha and epsilon take a number or a schedule: linear:START:END:EPISODES,
     exponential:START:END:DECAY. For a Deep Q-Network see `qlearn dqn train`."""
-    for path, flag in ((out, "--out"), (plot, "--plot"), (plot_policy, "--plot-policy")):
+    outputs = {"--out": out, "--plot": plot, "--plot-policy": plot_policy}
+    for flag, path in outputs.items():
         writable_file(path, flag)
+    distinct_outputs(outputs)
     problem = as_problem(env)
     _check_pictures(problem, env, plot_seeds, plot_policy)
     agent = _agent(algo, problem, hyperparameters)

@@ -86,7 +86,8 @@ def from_gymnasium(env_or_id: Any, **kwargs: Any) -> FiniteMDP:
     Raises
     ------
     UserError
-        An env without a table of its dynamics, or dynamics outside it.
+        Neither an id nor an env, an env without a table of its dynamics, or
+        dynamics outside it.
 
     Examples
     --------
@@ -94,7 +95,12 @@ def from_gymnasium(env_or_id: Any, **kwargs: Any) -> FiniteMDP:
     >>> mdp.n_states, mdp.n_actions, mdp.max_steps
     (16, 4, 100)
     """
-    if not isinstance(env_or_id, str):
+    if not isinstance(env_or_id, (str, gym.Env)):
+        raise UserError(
+            f"from_gymnasium takes an env id (a str such as 'taxi') or a gymnasium.Env, "
+            f"got {type(env_or_id).__name__}"
+        )
+    if isinstance(env_or_id, gym.Env):
         spec = env_or_id.spec
         return _table(env_or_id, spec.id if spec else None, dict(spec.kwargs) if spec else {})
     built = _built_from_arrays(env_or_id, kwargs)

@@ -8,7 +8,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from qlearn.errors import UserError
+from qlearn.errors import UserError, shown
 from qlearn.schedules import Schedule, linear
 
 ALIASES: dict[str, str] = {
@@ -102,7 +102,9 @@ def resolve(name: str) -> str:
     if latest is not None:
         return latest
     valid = ", ".join(sorted([*ALIASES, *own_names()]))
-    raise UserError(f"unknown environment {name!r}; valid: {valid}, or any registered Gymnasium id")
+    raise UserError(
+        f"unknown environment {shown(name)}; valid: {valid}, or any registered Gymnasium id"
+    )
 
 
 def make(name: str, **kwargs: Any) -> tuple[Any, str]:

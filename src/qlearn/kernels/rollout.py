@@ -66,3 +66,28 @@ def walk(model, n_steps, env_st):  # type: ignore[no-untyped-def]
         else:
             s = U(model.next_state[sa, k])
     return s
+
+
+@jit
+def floor_walk(model, Q, n_steps, env_st):  # type: ignore[no-untyped-def]
+    """The learner's memory traffic without its learning: each step draws an action
+    and an outcome, follows s' in ``model``'s table, and reads and writes s''s row of
+    ``Q`` (flat, S*A), each step waiting on the last (``qlearn bench scale``'s floor:
+    what no TD learner on this layout can beat on this machine). Returns the last
+    state."""
+    A = U(model.n_actions)
+    shift = bucket_shift(model)
+    s = start_state(model, random_bits(env_st), shift)
+    for _ in range(n_steps):
+        sa = s * A + U(random(env_st) * model.n_actions)
+        k = sample(model.prob, sa, random(env_st))
+        if model.terminated[sa, k]:
+            s = start_state(model, random_bits(env_st), shift)
+        else:
+            s = U(model.next_state[sa, k])
+        base = s * A
+        best = Q[base]
+        for b in range(1, model.n_actions):
+            best = max(best, Q[base + U(b)])
+        Q[base] = 0.5 * best  # a write to s''s row, as an update's
+    return s

@@ -14,7 +14,7 @@ from typing import Any
 
 import ray
 
-from qlearn.errors import UserError
+from qlearn.errors import UserError, shown
 from qlearn.sweep.spec import SweepSpec, Trial
 
 Batch = Callable[[SweepSpec, list[Trial]], list[dict[str, Any]]]
@@ -31,8 +31,9 @@ def connect(address: str | None) -> None:
     else:
         try:
             ray.init(address=address, log_to_driver=False)
-        except ConnectionError as e:
-            raise UserError(f"no Ray cluster at {address}: {e}") from None
+        except (ConnectionError, ValueError, RuntimeError) as e:
+            message = " ".join(str(e).split())
+            raise UserError(f"no Ray cluster at {shown(address)}: {shown(message, 200)}") from None
     START_SECONDS.append(time.perf_counter() - t0)
 
 

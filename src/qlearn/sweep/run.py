@@ -9,6 +9,7 @@ import csv
 import io
 import json
 import os
+import socket
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -17,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from qlearn.errors import UserError
+from qlearn.errors import UserError, shown
 from qlearn.io import atomic_write_bytes
 from qlearn.progress import TrialBar
 from qlearn.sweep.plots import curves as curves_figure
@@ -100,11 +101,39 @@ def _stored(folder: Path, spec: SweepSpec) -> dict[str, dict[str, Any]]:
     path = folder / "results.csv"
     if not path.exists():
         return {}
-    with path.open(newline="") as f:
-        reader = csv.DictReader(f)
-        if reader.fieldnames != columns(spec):
-            raise UserError(f"{path}: its columns are another sweep's; give another --out")
-        return {_key_of_row(spec, r): _parse_row(spec, r) for r in reader}
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            if reader.fieldnames != columns(spec):
+                raise UserError(f"{path}: its columns are another sweep's; give another --out")
+            stored = {}
+            for r in reader:
+                if None in r or None in r.values():  # more cells, or fewer, than columns
+                    raise ValueError(f"line {reader.line_num} has not one cell per column")
+                stored[_key_of_row(spec, r)] = _parse_row(spec, r)
+            return stored
+    except (UnicodeDecodeError, csv.Error, ValueError) as e:
+        if isinstance(e, UserError):
+            raise
+        raise UserError(
+            f"{path}: not this sweep's results table ({shown(str(e))}); give another --out"
+        ) from None
+
+
+def _stored_curves(folder: Path) -> dict[str, list[float]]:
+    """The folder's curves.json: trial key -> its curve (a list of numbers)."""
+    path = folder / "curves.json"
+    if not path.exists():
+        return {}
+    try:
+        curves = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
+        raise UserError(f"{path}: not this sweep's curves (not JSON: {e})") from None
+    if not isinstance(curves, dict) or not all(
+        isinstance(c, list) and all(isinstance(x, (int, float)) for x in c) for c in curves.values()
+    ):
+        raise UserError(f"{path}: not this sweep's curves (an object of lists of numbers)")
+    return curves
 
 
 def _parse_row(spec: SweepSpec, r: dict[str, str]) -> dict[str, Any]:
@@ -200,6 +229,8 @@ def sweep(
         raise UserError(f"backend must be 'local' or 'ray', got {backend!r}")
     if address is not None and backend != "ray":
         raise UserError("--address is for --backend ray")
+    if address is not None:
+        check_address(address)
     table = _Table(spec, None if out is None else Path(out), resume)
     n = workers or _cores()
 
@@ -214,6 +245,34 @@ def sweep(
         trials = spec.trials()
         execute(trials, f"sweep of {len(trials):,} trials")
     return table.finish()
+
+
+def check_address(address: str) -> None:
+    """A UserError, at once, unless ``address`` is ``auto`` or HOST:PORT (``ray://``
+    in front for Ray Client) where something answers: Ray itself retries a closed
+    port for minutes, and names other addresses in its log while it does.
+
+    Example:
+        >>> check_address("banana")
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: --address must be HOST:PORT of a Ray head ...; got 'banana'
+    """
+    if address == "auto":
+        return
+    host, colon, port = address.removeprefix("ray://").rpartition(":")
+    if not (colon and host and port.isdigit() and 0 < int(port) < 65536):
+        raise UserError(
+            "--address must be HOST:PORT of a Ray head (such as 10.0.0.5:6379), "
+            f"ray://HOST:PORT or auto; got {shown(address)}"
+        )
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_SECONDS).close()
+    except OSError as e:
+        raise UserError(f"no Ray cluster at {shown(address)}: {e.strerror or e}") from None
+
+
+CONNECT_SECONDS = 5.0
 
 
 def _optuna_rounds(spec: SweepSpec) -> Any:
@@ -243,14 +302,13 @@ class _Table:
             raise UserError(f"{folder} is not a folder")
         if (folder / "results.csv").exists() and not resume:
             raise UserError(f"{folder} holds a sweep's results: --resume continues it")
-        folder.mkdir(parents=True, exist_ok=True)
-        self.stored = _stored(folder, spec) if resume else {}
-        if resume and (folder / "curves.json").exists():
-            self.curves = json.loads((folder / "curves.json").read_text())
+        if resume:
+            self.stored, self.curves = _stored(folder, spec), _stored_curves(folder)
 
     def save(self) -> None:
         if self.folder is None:
             return
+        self.folder.mkdir(parents=True, exist_ok=True)  # at the first results, not before
         _write_table(self.folder / "results.csv", self.spec, self.rows)
         _write_parquet(self.folder / "results.parquet", self.rows)
         atomic_write_bytes(self.folder / "curves.json", json.dumps(self.curves).encode())

@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
+import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,7 +43,8 @@ import numpy as np
 from qlearn.agents.config import TabularConfig
 from qlearn.agents.dqn import DQNConfig
 from qlearn.agents.tabular import ALGORITHMS
-from qlearn.errors import UserError
+from qlearn.envs.registry import resolve
+from qlearn.errors import UserError, shown
 from qlearn.schedules import as_schedule
 
 if sys.version_info >= (3, 11):
@@ -154,7 +156,7 @@ def _fields(cls: Any) -> set[str]:
 
 def _whole(key: str, v: Any, low: int = 1) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < low:
-        raise UserError(f"{key} must be a whole number >= {low}, got {v!r}")
+        raise UserError(f"{key} must be a whole number >= {low}, got {shown(v)}")
     return v
 
 
@@ -170,7 +172,7 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
     unknown = set(data) - KEYS
     if unknown:
         raise UserError(
-            f"unknown key {sorted(unknown)[0]!r} in the spec; valid: {', '.join(sorted(KEYS))}"
+            f"unknown key {shown(sorted(unknown)[0])} in the spec; valid: {', '.join(sorted(KEYS))}"
         )
     algo, budget = _algo_and_budget(data)
     seeds = _seeds(data.get("seeds", 1))
@@ -178,7 +180,7 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
     grid, fixed = _grid_and_fixed(data, valid, algo)
     search = data.get("search", "grid")
     if search not in ("grid", "optuna"):
-        raise UserError(f"search must be 'grid' or 'optuna', got {search!r}")
+        raise UserError(f"search must be 'grid' or 'optuna', got {shown(search)}")
     optuna = _optuna(data.get("optuna"), search)
     if search == "optuna":
         data = _optuna_space(data, grid)
@@ -209,9 +211,10 @@ def _algo_and_budget(data: dict[str, Any]) -> tuple[str, int]:
     for key in ("env", "algo"):
         if not isinstance(data.get(key), str):
             raise UserError(f'the spec needs {key} = "..." (a string)')
+    resolve(data["env"])  # known, or refused now (not in every trial)
     algo = data["algo"]
     if algo not in (*ALGORITHMS, "dqn"):
-        raise UserError(f"algo {algo!r} is unknown; valid: {', '.join([*ALGORITHMS, 'dqn'])}")
+        raise UserError(f"algo {shown(algo)} is unknown; valid: {', '.join([*ALGORITHMS, 'dqn'])}")
     budget_key = "steps" if algo == "dqn" else "episodes"
     other = "episodes" if algo == "dqn" else "steps"
     if other in data:
@@ -221,14 +224,25 @@ def _algo_and_budget(data: dict[str, Any]) -> tuple[str, int]:
     return algo, _whole(budget_key, data[budget_key])
 
 
+SEED_MOST = 2**63 - 1  # a seed is a column of int64 in the results table
+
+
 def _seeds(raw: Any) -> tuple[int, ...]:
-    """seeds = N (0..N-1) or a list of distinct whole numbers."""
+    """seeds = N (0..N-1) or a list of distinct whole numbers in 0..SEED_MOST."""
     if isinstance(raw, list):
+        if len(raw) > TRIALS_MOST:
+            raise UserError(f"seeds lists {len(raw):,} seeds: more trials than {TRIALS_MOST:,}")
         seeds = tuple(_whole("seeds", s, 0) for s in raw)
         if not seeds or len(set(seeds)) != len(seeds):
             raise UserError("seeds must be a non-empty list of distinct whole numbers")
+        too_big = [s for s in seeds if s > SEED_MOST]
+        if too_big:
+            raise UserError(f"seeds must be in 0..2**63-1, got {too_big[0]}")
         return seeds
-    return tuple(range(_whole("seeds", raw)))
+    n = _whole("seeds", raw)
+    if n > TRIALS_MOST:
+        raise UserError(f"seeds = {n:,} makes more trials than {TRIALS_MOST:,}")
+    return tuple(range(n))
 
 
 def _grid_and_fixed(
@@ -269,7 +283,7 @@ def _metrics(metrics: Any) -> tuple[dict[str, Any], float | None]:
         raise UserError(f"[metrics] takes only {', '.join(sorted(METRIC_KEYS))}")
     level = metrics.get("agreement_level")
     if level is not None and not (isinstance(level, (int, float)) and 0 < level <= 1):
-        raise UserError(f"[metrics] agreement_level must be in (0, 1], got {level!r}")
+        raise UserError(f"[metrics] agreement_level must be in (0, 1], got {shown(level)}")
     return metrics, None if level is None else float(level)
 
 
@@ -283,13 +297,30 @@ def _check_settings(spec: SweepSpec) -> None:
     if n > TRIALS_MOST:
         raise UserError(f"the spec makes {n:,} trials, more than {TRIALS_MOST:,}")
     first = {k: vs[0] for k, vs in grid.items()}
-    for settings in ({**fixed, **first}, {**fixed, **{k: v[-1] for k, v in grid.items()}}):
-        spec.config(settings)
     for key, values in grid.items():
         for v in values:
-            spec.config({**fixed, **first, key: v})
+            _config_of(spec, {**fixed, **first, key: v}, f"[grid] {key} = {shown(v)}")
+    spec.config({**fixed, **{k: v[-1] for k, v in grid.items()}})
     for drawn in spec.draws():
-        spec.config({**fixed, **first, **drawn})
+        try:
+            spec.config({**fixed, **first, **drawn})
+        except UserError:  # name the range as written, of the first setting at fault
+            for name, r in spec.random.items():
+                written = (
+                    f"choices = {shown(r['choices'])}" if "choices" in r
+                    else f"low = {r['low']}, high = {r['high']}"
+                )  # fmt: skip
+                _config_of(
+                    spec, {**fixed, **first, name: drawn[name]}, f"[random.{name}] {written}"
+                )
+            raise
+
+
+def _config_of(spec: SweepSpec, settings: dict[str, Any], where: str) -> None:
+    try:
+        spec.config(settings)
+    except UserError as e:
+        raise UserError(f"{where}: {str(e).removeprefix('sweep: ')}") from None
 
 
 def _optuna(table: Any, search: str) -> dict[str, Any]:
@@ -301,12 +332,17 @@ def _optuna(table: Any, search: str) -> dict[str, Any]:
         raise UserError(f"[optuna] takes only {', '.join(sorted(OPTUNA_KEYS))}")
     metric = table.get("metric", "policy_agreement")
     if metric not in OPTIMIZED:
-        raise UserError(f"[optuna] metric must be one of {', '.join(OPTIMIZED)}, got {metric!r}")
+        raise UserError(
+            f"[optuna] metric must be one of {', '.join(OPTIMIZED)}, got {shown(metric)}"
+        )
     direction = table.get("direction", "minimize" if metric == "optimality_gap" else "maximize")
     if direction not in ("minimize", "maximize"):
-        raise UserError(f"[optuna] direction must be minimize or maximize, got {direction!r}")
+        raise UserError(f"[optuna] direction must be minimize or maximize, got {shown(direction)}")
+    trials = _whole("[optuna] trials", table.get("trials", 20))
+    if trials > TRIALS_MOST:
+        raise UserError(f"[optuna] trials = {trials:,} is more than {TRIALS_MOST:,}")
     return {
-        "trials": _whole("[optuna] trials", table.get("trials", 20)),
+        "trials": trials,
         "batch": _whole("[optuna] batch", table.get("batch", 4)),
         "metric": metric,
         "direction": direction,
@@ -343,6 +379,8 @@ def _random(
         if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in bounds):
             raise UserError(f"[random.{name}] needs low and high numbers, or choices")
         lo, hi = float(bounds[0]), float(bounds[1])  # type: ignore[arg-type]
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise UserError(f"[random.{name}] needs finite low and high, got {lo} and {hi}")
         if not lo < hi or (r.get("log") and lo <= 0):
             raise UserError(f"[random.{name}] needs low < high (and low > 0 with log)")
     return ranges, samples, seed
@@ -357,4 +395,6 @@ def load_spec(path: str | Path) -> SweepSpec:
         raise UserError(f"{path}: no such file") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise UserError(f"{path}: not TOML ({e})") from None
+    except RecursionError:
+        raise UserError(f"{path}: not a sweep spec (tables or lists nested too deep)") from None
     return parse_spec(data)

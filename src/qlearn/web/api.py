@@ -9,10 +9,12 @@ UserError into one); a missing game or run is a 404.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+import time
+from collections.abc import AsyncIterator
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
+from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -117,11 +119,11 @@ def games_router(known: Models) -> APIRouter:
     router = APIRouter()
 
     @router.get("/api/models", summary="The tic-tac-toe models a game may use", responses=ERRORS)
-    async def list_models() -> dict[str, list[str]]:
+    def list_models() -> dict[str, list[str]]:
         return {"models": known.names()}
 
     @router.post("/api/games", summary="Start a game against the agent", responses=ERRORS)
-    async def create_game(body: NewGame, s: Sess) -> dict[str, Any]:
+    def create_game(body: NewGame, s: Sess) -> dict[str, Any]:
         with s.lock:
             g = new_game(known, body.side, body.model, body.seed)
             return _game_state(s.games.add(g), g)
@@ -129,14 +131,14 @@ def games_router(known: Models) -> APIRouter:
     @router.get(
         "/api/games/{game_id}", summary="A game's board, status and score", responses=ERRORS
     )
-    async def get_game(game_id: str, s: Sess) -> dict[str, Any]:
+    def get_game(game_id: str, s: Sess) -> dict[str, Any]:
         with s.lock:
             return _game_state(game_id, game_of(s, game_id))
 
     @router.post(
         "/api/games/{game_id}/move", summary="Mark a square; the agent answers", responses=ERRORS
     )
-    async def move(game_id: str, body: Move, s: Sess) -> dict[str, Any]:
+    def move(game_id: str, body: Move, s: Sess) -> dict[str, Any]:
         with s.lock:
             g = game_of(s, game_id)
             g.move(body.cell)
@@ -147,7 +149,7 @@ def games_router(known: Models) -> APIRouter:
         summary="A new game on the same side, score kept",
         responses=ERRORS,
     )
-    async def again(game_id: str, s: Sess) -> dict[str, Any]:
+    def again(game_id: str, s: Sess) -> dict[str, Any]:
         with s.lock:
             g = game_of(s, game_id)
             g.new_game()
@@ -212,10 +214,13 @@ def runs_router() -> APIRouter:
 def stream(
     run_id: str,
     s: Sess,
+    request: Request,
     episodes: Annotated[int, Query(ge=1, le=1_000_000)] = 1_000,
     piece: Annotated[int, Query(ge=1, le=1_000_000)] = 100,
 ) -> StreamingResponse:
-    """Train ``episodes`` in pieces of ``piece``, each piece's state a server-sent event."""
+    """Train ``episodes`` in pieces of ``piece``, each piece's state a server-sent event.
+    Each piece runs in a worker thread; the stream stops when its client has gone, and
+    after ``Limits.stream_seconds`` of work (its last event says so)."""
     r = run_of(s, run_id)
     if episodes > MOST_EVENTS * piece:
         raise UserError(
@@ -225,13 +230,23 @@ def stream(
     if episodes > most_episodes(r.name):
         raise UserError(f"at most {most_episodes(r.name):,} episodes of {r.name} a request")
 
-    def events() -> Iterator[str]:
-        done = 0
+    def one_piece(n: int) -> dict[str, Any]:
+        with s.lock:
+            r.train(n)
+            return r.state()
+
+    async def events() -> AsyncIterator[str]:
+        done, started = 0, time.monotonic()
+        bound = request.app.state.store.limits.stream_seconds
         while done < episodes:
+            if await request.is_disconnected():
+                return
+            if time.monotonic() - started > bound:
+                reason = {"stopped": f"one stream works at most {bound:g} s", "done": done}
+                yield f"event: stopped\ndata: {json.dumps(reason)}\n\n"
+                return
             n = min(piece, episodes - done)
-            with s.lock:
-                r.train(n)
-                state = r.state()
+            state = await run_in_threadpool(one_piece, n)
             done += n
             yield f"data: {json.dumps({'id': run_id, **state})}\n\n"
         yield "event: done\ndata: {}\n\n"

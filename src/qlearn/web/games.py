@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import stat
+import tempfile
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -16,16 +19,53 @@ from qlearn.errors import UserError
 SHIPPED_MODEL = "shipped"
 
 
+MODEL_BYTES_MOST = 16 * 1024 * 1024  # a tic-tac-toe model is about 100 KB
+
+
 class Models:
     """The agents a page may play: the shipped pair, and the .npz files of the folder
-    given at ``qlearn serve --models DIR`` (by name; no path a client sends is read)."""
+    given at ``qlearn serve --models DIR`` (by name; no path a client sends is read).
+
+    Only regular files directly in the folder count, and only those that load as a
+    tic-tac-toe model: no symlink is followed (out of the folder or not), no folder,
+    FIFO or other file is opened for what it is not, and a file is read into memory
+    and loaded from a private copy, so a request never writes or deletes anything in
+    the folder. Messages name the model, never the server's paths."""
 
     def __init__(self, folder: Path | None = None) -> None:
         self.folder = folder
 
     def names(self) -> list[str]:
-        found = sorted(p.name for p in self.folder.glob("*.npz")) if self.folder else []
-        return [SHIPPED_MODEL, *found]
+        if self.folder is None:
+            return [SHIPPED_MODEL]
+        candidates = sorted(
+            e.name
+            for e in os.scandir(self.folder)
+            if e.name.endswith(".npz") and e.is_file(follow_symlinks=False)
+        )
+        return [SHIPPED_MODEL, *(n for n in candidates if self._loadable(n))]
+
+    def _loadable(self, name: str) -> bool:
+        try:
+            self._agent(name)
+        except UserError:
+            return False
+        return True
+
+    def _agent(self, name: str) -> TabularAgent:
+        assert self.folder is not None
+        try:
+            fd = os.open(self.folder / name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+        except OSError:
+            raise UserError(f"model {name}: cannot be read") from None
+        with os.fdopen(fd, "rb") as f:
+            st = os.fstat(f.fileno())
+            if not stat.S_ISREG(st.st_mode) or st.st_size > MODEL_BYTES_MOST:
+                raise UserError(f"model {name}: not a tic-tac-toe model file")
+            key = (name, st.st_ino, st.st_size, st.st_mtime_ns)
+            if key not in _LOADED:
+                _LOADED[key] = _from_bytes(name, f.read(MODEL_BYTES_MOST + 1))
+        return _LOADED[key]
 
     def agent(self, name: str, side: int) -> TabularAgent:
         """The agent that plays ``side`` (X or O) under ``name``."""
@@ -33,22 +73,31 @@ class Models:
             return _shipped("x" if side == X else "o")
         if name not in self.names():
             raise UserError(f"unknown model {name!r}; valid: {', '.join(self.names())}")
-        assert self.folder is not None
-        agent = _load(str(self.folder / name))
+        agent = self._agent(name)
         mark = "xo"[side - 1]
         if mark not in sides_of(agent):
             raise UserError(f"model {name} does not play {mark.upper()}")
         return agent
 
 
+_LOADED: dict[tuple[str, int, int, int], TabularAgent] = {}  # by name, inode, size, mtime
+
+
+def _from_bytes(name: str, data: bytes) -> TabularAgent:
+    """A model loaded from a private copy of its bytes; errors name only the model."""
+    with tempfile.TemporaryDirectory() as folder:
+        copy = Path(folder) / "model.npz"
+        copy.write_bytes(data)
+        try:
+            return load_model(copy)
+        except UserError as e:
+            message = str(e).replace(str(copy), name).replace(folder, "")
+            raise UserError(f"model {name}: {message.removeprefix(name + ': ')}") from None
+
+
 @lru_cache(maxsize=2)
 def _shipped(side: str) -> TabularAgent:
     return load_model(side=side)
-
-
-@lru_cache(maxsize=32)
-def _load(path: str) -> TabularAgent:
-    return load_model(path)
 
 
 @dataclass

@@ -26,6 +26,7 @@ class Limits:
     runs: int = 4  # a session's training runs
     idle_seconds: float = 1_800.0
     episodes_per_request: int = 1_000_000  # training episodes one request may ask for
+    stream_seconds: float = 30.0  # seconds of work one stream may do
 
 
 class Bounded(Generic[T]):

@@ -59,9 +59,51 @@ def defaults(name: str) -> dict[str, float]:
     return out
 
 
+# The most outcome reads one request's planning may make (value iteration's sweeps
+# times the model's outcomes): about 3 s of one core here. A gamma near 1 needs many
+# sweeps (about ln(tol (1 - gamma)) / ln(gamma)); past the bound it is refused.
+PLAN_READS_MOST = 3_000_000_000
+PLAN_TOL = 1e-10
+
+
+def sweeps_needed(gamma: float, tol: float = PLAN_TOL) -> float:
+    """The sweeps value iteration needs to bring V within ``tol`` of V* (relative).
+
+    Example:
+        >>> round(sweeps_needed(0.9)), round(sweeps_needed(0.999))
+        (247, 30611)
+    """
+    if gamma < 1e-9:
+        return 1.0
+    if gamma >= 1.0:
+        return float("inf")
+    return max(1.0, np.log(tol * (1.0 - gamma) / 2.0) / np.log(gamma))
+
+
+def most_gamma(name: str) -> float:
+    """The largest gamma (to 4 decimals) whose planning on ``name`` stays in the bound."""
+    reads = int(np.count_nonzero(problem(name).prob))
+    gamma = 0.9999
+    while gamma > 0.9 and sweeps_needed(gamma) * reads > PLAN_READS_MOST:
+        gamma = round(gamma - 0.0001, 4)
+    return gamma
+
+
+def check_gamma(name: str, gamma: float) -> None:
+    """A UserError where planning ``name`` at ``gamma`` is past one request's bound."""
+    reads = int(np.count_nonzero(problem(name).prob))
+    if sweeps_needed(gamma) * reads > PLAN_READS_MOST:
+        raise UserError(
+            f"gamma {gamma} on {name} needs more planning than one request may do "
+            f"(about {sweeps_needed(gamma) * reads / 1e9:,.0f} billion outcome reads); "
+            f"at most {most_gamma(name)} here"
+        )
+
+
 @lru_cache(maxsize=64)
 def _plan(name: str, gamma: float) -> PlanResult:
-    return value_iteration(problem(name), gamma, progress=False)
+    check_gamma(name, gamma)
+    return value_iteration(problem(name), gamma, tol=PLAN_TOL, progress=False)
 
 
 @dataclass
@@ -156,6 +198,7 @@ def start_run(name: str, rule: str, settings: dict[str, float | None], seed: int
         raise UserError(f"unknown rule {rule!r}; valid: {', '.join(ALGORITHMS)}")
     chosen = defaults(name)
     chosen.update({k: float(v) for k, v in settings.items() if v is not None})
+    check_gamma(name, chosen["gamma"])
     agent = ALGORITHMS[rule](
         TabularConfig(alpha=chosen["alpha"], gamma=chosen["gamma"], epsilon=chosen["epsilon"])
     )

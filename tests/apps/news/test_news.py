@@ -108,12 +108,13 @@ def test_offline_estimates_against_the_exact_value():
         )
 
 
-def test_interval_coverage_over_100_logs():
-    """Both are 95% intervals. Measured over 1,000 logs: IPS 95.8%, replay 94.2%;
-    over the first 100: IPS 96, replay 91."""
-    held = coverage(P, P.best_articles())
-    assert held["ips"] >= 93
-    assert held["replay"] >= 88  # below 93 on these seeds, as measured; see the README
+def test_interval_coverage_over_1000_logs():
+    """Both are 95% intervals: over 1,000 seeded logs each holds the exact value in
+    93.5%-96.5% of them (about two standard errors of a calibrated interval's count).
+    Measured: IPS 958, replay 942."""
+    held = coverage(P, P.best_articles(), repetitions=1_000)
+    assert 935 <= held["ips"] <= 965, held
+    assert 935 <= held["replay"] <= 965, held
 
 
 def test_news_report_figures_and_determinism():

@@ -79,16 +79,11 @@ def test_the_dqn_beats_max_pressure_on_unseen_episodes():
 
 def test_cli_json_and_bad_input():
     import json
-    import subprocess
-    import sys
+
+    from cli_runner import run_cli
 
     def run(*args):
-        return subprocess.run(
-            [sys.executable, "-m", "qlearn", "corridor", *args],
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
+        return run_cli("corridor", *args)
 
     r = run("--steps", "1000", "--episodes", "2", "--json")
     assert r.returncode == 0, r.stderr

@@ -4,8 +4,6 @@ issue's figures (optimal beats every baseline; Q-learning within 2% of it)."""
 
 import json
 import math
-import subprocess
-import sys
 
 import gymnasium as gym
 import numpy as np
@@ -13,6 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import qlearn
+from cli_runner import run_cli
 from qlearn import UserError
 from qlearn.apps.traffic import Intersection, TrafficSignalEnv, intersection_mdp
 from qlearn.apps.traffic.baselines import (
@@ -87,6 +86,7 @@ def test_the_model_is_a_valid_finite_mdp_and_the_cap_turns_away(small):
         ({"arrival_rates": (0.1,)}, "two rates"),
         ({"arrival_rates": (0.1, -1.0)}, "positive number"),
         ({"arrival_rates": (0.1, float("nan"))}, "positive number"),
+        ({"arrival_rates": (0.1, 1e-300)}, "at least 0.001 vehicles/s"),
         ({"lost_time": 5.0}, "lost_time must be in [0, step_seconds"),
         ({"min_green": 70.0}, "must not exceed max_green"),
         ({"queue_cap": 0}, "queue_cap must be in 1..200"),
@@ -235,11 +235,31 @@ def test_the_env_is_gymnasium_s_and_its_p_is_its_model():
     made = qlearn.from_gymnasium("traffic")
     assert made.env_id == "qlearn/Traffic-v0" and made.max_steps == 720
     assert np.array_equal(made.prob, intersection_mdp((0.15, 0.15)).prob)
-    env.reset(seed=0)
-    env.s = env.intersection.state(0, 0, 0, 1)
-    with pytest.raises(UserError, match="not allowed after 5 s of north-south green"):
-        env.step(SWITCH)
     assert gym.make("qlearn/Traffic-v0", queue_cap=3).unwrapped.observation_space.n == 4 * 4 * 24
+
+
+def test_a_forbidden_action_is_overridden_as_the_model_says():
+    env = TrafficSignalEnv(queue_cap=3)
+    x, mdp = env.intersection, env.finite_mdp()
+    during_min_green = x.state(2, 1, 0, 1)  # north-south green for 5 s: no switch yet
+    at_max_green = x.state(2, 1, 0, x.max_intervals)  # the phase must end now
+    for s, forbidden in ((during_min_green, SWITCH), (at_max_green, 0)):
+        assert not x.allowed[s, forbidden] and x.allowed[s, 1 - forbidden]
+        for name in ("prob", "next_state", "reward"):  # the model: the other action's rows
+            rows = getattr(mdp, name)[s]
+            assert np.array_equal(rows[forbidden], rows[1 - forbidden])
+        env.reset(seed=0)
+        env.s = s
+        taken = env.step(forbidden)
+        env.reset(seed=0)
+        env.s = s
+        allowed = env.step(1 - forbidden)
+        assert taken[:4] == allowed[:4] and taken[4]["overridden"] and not allowed[4]["overridden"]
+        assert env.lastaction == 1 - forbidden
+    phase = x.states[taken[0], 2]
+    assert phase == 1  # at the maximum green, a keep switched the phase
+    with pytest.raises(UserError, match="action 2 is not in the action space"):
+        env.step(2)
 
 
 def test_same_seed_same_rollout():
@@ -257,10 +277,7 @@ def test_same_seed_same_rollout():
     assert rollout(1) != rollout(2)
 
 
-def run(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "qlearn", *args], capture_output=True, text=True, timeout=300
-    )
+run = run_cli  # the command in this process (tests/cli_runner.py)
 
 
 def test_cli_json_has_every_controller():
@@ -281,10 +298,12 @@ def test_cli_json_has_every_controller():
 @pytest.mark.parametrize(
     "args,message",
     [
-        (["--arrival-rate", "0"], "0<x<0.5"),
-        (["--arrival-rate", "0.7"], "0<x<0.5"),
+        (["--arrival-rate", "0"], "0.001<=x<0.5"),
+        (["--arrival-rate", "1e-300"], "0.001<=x<0.5"),
+        (["--arrival-rate", "0.7"], "0.001<=x<0.5"),
         (["--arrival-rate", "fast"], "'fast' is not a valid float"),
-        (["--queue-cap", "0"], "1<=x<=60"),
+        (["--queue-cap", "0"], "1<=x<=40"),
+        (["--queue-cap", "60"], "1<=x<=40"),
         (["--plot", "/nonexistent/x.png"], "does not exist"),
     ],
 )

@@ -3,13 +3,12 @@ the report's figures (Q-learning within 5% of the optimum) and its determinism."
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import qlearn
+from cli_runner import run_cli
 from figures import assert_looks_like
 from qlearn import UserError
 from qlearn.apps.webconfig import WebConfigProblem, erlang_c, webconfig_mdp
@@ -129,12 +128,7 @@ def test_the_figure_and_the_settings_per_load(tmp_path):
 
 
 def test_cli_json():
-    r = subprocess.run(
-        [sys.executable, "-m", "qlearn", "webconfig", "--chunks", "20", "--json"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    r = run_cli("webconfig", "--chunks", "20", "--json")
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
     for name in ("optimal", "q_learning", "best_static", "hill_climbing"):

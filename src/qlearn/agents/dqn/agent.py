@@ -33,6 +33,29 @@ def _device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def finite_observation(obs: Any) -> NDArray[Any]:
+    """``obs`` as an array of numbers, or a UserError naming its first entry that is
+    not a finite number (a network given NaN or infinity returns an arbitrary action).
+
+    Example:
+        >>> finite_observation([0.5, float("nan")])
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: observation[1] is nan: an observation must be finite numbers
+    """
+    try:
+        x = np.asarray(obs)
+    except (TypeError, ValueError) as e:
+        raise UserError(f"an observation must be an array of numbers ({e})") from None
+    if x.dtype.kind not in "biuf":
+        raise UserError(f"an observation must be an array of numbers, got dtype {x.dtype}")
+    if x.dtype.kind == "f" and not np.isfinite(x).all():
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(x))[0])
+        where = "".join(f"[{i}]" for i in bad)
+        raise UserError(f"observation{where} is {x[bad]}: an observation must be finite numbers")
+    return x
+
+
 class DQN:
     """Deep Q-Network (Mnih et al. 2015), Double DQN by default, n-step returns.
 
@@ -138,7 +161,7 @@ class DQN:
         Raises
         ------
         UserError
-            Untrained.
+            Untrained, or an observation that is not all finite numbers.
 
         Examples
         --------
@@ -149,6 +172,7 @@ class DQN:
         (3, 2)
         """
         net = self._net()
+        obs = finite_observation(obs)
         x = torch.as_tensor(np.asarray(obs, dtype=self.spec["dtype"]), device=self.device)
         single = x.dim() == len(self.spec["shape"])
         with torch.inference_mode():
@@ -194,7 +218,7 @@ class DQN:
         Raises
         ------
         UserError
-            Untrained, or an observation of another shape.
+            Untrained, or an observation of another shape or not all finite numbers.
 
         Examples
         --------
@@ -205,6 +229,7 @@ class DQN:
         0
         """
         self._net()  # trained?
+        obs = finite_observation(obs)
         if np.shape(obs) != self.spec.get("shape"):
             raise UserError(
                 f"this DQN was trained on {self.env_id or 'an env'} with observations of shape "

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from qlearn.apps.traffic.model import Intersection
+from qlearn.apps.traffic.model import MIN_ARRIVAL_RATE, Intersection
 from qlearn.apps.traffic.plots import traffic_figure
 from qlearn.apps.traffic.report import (
     CONTROLLERS,
@@ -17,6 +17,8 @@ from qlearn.apps.traffic.report import (
     compare_corridor,
 )
 from qlearn.console import (
+    FiniteFloatRange,
+    int_range_option,
     json_option,
     option,
     plot_option,
@@ -35,16 +37,24 @@ _NAMES = {
 }
 
 
+# The command's practical bound: 40 solves in about a minute (60 took over 7 minutes).
+QUEUE_CAP_MOST = 40
+
+
 @click.command("traffic")
 @option(
     "--arrival-rate",
-    type=click.FloatRange(min=0.0, min_open=True, max=0.5, max_open=True),
+    type=FiniteFloatRange(min=MIN_ARRIVAL_RATE, max=0.5, max_open=True),
     default=0.15,
     show_default=True,
-    help="vehicles per second on each approach, in (0, 0.5)",
+    help=f"vehicles per second on each approach, in [{MIN_ARRIVAL_RATE}, 0.5)",
 )
 @positive_int_option(
-    "--queue-cap", section="Options", default=20, maximum=60, help="vehicles an approach holds"
+    "--queue-cap",
+    section="Options",
+    default=20,
+    maximum=QUEUE_CAP_MOST,
+    help=f"vehicles an approach holds (up to {QUEUE_CAP_MOST}: 40,344 states, about a minute)",
 )
 @positive_int_option(
     "--episodes",
@@ -99,19 +109,11 @@ def traffic_lines(report: TrafficReport) -> list[str]:
 
 
 @click.command("corridor")
-@option(
-    "--intersections",
-    type=click.IntRange(2, 6),
-    default=2,
-    show_default=True,
-    help="signals along the arterial, 2 to 6",
-)
+@int_range_option("--intersections", low=2, high=6, default=2, help="signals along the arterial")
 @positive_int_option(
     "--steps", section="Options", default=DQN_STEPS, maximum=10_000_000, help="DQN training steps"
 )
-@positive_int_option(
-    "--episodes", section="Options", default=20, maximum=10_000, help="half-hours each is scored on"
-)
+@int_range_option("--episodes", low=2, high=10_000, default=20, help="half-hours each is scored on")
 @seed_option(section="Options")
 @json_option()
 def corridor(intersections: int, steps: int, episodes: int, seed: int, as_json: bool) -> None:

@@ -36,7 +36,10 @@ class TrafficSignalEnv(gym.Env):
 
     ## Action Space
     ``Discrete(2)``: 0 keep the green, 1 switch it. ``info["action_mask"]`` marks the
-    actions the minimum and maximum green allow; a disallowed action is refused.
+    actions the minimum and maximum green allow. A disallowed action is overridden,
+    as a real controller ignores a request: a switch during the minimum green keeps
+    the phase, a keep at the maximum green switches it (``info["overridden"]`` is
+    True then; ``P`` and ``finite_mdp()`` hold the same effect).
 
     ## Observation Space
     ``Discrete(n)``: the state (queue north-south, queue east-west, green phase,
@@ -159,18 +162,15 @@ class TrafficSignalEnv(gym.Env):
         >>> len(env.step(0))
         5
         """
+        if not self.action_space.contains(a):
+            raise UserError(f"action {a!r} is not in the action space (0 keep, 1 switch)")
         a = int(a)
-        if not self.intersection.allowed[self.s, a]:
-            phase, elapsed = self.intersection.states[self.s, 2:]
-            raise UserError(
-                f"action {a} is not allowed after {elapsed * self.intersection.step_seconds:g} s "
-                f"of {PHASES[phase]} green (see info['action_mask'])"
-            )
-        m = self._model
+        overridden = not self.intersection.allowed[self.s, a]
+        m = self._model  # (its rows of a disallowed action are the other action's)
         k = sample_outcome(m, self.s, a, self.np_random)  # as toy text does
         reward = float(m.reward[self.s, a, k])
-        self.s, self.lastaction = int(m.next_state[self.s, a, k]), a
-        return self.s, reward, False, False, {"action_mask": self._mask()}
+        self.s, self.lastaction = int(m.next_state[self.s, a, k]), 1 - a if overridden else a
+        return self.s, reward, False, False, {"action_mask": self._mask(), "overridden": overridden}
 
     def render(self) -> str | None:
         """The state as text, with render_mode "ansi" (else None).

@@ -65,6 +65,9 @@ def poisson_counts(mean: float, tail: float = TAIL) -> NDArray[np.float64]:
     return p
 
 
+MIN_ARRIVAL_RATE = 0.001  # vehicles per second on an approach: 3.6 an hour
+
+
 @dataclass(frozen=True)
 class Intersection:
     """The intersection's settings; ``mdp`` and ``quantities`` are built from them.
@@ -108,6 +111,11 @@ class Intersection:
             raise UserError(f"arrival_rates needs two rates (north-south, east-west), got {rates}")
         for r in rates:
             _positive("an arrival rate", r)
+            if r < MIN_ARRIVAL_RATE:  # no vehicle would come: no delay per vehicle to score
+                raise UserError(
+                    f"an arrival rate must be at least {MIN_ARRIVAL_RATE} vehicles/s "
+                    f"({MIN_ARRIVAL_RATE * 3600:g} an hour), got {r!r}"
+                )
         object.__setattr__(self, "arrival_rates", tuple(float(r) for r in rates))
         for name in ("saturation_flow", "step_seconds", "min_green", "max_green"):
             _positive(name, getattr(self, name))
@@ -194,7 +202,10 @@ class Intersection:
         S = len(X)
         q = X[:, :2].astype(np.float64)[:, None, :]  # (S, 1, 2)
         phase, e = X[:, 2][:, None], X[:, 3][:, None]  # (S, 1)
-        a = np.arange(2)[None, :]  # (1, 2): keep, switch
+        # (S, 2): keep, switch, as the controller carries them out: an action the
+        # minimum or maximum green forbids becomes the other one (the mask still
+        # forbids it; the env's step does the same)
+        a = np.where(self.allowed, np.arange(2)[None, :], 1 - np.arange(2)[None, :])
         new_phase = np.where(a == SWITCH, 1 - phase, phase)  # (S, 2)
         new_e = np.where(a == SWITCH, 1, np.minimum(e + 1, self.max_intervals))
         green_seconds = np.where(a == SWITCH, self.step_seconds - self.lost_time, self.step_seconds)
@@ -202,7 +213,7 @@ class Intersection:
         low = np.floor(capacity)
         up_prob = capacity - low
         # outcome axes: (S, A, rounding r, n_ns, n_ew)
-        cap_r = np.stack([low, low + 1.0], axis=-1)[..., None, None]  # (1, 2, 2, 1, 1)
+        cap_r = np.stack([low, low + 1.0], axis=-1)[..., None, None]  # (S, 2, 2, 1, 1)
         p_r = np.stack([1.0 - up_prob, up_prob], axis=-1)[..., None, None]
         n_ns = np.arange(m, dtype=np.float64)[None, None, None, :, None]
         n_ew = np.arange(m, dtype=np.float64)[None, None, None, None, :]

@@ -1,0 +1,229 @@
+"""The newer command lines attacked (sweeps, the applications, serve, bench, the
+outputs of every command): each case exits 2 with one line on stderr, no traceback,
+nothing written where the command line did not say, and no folder left behind."""
+
+from __future__ import annotations
+
+import hashlib
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+import qlearn
+from qlearn.cli import main
+from qlearn.sweep.run import columns
+from qlearn.sweep.spec import parse_spec, tomllib
+
+PACKAGE = Path(qlearn.__file__).resolve().parent
+
+SPEC = 'env = "taxi"\nalgo = "q"\nepisodes = 10\nseeds = 1\n'
+
+
+def _spec(extra: str = "", head: str = SPEC) -> str:
+    return head + extra
+
+
+# name -> TOML text; each is refused by `qlearn sweep NAME.toml --dry-run` and without it.
+SPECS = {
+    "deep": 'env = "taxi"\nalgo = "q"\nepisodes = 10\nx = ' + "[" * 100_000 + "]" * 100_000,
+    "seed too big": _spec(head=SPEC.replace("seeds = 1", "seeds = [18446744073709551616]")),
+    "seed past int64": _spec(head=SPEC.replace("seeds = 1", "seeds = [9223372036854775808]")),
+    "seeds 10**12": _spec(head=SPEC.replace("seeds = 1", "seeds = 1000000000000")),
+    "gamma text": _spec('[fixed]\ngamma = "0.6"\n'),
+    "gamma bool": _spec("[fixed]\ngamma = true\n"),
+    "zero_sum text": _spec('[fixed]\nzero_sum = "yes"\n'),
+    "penalty text": _spec('[fixed]\npenalty_threshold = "low"\n'),
+    "random infinite": _spec("[random]\nsamples = 2\n[random.alpha]\nlow = -inf\nhigh = inf\n"),
+    "random nan": _spec("[random]\nsamples = 2\n[random.alpha]\nlow = nan\nhigh = 0.5\n"),
+    "random out of range": _spec("[random]\nsamples = 2\n[random.alpha]\nlow = 0.1\nhigh = 5\n"),
+    "grid out of range": _spec("[grid]\nalpha = [0.1, 7.0]\n"),
+    "grid text": _spec('[grid]\ngamma = [0.5, "high"]\n'),
+    "optuna billion": _spec(
+        'search = "optuna"\n[optuna]\ntrials = 1000000000\n[random.alpha]\nlow = 0.1\nhigh = 0.5\n'
+    ),
+    "unknown env": _spec(head=SPEC.replace('"taxi"', '"NoSuchEnv-v9"')),
+    "huge env name": _spec(head=SPEC.replace('"taxi"', '"' + "x" * 1_000_000 + '"')),
+}
+
+# what the one line must say, where it matters
+SAYS = {
+    "deep": "nested too deep",
+    "seed too big": "0..2**63-1",
+    "seeds 10**12": "more trials than",
+    "gamma text": "gamma must be in [0, 1], got '0.6'",
+    "zero_sum text": "zero_sum must be True or False",
+    "random infinite": "finite low and high",
+    "random out of range": "[random.alpha] low = 0.1, high = 5",
+    "grid out of range": "[grid] alpha = 7.0",
+    "grid text": "[grid] gamma = 'high'",
+    "optuna billion": "trials = 1,000,000,000 is more than",
+    "unknown env": "unknown environment 'NoSuchEnv-v9'",
+}
+
+# (a sweep's stored results.csv, curves.json) that --resume must refuse
+COLUMNS = ",".join(columns(parse_spec(tomllib.loads(SPEC)))) + "\n"
+FOREIGN = {
+    "random bytes": (bytes(range(256)) * 4, None),
+    "latin-1": ("seed,é\n0,1\n".encode("latin-1"), None),
+    "seed abc": ((COLUMNS + "abc,1,1,1,0,1,,10\n").encode(), None),
+    "metric x": ((COLUMNS + "0,x,1,1,0,1,,10\n").encode(), None),
+    "ragged row": ((COLUMNS + "0,1,1\n").encode(), None),
+    "curves not json": (None, b"{not json"),
+    "curves a list": (None, b"[1, 2, 3]"),
+    "curves of text": (None, b'{"k": ["a"]}'),
+}
+
+
+def _snapshot(folder: Path) -> dict[str, str]:
+    return {
+        str(p): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and "__pycache__" not in p.parts
+    }
+
+
+@pytest.fixture(scope="module")
+def package_before():
+    return _snapshot(PACKAGE)
+
+
+def _refused(args: list[str], says: str | None = None) -> str:
+    result = CliRunner().invoke(main, args)
+    err = result.stderr
+    assert result.exit_code == 2, (args[:4], result.exit_code, err[-800:], result.stdout[-300:])
+    assert "Traceback" not in err + result.stdout, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("qlearn: error: "), (args[:4], err[-800:])
+    assert len(lines[0]) < 600, "an error names the bad value, never echoes all of it"
+    if says is not None:
+        assert says in lines[0], (says, lines[0])
+    return lines[0]
+
+
+pytestmark = pytest.mark.timeout(120)  # no case may hang
+
+
+@pytest.mark.parametrize("name", sorted(SPECS))
+@pytest.mark.parametrize("dry_run", [True, False], ids=["dry-run", "run"])
+def test_a_bad_sweep_spec_is_refused_before_any_work(name, dry_run, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "spec.toml").write_text(SPECS[name])
+    _refused(["sweep", "spec.toml", *(["--dry-run"] if dry_run else [])], SAYS.get(name))
+    assert not (tmp_path / "sweeps").exists()  # no folder left behind
+
+
+@pytest.mark.parametrize("name", sorted(FOREIGN))
+def test_resume_over_another_table_is_refused(name, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "spec.toml").write_text(SPEC)
+    folder = tmp_path / "out"
+    results, curves = FOREIGN[name]
+    folder.mkdir()
+    (folder / "results.csv").write_bytes(results or COLUMNS.encode())
+    if curves is not None:
+        (folder / "curves.json").write_bytes(curves)
+    before = _snapshot(folder)
+    _refused(["sweep", "spec.toml", "--out", "out", "--resume"], "not this sweep's")
+    assert _snapshot(folder) == before
+
+
+@pytest.mark.parametrize(
+    "address,says",
+    [
+        ("banana", "--address must be HOST:PORT"),
+        ("ray://127.0.0.1:1", "no Ray cluster at 'ray://127.0.0.1:1'"),
+        ("127.0.0.1:1", "no Ray cluster at '127.0.0.1:1'"),
+        ("127.0.0.1:99999", "--address must be HOST:PORT"),
+        ("no-such-host.invalid:6379", "no Ray cluster"),
+    ],
+)
+def test_a_ray_address_with_no_cluster_is_refused_at_once(address, says, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "spec.toml").write_text(SPEC)
+    _refused(["sweep", "spec.toml", "--backend", "ray", "--address", address], says)
+    assert not (tmp_path / "sweeps").exists()
+
+
+LINES = [
+    (["traffic", "--arrival-rate", "1e-300"], "0.001<=x<0.5"),
+    (["traffic", "--arrival-rate", "nan"], "0.001<=x<0.5"),
+    (["traffic", "--queue-cap", "60"], "1<=x<=40"),
+    (["corridor", "--episodes", "1"], "2<=x<=10000"),
+    (["bench", "planning", "--frozen-lake", "1"], "2<=x<=2000"),
+    (["bench", "planning", "--sizes", "abc"], "give state counts"),
+    (["bench", "planning", "--tol", "nan"], "1e-15<=x<=0.01"),
+    (["bench", "scale", "--rules", ""], "give TD rules"),
+    (["bench", "scale", "--rules", "q,nope"], "'nope'"),
+    (["serve", "--host", "no-such-host.invalid"], "--host 'no-such-host.invalid'"),
+    (["serve", "--host", "8.8.8.8"], "cannot listen on '8.8.8.8'"),
+    (["train", "taxi", "--episodes", "5", "--out", "same.npz", "--plot", "same.npz"],
+     "--out and --plot are the same file"),
+    (["train", "frozenlake", "--episodes", "5", "--plot", "x.png", "--plot-policy", "./x.png"],
+     "--plot and --plot-policy are the same file"),
+    (["train", "taxi", "--episodes", "5", "--plot", str(PACKAGE / "x.png")],
+     "inside the installed qlearn package"),
+    (["train", "taxi", "--episodes", "5", "--out", str(PACKAGE / "apps" / "x.npz")],
+     "inside the installed qlearn package"),
+    (["dqn", "train", "CartPole-v1", "--steps", "10", "--run-dir", str(PACKAGE / "runs")],
+     "inside the installed qlearn package"),
+    (["dqn", "train", "CartPole-v1", "--steps", "10", "--out", "m.npz", "--plot", "m.npz"],
+     "--out and --plot are the same file"),
+    (["sweep", "spec.toml", "--out", str(PACKAGE / "sweeps")], "inside the installed qlearn"),
+    (["sweep", "spec.toml", "--out", "file.txt"], "'file.txt' is a file"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("args,says", LINES, ids=[" ".join(a[:3]) for a, _ in LINES])
+def test_a_bad_command_line_is_refused(args, says, tmp_path, monkeypatch, package_before):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "spec.toml").write_text(SPEC)
+    (tmp_path / "file.txt").write_text("a file")
+    _refused(args, says)
+    assert not (tmp_path / "sweeps").exists() and not (tmp_path / "runs").exists()
+    assert not (tmp_path / "same.npz").exists()
+    assert _snapshot(PACKAGE) == package_before  # nothing written into the package
+
+
+def test_serve_on_a_port_in_use_is_one_line(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        _refused(["serve", "--port", str(port)], f"port {port}: Address already in use")
+
+
+@pytest.mark.parametrize(
+    "command,redirect",
+    [
+        ("play tictactoe", "> /dev/full"),
+        ("train frozenlake --episodes 10", "> /dev/full"),
+        ("--help", "> /dev/full"),
+        ("train frozenlake --episodes 10 --alpha 2", "2> /dev/full"),
+    ],
+)
+def test_an_output_that_cannot_be_written_is_one_line_and_exit_2(command, redirect, tmp_path):
+    line = f"{sys.executable} -m qlearn {command} {redirect} < /dev/null"
+    r = subprocess.run(["bash", "-c", line], cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    assert "Traceback" not in r.stderr
+    if redirect.startswith(">"):  # stderr can be written: the one line
+        assert r.stderr.strip() == "qlearn: error: cannot write the output: No space left on device"
+
+
+def test_a_good_sweep_still_runs_and_makes_its_folder(tmp_path, monkeypatch):
+    """A control: the same runner, a good spec, exit 0 and the folder made."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "spec.toml").write_text(SPEC)
+    result = CliRunner().invoke(main, ["sweep", "spec.toml", "--out", "out"])
+    assert result.exit_code == 0, result.stderr
+    assert (tmp_path / "out" / "results.csv").is_file()
+
+
+def test_the_attack_counts():
+    cases = 2 * len(SPECS) + len(FOREIGN) + 5 + len(LINES) + 1 + 4
+    assert cases >= 69
