@@ -59,7 +59,9 @@ OPTIONS = [
     (FAST_DQN, "--learning-starts", ["-1", "1.5", "abc", ""]),
     (FAST_DQN, "--train-freq", ["0", "-1", "1.5", "abc"]),
     (FAST_DQN, "--gradient-steps", ["0", "-1", "1.5", "abc"]),
-    (FAST_DQN, "--target-update", ["0", "-1", "nan", "inf", "2.5", "abc"]),
+    (FAST_DQN, "--tau", ["0", "-1", "nan", "inf", "1.5", "abc"]),
+    (FAST_DQN, "--target-update-interval", ["0", "-1", "1.5", "abc"]),
+    (FAST_DQN, "--target-update", ["0.01", "500"]),  # renamed: no such option now
     (FAST_DQN, "--n-step", ["0", "-1", "1.5", "abc"]),
     (FAST_DQN, "--max-grad-norm", ["0", "-1", "nan", "abc"]),
     (FAST_DQN, "--epsilon-start", BAD_UNIT),
