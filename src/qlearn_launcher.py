@@ -19,6 +19,11 @@ def _interrupted(signum: int, frame: object) -> None:
     os._exit(130)
 
 
+# Installed as this module loads: the earliest moment qlearn's own code runs (the
+# interpreter's start-up and the search for this module come before it).
+signal.signal(signal.SIGINT, _interrupted)
+
+
 def main() -> None:
     """The ``qlearn`` command."""
     signal.signal(signal.SIGINT, _interrupted)

@@ -24,12 +24,26 @@ QLEARN = [sys.executable, "-m", "qlearn"]
 LAUNCHER = [sys.executable, "-c", "import qlearn_launcher; qlearn_launcher.main()"]
 
 
+def _launcher_loaded_after() -> float:
+    """Seconds from a process's start until the launcher module has loaded (the
+    interpreter's own start-up and the search for the module, in which Python handles
+    Ctrl-C itself): the least of three, on this machine as it is now."""
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import qlearn_launcher"], check=True)
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize("after", [0.08, 0.15, 0.3, 0.6, 0.9])
+@pytest.mark.parametrize("after", [0.02, 0.08, 0.15, 0.3, 0.6, 0.9])
 def test_ctrl_c_at_any_moment_is_one_line_and_exit_130(after, tmp_path):
     """From the launcher's first line (the heavy imports included) to the work itself:
-    never a traceback, never a command that goes on to report success. (Before that
-    line, in the interpreter's own start-up, some 30 ms, Python handles Ctrl-C.)"""
+    never a traceback, never a command that goes on to report success. ``after``
+    counts from the moment the launcher has loaded, measured on the machine as it is
+    (30 ms on a quiet one, over 80 under load): before it, Python handles Ctrl-C."""
+    start = _launcher_loaded_after()
     p = subprocess.Popen(
         [*LAUNCHER, "train", "taxi", "--episodes", "5000000", "--eval-episodes", "5"],
         cwd=tmp_path,
@@ -37,7 +51,7 @@ def test_ctrl_c_at_any_moment_is_one_line_and_exit_130(after, tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(after)
+    time.sleep(start + after)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, (p.returncode, out, err)
