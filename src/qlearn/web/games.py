@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import stat
 import tempfile
+import threading
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -63,9 +64,14 @@ class Models:
             if not stat.S_ISREG(st.st_mode) or st.st_size > MODEL_BYTES_MOST:
                 raise UserError(f"model {name}: not a tic-tac-toe model file")
             key = (name, st.st_ino, st.st_size, st.st_mtime_ns)
-            if key not in _LOADED:
-                _LOADED[key] = _from_bytes(name, f.read(MODEL_BYTES_MOST + 1))
-        return _LOADED[key]
+            agent = _LOADED.get(key)
+            if agent is None:
+                agent = _from_bytes(name, f.read(MODEL_BYTES_MOST + 1))
+                with _LOADED_LOCK:  # requests run on several threads
+                    _LOADED[key] = agent
+                    while len(_LOADED) > LOADED_MOST:  # files replaced often: the oldest go
+                        _LOADED.pop(next(iter(_LOADED)))
+        return agent
 
     def agent(self, name: str, side: int) -> TabularAgent:
         """The agent that plays ``side`` (X or O) under ``name``."""
@@ -80,7 +86,9 @@ class Models:
         return agent
 
 
-_LOADED: dict[tuple[str, int, int, int], TabularAgent] = {}  # by name, inode, size, mtime
+LOADED_MOST = 64  # models kept loaded, by name, inode, size and mtime
+_LOADED: dict[tuple[str, int, int, int], TabularAgent] = {}
+_LOADED_LOCK = threading.Lock()
 
 
 def _from_bytes(name: str, data: bytes) -> TabularAgent:
