@@ -11,7 +11,12 @@ DEV_STAMP := $(VENV)/.installed-dev
 # torch comes through pip, which finds a wheel where pip's own configuration points (a
 # CPU build on disk, on some machines); the rest through uv, which resolves and
 # installs the same pins in under half of pip's time (44 s against 101 here).
-INSTALL := $(BIN)/uv pip install --python $(BIN)/python --quiet -c constraints.txt
+# --compile-bytecode, and compileall for qlearn's own source: where Python may not
+# write bytecode (PYTHONDONTWRITEBYTECODE, as on this machine), every process would
+# otherwise compile numpy, scipy and numba from source again (`import qlearn` 3.7 s
+# instead of 1.3: the suite starts hundreds of processes).
+INSTALL := $(BIN)/uv pip install --python $(BIN)/python --quiet -c constraints.txt --compile-bytecode
+COMPILE := $(BIN)/python -m compileall -q -j 0 src
 
 $(BIN)/uv:
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -20,16 +25,24 @@ $(BIN)/uv:
 $(RUN_STAMP): pyproject.toml constraints.txt | $(BIN)/uv
 	$(BIN)/python -m pip install --quiet -c constraints.txt torch
 	$(INSTALL) -e '.[dqn,plot,pettingzoo]'
+	$(COMPILE)
 	touch $(RUN_STAMP)
 
 $(DEV_STAMP): pyproject.toml constraints.txt | $(BIN)/uv
 	$(BIN)/python -m pip install --quiet -c constraints.txt torch
 	$(INSTALL) -e '.[dev]'
+	$(COMPILE)
 	touch $(DEV_STAMP) $(RUN_STAMP)
 
 demo: $(RUN_STAMP)
 	$(BIN)/qlearn train taxi
 	@echo "The qlearn command is $(BIN)/qlearn (or run: source $(BIN)/activate; qlearn --help)"
+
+# mypy's cache outside the tree, as uv's and the kernels' caches are: it
+# checks each file by its hash, so a new clone or venv of the same code reuses it
+# (3 s instead of 62 for a fresh clone here).
+MYPY_CACHE_DIR ?= $(or $(XDG_CACHE_HOME),$(HOME)/.cache)/qlearn/mypy
+export MYPY_CACHE_DIR
 
 lint: $(DEV_STAMP)
 	$(BIN)/ruff check src tests benchmarks examples

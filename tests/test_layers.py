@@ -62,6 +62,8 @@ EXTRAS = {
 LAZY = {
     "qlearn.agents.dqn": {"qlearn.agents.dqn.agent"},  # loads torch on first use of DQN
     "qlearn.agents.dqn.logger": {"torch.utils.tensorboard"},
+    # numba's inliner, 0.4 s of a start-up, needed only when a kernel compiles
+    "qlearn.kernels.jit": {"numba.core.inline_closurecall"},
     "qlearn.plots": {"matplotlib", "matplotlib.pyplot"},
     "qlearn.apps.tictactoe.pettingzoo_env": {"pettingzoo", "pettingzoo.classic"},
     "qlearn.bench.planning": {"quantecon.markov"},
@@ -204,8 +206,12 @@ def test_each_extra_is_imported_in_its_one_place(extra, home):
 
 
 # Private names of other kinds' objects that are theirs to use: namedtuple's methods,
-# and torch's fused optimizer step.
-FOREIGN_PRIVATE = {"_replace", "_asdict", "_fields", "_make", "_foreach_lerp_"}
+# torch's fused optimizer step, and numba's cache hooks (the locator base class and
+# the list of locators a cache tries, which numba's own caches extend).
+FOREIGN_PRIVATE = {
+    "_replace", "_asdict", "_fields", "_make", "_foreach_lerp_", "_CacheLocator",
+    "_locator_classes",
+}  # fmt: skip
 
 
 def _private_uses(source: str) -> list[tuple[int, str]]:

@@ -239,3 +239,20 @@ def test_many_clients_at_once_get_no_server_error(server):
         t.join()
     assert len(statuses) == 400 and all(s < 500 for s in statuses), sorted(set(statuses))
     assert statuses.count(404) == 40  # only the game that does not exist
+
+
+def test_cookie_less_requests_leave_at_most_the_store_s_bound():
+    """Each cookie-less request that starts a game is a new session with a game: the
+    store keeps the most recent ``Limits.sessions``, so memory has a bound whatever
+    the count. Here 500 against a bound of 100; benchmarks/bench_serve_attack.py
+    measures a real server's memory over 5,000 against the default 1,000."""
+    app = create_app(limits=Limits(sessions=100))
+    cookies: set[str] = set()
+    with TestClient(app) as c:
+        for _ in range(500):
+            c.cookies.clear()
+            r = c.post("/api/games", json={"side": "o"})
+            assert r.status_code == 200
+            cookies.add(r.cookies["qlearn_session"])
+    assert len(cookies) == 500  # each one a session of its own
+    assert len(app.state.store) == 100

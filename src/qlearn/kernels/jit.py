@@ -1,26 +1,133 @@
 """The one set of numba options every kernel is compiled with, the index type they
-all use, and a faster copy of the IR that numba's inliner makes while they compile."""
+all use, where their machine code is cached, and a faster copy of the IR that
+numba's inliner makes while they compile."""
 
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
 import inspect
+import os
 import textwrap
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numba import njit
-from numba.core import inline_closurecall
+from numba.core import caching, config
 from numba.core.compiler_lock import global_compiler_lock
 
-# cache: a second process loads the machine code instead of compiling again.
 # nogil: independent runs go in parallel on threads.
 # error_model="numpy": no division checks that would block inlining.
 # _nrt=False: no reference counting. The kernels allocate nothing, and with it
 # every array handed to a helper cost an atomic increment and decrement, more
 # than half the time of a Taxi step.
-_OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy", "_nrt": False}
+# (Caching: each dispatcher gets KernelCache below, not numba's cache=True.)
+_OPTIONS: dict[str, Any] = {"nogil": True, "error_model": "numpy", "_nrt": False}
+
+KERNELS = Path(__file__).resolve().parent  # this package: every kernel and helper
+
+
+def cache_folder() -> Path:
+    """Where the kernels' machine code is cached: ``$QLEARN_CACHE_DIR``, else
+    ``$NUMBA_CACHE_DIR/qlearn``, else ``$XDG_CACHE_HOME/qlearn/numba`` (by default
+    ``~/.cache/qlearn/numba``).
+
+    Examples
+    --------
+    >>> import os
+    >>> os.environ["QLEARN_CACHE_DIR"] = "/tmp/kernels"
+    >>> str(cache_folder())
+    '/tmp/kernels'
+    >>> del os.environ["QLEARN_CACHE_DIR"]
+    """
+    if os.environ.get("QLEARN_CACHE_DIR"):
+        return Path(os.environ["QLEARN_CACHE_DIR"])
+    numba_folder = getattr(config, "CACHE_DIR", "")  # NUMBA_CACHE_DIR, read by numba
+    if numba_folder:
+        return Path(numba_folder) / "qlearn"
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "qlearn" / "numba"
+
+
+def kernels_stamp(folder: Path = KERNELS) -> str:
+    """One hash of every source file of the kernels package (or of ``folder``).
+
+    A kernel inlines helpers from other files (``rules.py``, ``greedy.py``, ...);
+    numba's own stamp is its file's alone, so an edited helper left a stale kernel
+    in the cache. With this stamp any edit to the package recompiles every kernel.
+    The package's own is computed once a process.
+
+    Examples
+    --------
+    >>> len(kernels_stamp())
+    64
+    """
+    return _own_stamp() if folder == KERNELS else _hash_of(folder)
+
+
+def _hash_of(folder: Path) -> str:
+    digest = hashlib.sha256()
+    for path in sorted(folder.glob("*.py")):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+@functools.cache
+def _own_stamp() -> str:
+    return _hash_of(KERNELS)
+
+
+class KernelCacheLocator(caching._CacheLocator):
+    """numba's cache locator for qlearn's kernels: one folder outside the source tree
+    (``cache_folder``), the same whatever path the package lies at, so a second
+    clone or a new virtual environment of the same source loads the machine code
+    the first compiled; stamped with ``kernels_stamp``. numba's own index still
+    keys each entry by signature, CPU, bytecode, closure and numba version."""
+
+    def __init__(self, py_func: Callable[..., Any], folder: Path) -> None:
+        self._lineno = py_func.__code__.co_firstlineno
+        self._folder = folder
+        # A kernel made per rule and layout is one function with several closures:
+        # each gets its own index file (numba's would be one for all of them, and two
+        # processes compiling two of them at once each rewrote it without the other's).
+        self._closure = ""
+        if py_func.__closure__ is not None:
+            cells = tuple(c.cell_contents for c in py_func.__closure__)
+            self._closure = "-" + hashlib.sha256(caching.dumps(cells)).hexdigest()[:12]
+
+    def get_cache_path(self) -> str:
+        return str(self._folder)
+
+    def get_source_stamp(self) -> str:
+        return kernels_stamp()
+
+    def get_disambiguator(self) -> str:
+        return f"{self._lineno}{self._closure}"
+
+    @classmethod
+    def from_function(cls, py_func: Callable[..., Any], py_file: str) -> Any:
+        if Path(py_file).resolve().parent != KERNELS:
+            return None  # not a kernel of this package: numba's locators decide
+        locator = cls(py_func, cache_folder())
+        try:
+            locator.ensure_cache_path()
+        except OSError:  # not writable: numba's own locators (the source tree's)
+            return None
+        return locator
+
+
+class _KernelCacheImpl(caching.CompileResultCacheImpl):
+    _locator_classes = [KernelCacheLocator, *caching.CompileResultCacheImpl._locator_classes]
+
+
+class KernelCache(caching.FunctionCache):
+    """numba's function cache, located by ``KernelCacheLocator`` first."""
+
+    _impl_class = _KernelCacheImpl
+
 
 U = np.uint64  # the kernels' index type: unsigned, so no wrap-around code on each access
 
@@ -42,7 +149,13 @@ _PER_BLOCK_COPY = """\
 _ONE_COPY = "        kernel_copy.blocks = copy.deepcopy(the_ir.blocks)\n"
 
 
-def _one_copy_inline_ir() -> Callable[..., Any] | None:
+@functools.cache
+def one_copy() -> Callable[..., Any] | None:
+    """``ONE_COPY``: numba's ``InlineWorker.inline_ir`` with one deepcopy, made at the
+    first compile (numba's inliner module is 0.4 s of a start-up that only loads
+    kernels from the cache); None where numba's method differs."""
+    import numba.core.inline_closurecall as inline_closurecall  # at the first compile
+
     numba_method = inline_closurecall.InlineWorker.inline_ir
     try:
         source = textwrap.dedent(inspect.getsource(numba_method))
@@ -57,19 +170,19 @@ def _one_copy_inline_ir() -> Callable[..., Any] | None:
     return method
 
 
-ONE_COPY = _one_copy_inline_ir()
-
-
 @contextlib.contextmanager
 def one_copy_inlining() -> Iterator[None]:
     """While inside: numba's inliner copies IR with ``ONE_COPY``. Held under numba's
     compiler lock (re-entrant), so no other thread compiles with it meanwhile."""
-    if ONE_COPY is None:
+    method = one_copy()
+    if method is None:
         yield
         return
+    import numba.core.inline_closurecall as inline_closurecall
+
     with global_compiler_lock:
         numba_method = inline_closurecall.InlineWorker.inline_ir
-        inline_closurecall.InlineWorker.inline_ir = ONE_COPY  # type: ignore[method-assign]
+        inline_closurecall.InlineWorker.inline_ir = method  # type: ignore[method-assign]
         try:
             yield
         finally:
@@ -89,12 +202,19 @@ def _compiling_with_one_copy(dispatcher: Any) -> Any:
     return dispatcher
 
 
+def _cached(dispatcher: Any) -> Any:
+    """The dispatcher with ``KernelCache``: a second process loads the machine code
+    instead of compiling again (numba's ``enable_caching`` with our cache)."""
+    dispatcher._cache = KernelCache(dispatcher.py_func)
+    return dispatcher
+
+
 def jit(func: Callable[..., Any]) -> Any:
-    """A kernel: ``numba.njit`` with the options above."""
-    return _compiling_with_one_copy(njit(**_OPTIONS)(func))
+    """A kernel: ``numba.njit`` with the options above, cached."""
+    return _compiling_with_one_copy(_cached(njit(**_OPTIONS)(func)))
 
 
 def inline(func: Callable[..., Any]) -> Any:
     """A small helper, inlined by numba itself into the kernel that calls it, so LLVM
-    sees one loop."""
-    return _compiling_with_one_copy(njit(**_OPTIONS, inline="always")(func))
+    sees one loop (compiled and cached on its own where Python calls it)."""
+    return _compiling_with_one_copy(_cached(njit(**_OPTIONS, inline="always")(func)))
