@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 RUN_STAMP := $(VENV)/.installed-run
 DEV_STAMP := $(VENV)/.installed-dev
 
-.PHONY: demo test lint bench bench-dqn bench-planning bench-scale bench-serve clean
+.PHONY: demo test lint bench bench-dqn bench-planning bench-scale bench-serve bench-serve-attack clean
 
 # The demo needs the package and its runtime extras; the tests also the dev tools.
 # torch comes through pip, which finds a wheel where pip's own configuration points (a
@@ -73,6 +73,9 @@ bench-scale: $(RUN_STAMP)
 
 bench-serve: $(DEV_STAMP)
 	$(BIN)/python benchmarks/bench_serve.py
+
+bench-serve-attack: $(DEV_STAMP)
+	$(BIN)/python benchmarks/bench_serve_attack.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

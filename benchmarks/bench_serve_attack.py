@@ -4,12 +4,12 @@ server's memory after 5,000 cookie-less requests, server errors among 200 client
 request may make run beside it.
 
     python benchmarks/bench_serve_attack.py [--cookieless 5000] [--clients 200]
-                                            [--requests 20] [--json]
+        [--requests 20] [--seconds 20] [--heavy train,plan,stream] [--json]
 
-The heavy load is three sessions at once, each at its bound (README, "The bound of
-one request's work"): training about 20 million steps of the traffic problem,
-planning it at the largest gamma allowed (0.9962, a little less each time, so
-the plan cache never answers), and a stream of 27,777 episodes
+The heavy load is three sessions at once (``--heavy`` picks which), each at its
+bound (README, "The bound of one request's work"): training about 20 million steps
+of the traffic problem, planning it at the largest gamma allowed (0.9962, a little
+less each time, so the plan cache never answers), and a stream of 27,777 episodes
 in pieces of 28 (30 s of work). The player meanwhile plays tic-tac-toe, a move
 after another, from a session of its own. tests/attacks/test_web.py checks the
 behaviour (bounded store, no server error, no stall); this prints the numbers.
@@ -80,8 +80,14 @@ def crowd(url: str, clients: int, requests: int) -> list[int]:
     return statuses
 
 
-def heavy(url: str, stop: threading.Event) -> list[threading.Thread]:
-    """The three heaviest requests, each in a session of its own, until ``stop``."""
+HEAVY = ("train", "plan", "stream")
+
+
+def heavy(
+    url: str, stop: threading.Event, which: tuple[str, ...] = HEAVY
+) -> list[threading.Thread]:
+    """The heaviest requests (``which`` of HEAVY), each in a session of its own,
+    until ``stop``."""
 
     def train() -> None:
         with httpx.Client(base_url=url, timeout=120) as c:
@@ -106,7 +112,8 @@ def heavy(url: str, stop: threading.Event) -> list[threading.Thread]:
                         if stop.is_set():
                             break
 
-    threads = [threading.Thread(target=f) for f in (train, plan, stream)]
+    work = {"train": train, "plan": plan, "stream": stream}
+    threads = [threading.Thread(target=work[name]) for name in which]
     for t in threads:
         t.start()
     return threads
@@ -137,8 +144,14 @@ def main() -> None:
     parser.add_argument("--clients", type=int, default=200, help="clients at once")
     parser.add_argument("--requests", type=int, default=20, help="requests each client makes")
     parser.add_argument("--seconds", type=float, default=20.0, help="seconds of heavy load")
+    parser.add_argument(
+        "--heavy", default=",".join(HEAVY), help=f"heavy requests at once, of {','.join(HEAVY)}"
+    )
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
+    which = tuple(args.heavy.split(","))
+    if not set(which) <= set(HEAVY):
+        parser.error(f"--heavy {args.heavy!r}: each of {', '.join(HEAVY)}")
     server, url = serve()
     try:
         player(url, 1.0)  # warm: the solved game, the models, the kernels
@@ -149,7 +162,7 @@ def main() -> None:
         statuses = crowd(url, args.clients, args.requests)
         quiet = player(url, 3.0)
         stop = threading.Event()
-        threads = heavy(url, stop)
+        threads = heavy(url, stop, which)
         time.sleep(1.0)  # the heavy requests under way
         loaded = player(url, args.seconds)
         stop.set()
@@ -169,6 +182,7 @@ def main() -> None:
         "crowd_server_errors": sum(s >= 500 for s in statuses),
         "move_ms_p50_quiet": float(np.percentile(quiet, 50)),
         "move_ms_p99_quiet": float(np.percentile(quiet, 99)),
+        "heavy": list(which),
         "moves_under_load": len(loaded),
         "move_ms_p50_under_load": float(np.percentile(loaded, 50)),
         "move_ms_p99_under_load": float(np.percentile(loaded, 99)),
@@ -184,7 +198,7 @@ def main() -> None:
         f"a player's move: p50 {report['move_ms_p50_quiet']:.1f} ms, "
         f"p99 {report['move_ms_p99_quiet']:.1f} ms alone; "
         f"p50 {report['move_ms_p50_under_load']:.1f} ms, "
-        f"p99 {report['move_ms_p99_under_load']:.1f} ms beside the heaviest requests "
+        f"p99 {report['move_ms_p99_under_load']:.1f} ms beside {', '.join(which)} "
         f"({len(loaded)} moves in {args.seconds:g} s)"
     )
 
