@@ -8,28 +8,35 @@ DEV_STAMP := $(VENV)/.installed-dev
 .PHONY: demo test lint bench bench-dqn bench-planning bench-scale bench-serve bench-serve-attack clean
 
 # The demo needs the package and its runtime extras; the tests also the dev tools.
-# torch comes through pip, which finds a wheel where pip's own configuration points (a
-# CPU build on disk, on some machines); the rest through uv, which resolves and
-# installs the same pins in under half of pip's time (44 s against 101 here).
+# uv installs them under the constraints file (in under half of pip's time: 44 s
+# against 101 for `.[dev]` here). torch: where pip is pointed at wheels on disk
+# through the environment (PIP_FIND_LINKS, as here: a CPU build), uv is given the
+# same place (20 s against pip's 41); else pip installs it, from wherever pip's own
+# configuration points, which uv does not read.
 # --compile-bytecode, and compileall for qlearn's own source: where Python may not
 # write bytecode (PYTHONDONTWRITEBYTECODE, as on this machine), every process would
 # otherwise compile numpy, scipy and numba from source again (`import qlearn` 3.7 s
 # instead of 1.3: the suite starts hundreds of processes).
 INSTALL := $(BIN)/uv pip install --python $(BIN)/python --quiet -c constraints.txt --compile-bytecode
 COMPILE := $(BIN)/python -m compileall -q -j 0 src
+ifneq ($(PIP_FIND_LINKS),)
+TORCH := UV_FIND_LINKS="$(PIP_FIND_LINKS)" $(INSTALL) torch
+else
+TORCH := $(BIN)/python -m pip install --quiet -c constraints.txt torch
+endif
 
 $(BIN)/uv:
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip uv
 
 $(RUN_STAMP): pyproject.toml constraints.txt | $(BIN)/uv
-	$(BIN)/python -m pip install --quiet -c constraints.txt torch
+	$(TORCH)
 	$(INSTALL) -e '.[dqn,plot,pettingzoo]'
 	$(COMPILE)
 	touch $(RUN_STAMP)
 
 $(DEV_STAMP): pyproject.toml constraints.txt | $(BIN)/uv
-	$(BIN)/python -m pip install --quiet -c constraints.txt torch
+	$(TORCH)
 	$(INSTALL) -e '.[dev]'
 	$(COMPILE)
 	touch $(DEV_STAMP) $(RUN_STAMP)
