@@ -188,6 +188,76 @@ def test_a_bad_command_line_is_refused(args, says, tmp_path, monkeypatch, packag
     assert _snapshot(PACKAGE) == package_before  # nothing written into the package
 
 
+# Every option of the newer commands, with values no option of its kind takes
+# (tests/attacks/test_command_lines.py does the same for the older ones): each a
+# command that runs quickly when every value is fine (the controls below run them).
+NOT_A_NUMBER = ["", "abc", "1,5", "0x10", "--", "1e", "three"]
+BAD_COUNT = ["0", "-1", "1.5", "nan", "inf", "1e400", "True", *NOT_A_NUMBER]
+HUGE = ["1000000000000", "99999999999999999999"]
+BAD_SEED = ["-1", "1.5", "nan", "abc", ""]
+BAD_PLOT = ["nofolder/x.png", "."]
+FAST = {
+    "traffic": ["traffic", "--queue-cap", "3", "--episodes", "2"],
+    "news": ["news", "--rounds", "50", "--sessions", "20"],
+    "webconfig": ["webconfig", "--chunks", "1"],
+    "corridor": ["corridor", "--intersections", "2", "--steps", "10", "--episodes", "2"],
+    "bench planning": ["bench", "planning", "--sizes", "50", "--frozen-lake", "4"],
+    "bench scale": ["bench", "scale", "--sizes", "50", "--episodes", "2", "--repeats", "1",
+                    "--no-taxi", "--rules", "q"],
+}  # fmt: skip
+OPTIONS = [
+    ("traffic", "--arrival-rate", ["0", "-0.1", "0.5", "1", "nan", "inf", *NOT_A_NUMBER]),
+    ("traffic", "--queue-cap", [*BAD_COUNT, "41", *HUGE]),
+    ("traffic", "--episodes", BAD_COUNT + HUGE),
+    ("traffic", "--seed", BAD_SEED),
+    ("traffic", "--plot", BAD_PLOT),
+    ("news", "--rounds", BAD_COUNT + HUGE),
+    ("news", "--sessions", BAD_COUNT + HUGE),
+    ("news", "--seed", BAD_SEED),
+    ("news", "--plot", BAD_PLOT),
+    ("webconfig", "--chunks", BAD_COUNT + HUGE),
+    ("webconfig", "--seed", BAD_SEED),
+    ("webconfig", "--plot", BAD_PLOT),
+    ("corridor", "--intersections", ["0", "1", "7", "-1", "1.5", "abc", ""]),
+    ("corridor", "--steps", BAD_COUNT + HUGE),
+    ("corridor", "--episodes", ["0", "1", "10001", "-1", "1.5", "abc"]),
+    ("corridor", "--seed", BAD_SEED),
+    ("bench planning", "--sizes", ["", "0", "-5", "1,,2", "1.5", "abc", "100000000000"]),
+    ("bench planning", "--frozen-lake", ["0", "1", "-1", "2001", "1.5", "abc"]),
+    ("bench planning", "--tol", ["0", "-1", "1", "nan", "inf", "abc"]),
+    ("bench planning", "--seed", BAD_SEED),
+    ("bench scale", "--sizes", ["", "0", "-5", "abc", "1e400", "100000000000"]),
+    ("bench scale", "--outcomes", ["0", "-1", "1.5", "abc", "1000"]),
+    ("bench scale", "--episodes", ["0", "-1", "abc", "10000001"]),
+    ("bench scale", "--repeats", ["0", "-1", "abc"]),
+    ("bench scale", "--rules", ["", "nope", "q,,", "Q"]),
+    ("bench scale", "--seed", BAD_SEED),
+]
+OPTION_CASES = [(c, o, v) for c, o, values in OPTIONS for v in values]
+
+
+@pytest.mark.parametrize(
+    "command,option,value", OPTION_CASES, ids=[f"{c} {o}={v!r}" for c, o, v in OPTION_CASES]
+)
+def test_a_bad_option_value_is_refused(command, option, value, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = [*FAST[command]]
+    if option in args:  # the fast prefix's own value replaced
+        i = args.index(option)
+        del args[i : i + 2]
+    _refused([*args, f"{option}={value}"])
+    assert list(tmp_path.iterdir()) == []  # nothing written, no folder left
+
+
+@pytest.mark.parametrize("command", sorted(FAST))
+def test_each_fast_command_runs_with_good_values(command, tmp_path, monkeypatch):
+    """The controls: each prefix above, every value fine, exits 0, so the refusals
+    are the bad value's."""
+    monkeypatch.chdir(tmp_path)
+    result = CliRunner().invoke(main, [*FAST[command], "--json"])
+    assert result.exit_code == 0, (command, result.stderr[-800:])
+
+
 def test_serve_on_a_port_in_use_is_one_line(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     with socket.socket() as busy:
@@ -225,5 +295,5 @@ def test_a_good_sweep_still_runs_and_makes_its_folder(tmp_path, monkeypatch):
 
 
 def test_the_attack_counts():
-    cases = 2 * len(SPECS) + len(FOREIGN) + 5 + len(LINES) + 1 + 4
-    assert cases >= 69
+    cases = 2 * len(SPECS) + len(FOREIGN) + 5 + len(LINES) + 1 + 4 + len(OPTION_CASES)
+    assert cases >= 202

@@ -212,11 +212,11 @@ def scale(
         )
 
     _check_sizes(sizes)
-    names = [r.strip() for r in rules.split(",") if r.strip()]
-    unknown = [r for r in names if r not in RULES]
-    if not names or unknown:
+    names = [r.strip() for r in rules.split(",")]
+    unknown = [r for r in names if r not in RULES]  # an empty one too: 'q,,' names none twice
+    if unknown:
         raise click.BadParameter(
-            f"{shown(unknown[0] if unknown else rules)}: give TD rules from {', '.join(RULES)}",
+            f"{shown(unknown[0])}: give TD rules from {', '.join(RULES)}",
             param_hint="'--rules'",
         )
     rows = run_scale_benchmark(
