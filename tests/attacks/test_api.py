@@ -13,12 +13,29 @@ from qlearn.apps.factory import factory_mdp, optimal_route, reward_matrix
 from qlearn.apps.tictactoe import TicTacToeEnv, tictactoe_mdp, train_tictactoe
 from qlearn.apps.tictactoe.training import TicTacToeTraining
 from qlearn.apps.traffic import Intersection
+from qlearn.envs.mazes import MazeEnv, maze_mdp, scaled
 
 P2 = np.zeros((2, 1, 2))
 P2[:, 0, 1] = 1.0
 R2 = np.zeros((2, 1))
 
 CALLS = {
+    "maze unknown": lambda: MazeEnv(maze="labyrinth"),
+    "maze change on a still maze": lambda: MazeEnv(maze="dyna", change_at=10),
+    "maze change 0": lambda: MazeEnv(maze="blocking", change_at=0),
+    "maze change bool": lambda: MazeEnv(maze="blocking", change_at=True),
+    "maze change text": lambda: MazeEnv(maze="shortcut", change_at="100"),
+    "maze change float": lambda: MazeEnv(maze="shortcut", change_at=1.5),
+    "maze scale 0": lambda: MazeEnv(scale=0),
+    "maze scale float": lambda: MazeEnv(scale=1.5),
+    "maze scale bool": lambda: maze_mdp(scale=True),
+    "maze render mode": lambda: MazeEnv(render_mode="human"),
+    "maze layout ragged": lambda: maze_mdp(("S.", "..G")),
+    "maze layout no goal": lambda: maze_mdp(("S.", "..")),
+    "maze layout two starts": lambda: maze_mdp(("SS", ".G")),
+    "maze layout letter": lambda: maze_mdp(("SX", ".G")),
+    "maze layout empty": lambda: maze_mdp(()),
+    "maze scaled negative": lambda: scaled(("SG",), -2),
     "alpha nan": lambda: qlearn.QLearning(alpha=float("nan")),
     "alpha string": lambda: qlearn.QLearning(alpha="fast"),
     "gamma None": lambda: qlearn.QLearning(gamma=None),
@@ -175,4 +192,4 @@ def test_a_bad_call_raises_a_user_error(name, tmp_path, monkeypatch):
 
 
 def test_there_are_many_bad_calls():
-    assert len(CALLS) >= 76  # as many as issue 9 tried
+    assert len(CALLS) >= 76 + 16  # as many as issue 9 tried, and the mazes'

@@ -55,7 +55,13 @@ def test_recommended_discounts(env_id, gamma):
 
 # Long episodes cut short: a thousand of each still reach every kind of state these
 # envs have (the gymnasium contract is about each step, not about long episodes).
-_STEPS = {"qlearn/Traffic-v0": 30, "qlearn/TrafficCorridor-v0": 30}
+_STEPS = {
+    "qlearn/Traffic-v0": 30,
+    "qlearn/TrafficCorridor-v0": 30,
+    "qlearn/DynaMaze-v0": 200,  # (a random walk takes hundreds of steps to the goal)
+    "qlearn/BlockingMaze-v0": 200,
+    "qlearn/ShortcutMaze-v0": 200,
+}
 
 
 @pytest.mark.parametrize("env_id", sorted(k for k in gym.registry if k.startswith("qlearn/")))
