@@ -55,6 +55,23 @@ def scaled(layout: Sequence[str], scale: int) -> tuple[str, ...]:
     block, a wall a block of walls; the start and the goal the first cell of their
     blocks, the rest of those blocks floor.
 
+    Parameters
+    ----------
+    layout : sequence of str
+        Rows of S (start), G (goal), # (wall) and . (floor).
+    scale : int
+        The resolution multiplied: at least 1.
+
+    Returns
+    -------
+    tuple of str
+        The rows of the larger maze, ``scale`` times as many and as long.
+
+    Raises
+    ------
+    UserError
+        A scale that is not a whole number of at least 1.
+
     Examples
     --------
     >>> scaled(("S#", ".G"), 2)
