@@ -19,7 +19,7 @@ from gymnasium import spaces
 
 from qlearn.envs.grids import Grid, register_grid
 from qlearn.envs.registry import register
-from qlearn.envs.toytext import PTable, check_render_mode, p_table
+from qlearn.envs.toytext import PTable, check_render_mode, grid_frame, p_table
 from qlearn.errors import UserError
 from qlearn.mdp import FiniteMDP
 
@@ -238,7 +238,6 @@ class MazeEnv(gym.Env):
         self.models = tuple(maze_mdp(x) for x in self.layouts)
         self.change_at = None if changed is None else int(change_at or book_change or 0)
         self.steps_taken = 0  # over every episode: the world's clock
-        self.ncol = len(self.layouts[0][0])
         self.observation_space = spaces.Discrete(self.models[0].n_states)
         self.action_space = spaces.Discrete(4)
         self.s = int(np.argmax(self.models[0].initial))
@@ -346,13 +345,7 @@ class MazeEnv(gym.Env):
         >>> print(env.render().splitlines()[2])
         A.#....#.
         """
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; use render_mode='ansi'")
-            return None
-        rows = [list(r) for r in self.layouts[int(self.changed)]]
-        r, c = divmod(self.s, self.ncol)
-        rows[r][c] = "A"
-        return "\n".join("".join(row) for row in rows) + "\n"
+        return grid_frame(self.render_mode, self.layouts[int(self.changed)], self.s, "A")
 
 
 def _grid_of(name: str) -> Callable[[dict[str, Any]], Grid]:

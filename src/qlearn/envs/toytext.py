@@ -1,5 +1,6 @@
 """What qlearn's own environments share, in Gymnasium's toy-text style: the one
-check of ``render_mode``, and Gymnasium's ``P`` table derived from the model's arrays.
+check of ``render_mode``, Gymnasium's ``P`` table derived from the model's arrays,
+and a grid world's text frame.
 
 Every env of qlearn's with a model builds it as arrays (a ``FiniteMDP``) and hands
 it over with ``finite_mdp()``; where an env shows ``P`` as toy-text envs do, it is
@@ -8,9 +9,10 @@ it over with ``finite_mdp()``; where an env shows ``P`` as toy-text envs do, it 
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from qlearn.errors import UserError
@@ -72,3 +74,24 @@ def sample_outcome(mdp: FiniteMDP, s: int, a: int, rng: np.random.Generator) -> 
         True
     """
     return int(categorical(np.cumsum(mdp.prob[s, a]), rng.random()))
+
+
+def grid_frame(
+    render_mode: str | None, rows: Iterable[Iterable[str]], s: int, mark: str
+) -> str | None:
+    """A grid world's "ansi" frame: its rows of cells with ``mark`` on cell ``s``
+    (``row * cols + col``); without a render mode, None and Gymnasium's warning, as
+    its toy-text envs do.
+
+    Example:
+        >>> print(grid_frame("ansi", ["S.", ".G"], 1, "R"), end="")
+        SR
+        .G
+    """
+    if render_mode is None:
+        gym.logger.warn("render() called without a render_mode; use render_mode='ansi'")
+        return None
+    cells = [list(row) for row in rows]
+    r, c = divmod(s, len(cells[0]))
+    cells[r][c] = mark
+    return "\n".join("".join(row) for row in cells) + "\n"

@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from qlearn.apps.slipgrid.model import CLASSIC, parse_layout, slipgrid_mdp
-from qlearn.envs.toytext import PTable, check_render_mode, p_table, sample_outcome
+from qlearn.envs.toytext import PTable, check_render_mode, grid_frame, p_table, sample_outcome
 from qlearn.mdp import FiniteMDP
 from qlearn.scores import categorical
 
@@ -173,10 +173,4 @@ class SlipGridEnv(gym.Env):
         >>> isinstance(env.render(), (str, type(None)))
         True
         """
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; use render_mode='ansi'")
-            return None
-        grid = self.desc.copy()
-        r, c = divmod(self.s, self.ncol)
-        grid[r, c] = "R"
-        return "\n".join("".join(row) for row in grid) + "\n"
+        return grid_frame(self.render_mode, self.desc, self.s, "R")
