@@ -21,8 +21,10 @@ from qlearn.apps.traffic.plots import traffic_figure
 from qlearn.apps.traffic.report import compare_controllers
 from qlearn.apps.webconfig.plots import webconfig_figure
 from qlearn.apps.webconfig.report import webconfig_report
+from qlearn.book.chapter8 import figure_8_2, figure_8_4
 from qlearn.envs.registry import recommended
 from qlearn.plots import learning_curves
+from qlearn.plots.book import book_figure
 from qlearn.plots.policy import policy_picture
 
 
@@ -78,6 +80,8 @@ def main() -> None:
         "webconfig.png": lambda p: webconfig_figure(
             webconfig_report(chunks=10 if q else 200, hill_periods=2_000 if q else 200_000), p
         ),
+        "book_8_2.png": lambda p: book_figure(figure_8_2(runs=3 if q else 30), p),
+        "book_8_4.png": lambda p: book_figure(figure_8_4(runs=3 if q else 20), p),
     }
     args.out.mkdir(parents=True, exist_ok=True)
     for name, draw in pictures.items():

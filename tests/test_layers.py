@@ -26,6 +26,7 @@ LAYERS = [
     ["qlearn.web"],
     ["qlearn.sweep"],
     ["qlearn.bench"],
+    ["qlearn.book"],
     ["qlearn.apps"],
     ["qlearn.console"],
     ["qlearn.plots"],

@@ -73,6 +73,13 @@ def _bench_planning() -> None:
     planning.compare(random_mdp(200, 4, 3, seed=0), 0.9, tol=1e-4, name="warm")
 
 
+def _dyna() -> None:
+    """The Dyna kernel (one for the three planners) and its single step."""
+    qlearn.DynaQ().fit("FrozenLake-v1", episodes=2, seed=0, progress=False)
+    run = qlearn.TrainingRun(qlearn.DynaQ(), "FrozenLake-v1", seed=0)
+    run.step()
+
+
 def _evaluate() -> None:
     agent = qlearn.QLearning()
     agent.fit("taxi", episodes=10, seed=0, progress=False)
@@ -90,9 +97,8 @@ ALGORITHMS = {
 
 def tasks() -> list[tuple[str, Callable[[], object]]]:
     """Every task, the costliest (a TD kernel each) first."""
-    out: list[tuple[str, Callable[[], object]]] = [
-        (f"{rule} on {model}", _fit(rule, model)) for model in _models() for rule in RULES
-    ]
+    out: list[tuple[str, Callable[[], object]]] = [("dyna", _dyna)]
+    out += [(f"{rule} on {model}", _fit(rule, model)) for model in _models() for rule in RULES]
     out += [(f"bench scale, {rule}", _bench_scale(rule)) for rule in scale.RULES]
     out += [(f"planning, {k} outcomes", lambda k=k: load_kernels(k)) for k in range(1, 9)]
     out += [("step by step", _step_by_step), ("evaluate", _evaluate)]

@@ -17,6 +17,7 @@ from qlearn import apps as _apps  # noqa: F401  (registers qlearn's own environm
 from qlearn._version import __version__
 from qlearn.agents import dqn as _dqn
 from qlearn.agents.config import TabularConfig, TrainResult
+from qlearn.agents.dyna import DynaAgent, DynaConfig, DynaQ, DynaQPlus, PrioritizedSweeping
 from qlearn.agents.tabular import (
     DoubleQLearning,
     ExpectedSarsa,
@@ -49,6 +50,10 @@ __all__ = [
     "Agent",
     "DQNConfig",
     "DoubleQLearning",
+    "DynaAgent",
+    "DynaConfig",
+    "DynaQ",
+    "DynaQPlus",
     "EvalReport",
     "ExpectedSarsa",
     "FiniteMDP",
@@ -56,6 +61,7 @@ __all__ = [
     "Optimality",
     "PlanResult",
     "PolicyValue",
+    "PrioritizedSweeping",
     "QLearning",
     "Sarsa",
     "Schedule",

@@ -260,6 +260,7 @@ def report_fields(report: EvalReport) -> dict[str, Any]:
     the certificate) and, on a model, the certificate's figures at the top level."""
     data: dict[str, Any] = {"eval": report.to_dict()}
     data["eval"].pop("optimality")
+    data["eval"].pop("model_optimality", None)  # (a Dyna command reports it on its own)
     opt = report.optimality
     if opt is not None:
         data["optimal"] = {"mean_steps": opt.optimal_mean_steps, "mean_return": opt.optimal_return}
@@ -321,11 +322,18 @@ def _click_type(hint: Any) -> Any:
 
 
 def config_options(
-    cls: type, *, section: str, skip: tuple[str, ...] = (), per_env: tuple[str, ...] = ()
+    cls: type,
+    *,
+    section: str,
+    skip: tuple[str, ...] = (),
+    per_env: tuple[str, ...] = (),
+    unset: tuple[str, ...] = (),
 ) -> Callable[[F], F]:
     """One option per field of the config dataclass ``cls``: ``--field-name``, its
     default the field's, its help the field's ``metadata["help"]``. The fields in
-    ``per_env`` default to None: the command fills in the env's recommended value."""
+    ``per_env`` default to None: the command fills in the env's recommended value;
+    those in ``unset`` to None too (shown with the field's default), so a command can
+    tell an option given from one left out."""
     hints = typing.get_type_hints(cls)
 
     def decorate(command: F) -> F:
@@ -348,6 +356,8 @@ def config_options(
                 shown: bool | str = True
                 if f.name in per_env:
                     shown, default = f"the env's, else {default}", None
+                elif f.name in unset:
+                    shown, default = str(default), None
                 decl = option(
                     name,
                     f.name,

@@ -22,7 +22,7 @@ from qlearn.kernels.codes import Ending
 from qlearn.kernels.model import EpisodeLog, episode_log
 from qlearn.kernels.pcg import pcg_state
 from qlearn.kernels.rollout import rollout
-from qlearn.mdp import FiniteMDP
+from qlearn.mdp import FiniteMDP, steps_to
 from qlearn.planning import PlanResult, evaluate_policy, value_iteration
 from qlearn.protocol import Agent, TableAgent
 from qlearn.seeding import streams, uniform_pick
@@ -104,6 +104,9 @@ class EvalReport:
         Episodes cut by the time limit.
     optimality : Optimality or None
         The certificate, on a model.
+    model_optimality : Optimality or None
+        A Dyna agent's: the certificate of its learned model's optimal policy on the
+        true model (in ``to_dict`` only where there is one).
     returns : ndarray, optional
         Every episode's return.
 
@@ -122,6 +125,7 @@ class EvalReport:
     success_rate: float | None  # None where the env has no notion of success (a live env)
     truncation_rate: float
     optimality: Optimality | None = None
+    model_optimality: Optimality | None = None
     # Every episode's return, for those who want more than the mean (not in to_dict).
     returns: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
 
@@ -140,6 +144,8 @@ class EvalReport:
         d = asdict(self)
         d.pop("returns")
         d["optimality"] = self.optimality.to_dict() if self.optimality else None
+        if self.model_optimality is None:
+            d.pop("model_optimality")
         return d
 
 
@@ -233,6 +239,8 @@ def evaluate(
     affordable(32.0 * episodes, f"a log of {episodes:,} episodes")
     epsilon = unit_interval("epsilon", epsilon)
     problem = as_problem(env)
+    if not isinstance(problem, FiniteMDP) and getattr(problem.unwrapped, "change_at", None):
+        problem = problem.unwrapped.finite_mdp()  # type: ignore[attr-defined]  # (a maze whose wall moves: the walls now)
     who = agent_or_policy
     if isinstance(who, str) and who != "random":
         raise UserError(f"unknown policy {who!r}; valid: an agent, an array of actions, 'random'")
@@ -309,6 +317,10 @@ def _evaluate_mdp(
     model = mdp.flat if time_limit else mdp.flat._replace(max_steps=0)
     if model.max_steps == 0 and not (mdp.terminated & (mdp.prob > 0)).any():
         raise UserError("episodes of this MDP never end and it has no time limit")
+    if model.max_steps == 0 and not always_ends(mdp, pi, epsilon > 0):
+        # Some state it reaches never ends (a greedy policy that walks in circles in a
+        # maze): played to a limit, those episodes counted as truncated, not forever.
+        model = model._replace(max_steps=loop_limit(mdp))
     rs = streams(seed)
     log = episode_log(episodes)
     rollout(
@@ -322,6 +334,64 @@ def _evaluate_mdp(
         log,
     )
     return _summary(log, success_known=True)
+
+
+def loop_limit(mdp: FiniteMDP) -> int:
+    """The steps an episode of a policy that may never end is played to, on a model
+    with no time limit: 100 a state, at least 1,000.
+
+    Parameters
+    ----------
+    mdp : FiniteMDP
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> import qlearn
+    >>> loop_limit(qlearn.from_gymnasium("FrozenLake-v1"))
+    1600
+    """
+    return max(1_000, 100 * mdp.n_states)
+
+
+def always_ends(mdp: FiniteMDP, policy: NDArray[np.int64], explores: bool = False) -> bool:
+    """Whether every episode of ``policy`` ends, with probability 1: from each state it
+    can reach from the start, some path of its actions (``explores``: of any allowed
+    action) ends the episode.
+
+    Parameters
+    ----------
+    mdp : FiniteMDP
+    policy : ndarray of int64, shape (S,)
+        One action a state.
+    explores : bool, default False
+        Every allowed action may be played (an epsilon-greedy policy's).
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> import numpy as np, qlearn
+    >>> maze = qlearn.envs.mazes.maze_mdp()
+    >>> always_ends(maze, np.full(54, 2))   # always left: stuck at the wall from the start
+    False
+    >>> always_ends(maze, np.full(54, 2), explores=True)
+    True
+    """
+    S = mdp.n_states
+    used = mdp.allowed.copy() if explores else np.eye(mdp.n_actions, dtype=bool)[policy]
+    happens = used[:, :, None] & (mdp.prob > 0)
+    live = (happens & ~mdp.terminated).reshape(S, -1)
+    nxt = mdp.next_state.reshape(S, -1)
+    ends_now = (happens & mdp.terminated).any(axis=(1, 2))
+    can_end = steps_to(ends_now, nxt, live) < np.inf
+    reached = steps_to(mdp.initial > 0, nxt, live, backward=False) < np.inf
+    return not (reached & ~can_end).any()
 
 
 def evaluate_live(

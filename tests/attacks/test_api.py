@@ -14,6 +14,7 @@ from qlearn.apps.tictactoe import TicTacToeEnv, tictactoe_mdp, train_tictactoe
 from qlearn.apps.tictactoe.training import TicTacToeTraining
 from qlearn.apps.traffic import Intersection
 from qlearn.envs.mazes import MazeEnv, maze_mdp, scaled
+from qlearn.seeding import streams
 
 P2 = np.zeros((2, 1, 2))
 P2[:, 0, 1] = 1.0
@@ -36,6 +37,28 @@ CALLS = {
     "maze layout letter": lambda: maze_mdp(("SX", ".G")),
     "maze layout empty": lambda: maze_mdp(()),
     "maze scaled negative": lambda: scaled(("SG",), -2),
+    "dyna planning negative": lambda: qlearn.DynaQ(planning_steps=-1),
+    "dyna planning float": lambda: qlearn.DynaQ(planning_steps=1.5),
+    "dyna planning bool": lambda: qlearn.DynaQ(planning_steps=True),
+    "dyna planning text": lambda: qlearn.DynaQ(planning_steps="5"),
+    "dyna planning huge": lambda: qlearn.DynaQ(planning_steps=10**7),
+    "dyna kappa negative": lambda: qlearn.DynaQPlus(kappa=-1e-3),
+    "dyna kappa nan": lambda: qlearn.DynaQPlus(kappa=float("nan")),
+    "dyna kappa inf": lambda: qlearn.DynaQPlus(kappa=float("inf")),
+    "dyna kappa text": lambda: qlearn.DynaQPlus(kappa="small"),
+    "dyna theta negative": lambda: qlearn.PrioritizedSweeping(theta=-1.0),
+    "dyna theta nan": lambda: qlearn.PrioritizedSweeping(theta=float("nan")),
+    "dyna model unknown": lambda: qlearn.DynaQ(model="exact"),
+    "dyna config of another kind": lambda: qlearn.DynaQ(qlearn.TabularConfig()),
+    "dyna fit neither": lambda: qlearn.DynaQ().fit("dynamaze"),
+    "dyna fit steps 0": lambda: qlearn.DynaQ().fit("dynamaze", steps=0),
+    "dyna fit steps float": lambda: qlearn.DynaQ().fit("dynamaze", steps=2.5),
+    "dyna fit episodes 0": lambda: qlearn.DynaQ().fit("dynamaze", episodes=0, steps=5),
+    "dyna fit continuous": lambda: qlearn.DynaQ().fit("CartPole-v1", episodes=1),
+    "dyna model untrained": lambda: qlearn.DynaQ().model,
+    "dyna model policy untrained": lambda: qlearn.DynaQ().model_policy(),
+    "dyna warm start other shape": lambda: _dyna().fit("taxi", episodes=1, warm_start=True),
+    "dyna layout": lambda: _dyna().learn_model(maze_mdp(), 1, streams(0), False, layout=1),
     "alpha nan": lambda: qlearn.QLearning(alpha=float("nan")),
     "alpha string": lambda: qlearn.QLearning(alpha="fast"),
     "gamma None": lambda: qlearn.QLearning(gamma=None),
@@ -177,6 +200,12 @@ def _trained():
     return agent
 
 
+def _dyna():
+    agent = qlearn.DynaQ()
+    agent.fit("dynamaze", episodes=2, seed=0)
+    return agent
+
+
 def _stepped(env, action):
     env.reset(seed=0)
     return env.step(action)
@@ -192,4 +221,4 @@ def test_a_bad_call_raises_a_user_error(name, tmp_path, monkeypatch):
 
 
 def test_there_are_many_bad_calls():
-    assert len(CALLS) >= 76 + 16  # as many as issue 9 tried, and the mazes'
+    assert len(CALLS) >= 76 + 16 + 22  # as many as issue 9 tried, the mazes', Dyna's

@@ -8,6 +8,7 @@ import io
 import json
 import pickle
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -260,3 +261,69 @@ def test_any_metadata_loads_or_is_refused(meta, tmp_path):
         qlearn.TabularAgent.load(path)
     except ModelFileError:
         pass
+
+
+def _dyna_file(tmp_path: Path) -> Path:
+    agent = qlearn.PrioritizedSweeping(planning_steps=5, gamma=0.95)
+    agent.fit("dynamaze", episodes=3, seed=0)
+    path = tmp_path / "dyna.npz"
+    agent.save(path)
+    return path
+
+
+def _corrupt_models() -> dict[str, Callable[[dict], None]]:
+    """Each a way to break a saved learned model's arrays (the file still an npz
+    with good metadata): a missing array, a wrong shape or dtype, a value out of
+    range, and arrays each in range that send a kernel astray together."""
+    from qlearn.kernels.dyna import LearnedModel
+
+    cases: dict[str, Callable[[dict], None]] = {}
+    for name in LearnedModel._fields:
+        key = f"model_{name}"
+        cases[f"{name} missing"] = lambda a, k=key: a.pop(k)
+        cases[f"{name} reshaped"] = lambda a, k=key: a.__setitem__(k, a[k].reshape(-1)[:-1])
+        cases[f"{name} as text"] = lambda a, k=key: a.__setitem__(k, a[k].astype(str))
+    for name in ("next_state", "seen", "actions", "pred_sa", "heap", "counters", "n_outcomes"):
+        cases[f"{name} past its range"] = lambda a, k=f"model_{name}": a[k].flat.__setitem__(
+            0, 10**9
+        )
+    for name in ("seen_at", "pred_head", "pred_next", "heap_pos", "counts", "starts"):
+        cases[f"{name} negative"] = lambda a, k=f"model_{name}": a[k].flat.__setitem__(0, -7)
+    cases["reward nan"] = lambda a: a["model_reward"].flat.__setitem__(0, np.nan)
+    cases["priority inf"] = lambda a: a["model_priority"].flat.__setitem__(0, np.inf)
+
+    def loop(a: dict) -> None:  # a predecessor list that points back at its own head
+        head = int(a["model_pred_head"][a["model_pred_head"] >= 0][0])
+        a["model_pred_next"][head] = head
+
+    def zero_count(a: dict) -> None:
+        a["model_counts"][np.flatnonzero(a["model_n_outcomes"])[0], 0] = 0
+
+    def queue(a: dict) -> None:
+        a["model_counters"][2] = 3  # three queued, the positions say otherwise
+
+    def seen_twice(a: dict) -> None:
+        a["model_seen"][1] = a["model_seen"][0]
+
+    cases.update(
+        {"a loop": loop, "counted 0": zero_count, "queue": queue, "seen twice": seen_twice}
+    )
+    return cases
+
+
+CORRUPT_MODELS = _corrupt_models()
+
+
+@pytest.mark.parametrize("name", sorted(CORRUPT_MODELS))
+def test_a_corrupt_learned_model_is_refused(name, tmp_path):
+    path = _dyna_file(tmp_path)
+    arrays, meta = load_npz(path, kind="tabular")
+    arrays = {k: np.array(v) for k, v in arrays.items()}
+    CORRUPT_MODELS[name](arrays)
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(_npz_bytes(arrays, meta))
+    with pytest.raises(ModelFileError) as refused:
+        qlearn.TabularAgent.load(bad)
+    assert str(bad) in str(refused.value) and "\n" not in str(refused.value)
+    back = qlearn.TabularAgent.load(path)  # the good file, as a control
+    assert back.model.n_states > 0

@@ -204,7 +204,17 @@ FAST = {
     "bench planning": ["bench", "planning", "--sizes", "50", "--frozen-lake", "4"],
     "bench scale": ["bench", "scale", "--sizes", "50", "--episodes", "2", "--repeats", "1",
                     "--no-taxi", "--rules", "q"],
+    "train dyna-q": ["train", "dynamaze", "--algo", "dyna-q", "--episodes", "3"],
+    "train dyna-q-plus": ["train", "blockingmaze", "--algo", "dyna-q-plus", "--episodes", "3"],
+    "train prioritized-sweeping": ["train", "dynamaze", "--algo", "prioritized-sweeping",
+                                   "--episodes", "3"],
+    "train q": ["train", "dynamaze", "--episodes", "3"],
+    "book": ["book", "8.2", "--runs", "2"],
+    "book example": ["book", "example-8.4", "--runs", "1"],
+    "bench dyna": ["bench", "dyna", "--episodes", "1", "--repeats", "1"],
 }  # fmt: skip
+BAD_WEIGHT = ["-1", "-1e-9", "nan", "inf", "1e400", *NOT_A_NUMBER]
+BAD_PLANNING = ["-1", "1.5", "nan", "inf", "1000001", *NOT_A_NUMBER, *HUGE]
 OPTIONS = [
     ("traffic", "--arrival-rate", ["0", "-0.1", "0.5", "1", "nan", "inf", *NOT_A_NUMBER]),
     ("traffic", "--queue-cap", [*BAD_COUNT, "41", *HUGE]),
@@ -232,6 +242,24 @@ OPTIONS = [
     ("bench scale", "--repeats", ["0", "-1", "abc"]),
     ("bench scale", "--rules", ["", "nope", "q,,", "Q"]),
     ("bench scale", "--seed", BAD_SEED),
+    ("train dyna-q", "--planning-steps", BAD_PLANNING),
+    ("train dyna-q", "--model", ["", "exact", "Counts", "last,counts"]),
+    ("train dyna-q-plus", "--kappa", BAD_WEIGHT),
+    ("train dyna-q-plus", "--planning-steps", ["-5", "abc"]),
+    ("train prioritized-sweeping", "--theta", BAD_WEIGHT),
+    ("train prioritized-sweeping", "--planning-steps", ["-5", "2.5"]),
+    # a Dyna option given to a TD rule: refused, naming it, not ignored
+    ("train q", "--planning-steps", ["5", "0"]),
+    ("train q", "--kappa", ["0.001"]),
+    ("train q", "--theta", ["0"]),
+    ("train q", "--model", ["last"]),
+    ("book", "--runs", [*BAD_COUNT, "10001", *HUGE]),
+    ("book", "--seed", BAD_SEED),
+    ("book", "--plot", BAD_PLOT),
+    ("book example", "--runs", ["0", "-3", "abc"]),
+    ("bench dyna", "--episodes", [*BAD_COUNT, "10001", *HUGE]),
+    ("bench dyna", "--repeats", ["0", "-1", "1.5", "abc", "101"]),
+    ("bench dyna", "--seed", BAD_SEED),
 ]
 OPTION_CASES = [(c, o, v) for c, o, values in OPTIONS for v in values]
 
@@ -247,6 +275,13 @@ def test_a_bad_option_value_is_refused(command, option, value, tmp_path, monkeyp
         del args[i : i + 2]
     _refused([*args, f"{option}={value}"])
     assert list(tmp_path.iterdir()) == []  # nothing written, no folder left
+
+
+@pytest.mark.parametrize("figure", ["8.3", "", "8.2,8.4", "example-8.5", "10.1", "8.2 "])
+def test_an_unknown_book_figure_is_refused(figure, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    _refused(["book", figure, "--runs", "1"])
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("command", sorted(FAST))
@@ -296,4 +331,4 @@ def test_a_good_sweep_still_runs_and_makes_its_folder(tmp_path, monkeypatch):
 
 def test_the_attack_counts():
     cases = 2 * len(SPECS) + len(FOREIGN) + 5 + len(LINES) + 1 + 4 + len(OPTION_CASES)
-    assert cases >= 202
+    assert cases >= 202 + 55 + 30 + 27  # issue 24's, Dyna's options, book's, bench dyna's

@@ -109,6 +109,7 @@ def test_a_body_json_cannot_carry_back_is_a_422_never_a_500(server, value):
                 f'{{"problem": "taxi", "alpha": {value}}}',
                 f'{{"problem": {value}}}',
                 f'{{"problem": "taxi", "gamma": {value}}}',
+                f'{{"problem": "dynamaze", "rule": "dyna-q", "planning_steps": {value}}}',
             ],
             f"/api/games/{game}/move": [f'{{"cell": {value}}}'],
             f"/api/runs/{run}/train": [f'{{"episodes": {value}}}'],

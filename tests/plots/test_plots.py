@@ -10,8 +10,10 @@ import qlearn
 from figures import assert_looks_like
 from qlearn.apps.factory import optimal_route
 from qlearn.apps.factory.plots import positions, route_figure
+from qlearn.book.chapter8 import figure_8_2
 from qlearn.envs.grids import grid_of
 from qlearn.plots import learning_curves, moving_average
+from qlearn.plots.book import book_figure
 from qlearn.plots.grids import disagreements, grid_policy_figure
 from qlearn.plots.policy import has_policy_picture, policy_picture
 from qlearn.plots.taxi import decode, greedy_episode, taxi_strip
@@ -91,3 +93,10 @@ def test_learning_curves_are_the_runs_moving_averages(tmp_path):
     direct = np.convolve(results[2].returns, np.ones(50) / 50, mode="valid")
     np.testing.assert_allclose(smooth[2], direct, rtol=1e-9, atol=1e-9)
     assert_looks_like(tmp_path / "c.png", "taxi_curves.png")
+
+
+def test_the_book_figure_looks_as_it_did(tmp_path):
+    fig = figure_8_2(runs=5, seed=0)
+    book_figure(fig, tmp_path / "b.png")
+    assert_looks_like(tmp_path / "b.png", "book_8_2.png")
+    assert len(fig.series["50"].runs) == 5 and fig.series["50"].mean[2] < 40

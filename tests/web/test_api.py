@@ -159,6 +159,23 @@ def test_a_run_s_state_certificate_and_planned_optimum(client):
     assert problems["taxi"] == {"alpha": 0.1, "gamma": 0.6, "epsilon": 0.1}
 
 
+def test_a_dyna_q_run_is_fit_s_and_certifies_its_learned_model(client):
+    body = {"problem": "dynamaze", "rule": "dyna-q", "planning_steps": 50, "seed": 3}
+    run = client.post("/api/runs", json=body).json()
+    assert run["planning_steps"] == 50 and run["model_greedy"] is None and run["updates"] == 0
+    done = client.post(f"/api/runs/{run['id']}/train", json={"episodes": 30}).json()
+    agent = qlearn.DynaQ(planning_steps=50, alpha=0.1, gamma=0.95, epsilon=0.1)
+    agent.fit("dynamaze", episodes=30, seed=3)
+    assert np.array_equal(np.array(done["q"], dtype=float), agent.q)
+    assert done["model_greedy"] == agent.model_policy().tolist()
+    assert done["model_gap"] == 0.0 and done["updates"] == agent.updates
+    for bad in ({"planning_steps": -1}, {"planning_steps": 201}, {"planning_steps": 1.5}):
+        r = client.post("/api/runs", json={**body, **bad})
+        assert r.status_code == 422, bad
+    r = client.post("/api/runs", json={"problem": "taxi", "rule": "q", "planning_steps": 5})
+    assert r.status_code == 400 and "planning_steps is for dyna-q" in r.json()["detail"]
+
+
 def test_route_and_taxi(client):
     r = client.get("/api/route?start=L1&end=L9").json()
     assert r["route"] == ["L1", "L2", "L5", "L8", "L9"] and ["L2", "L5"] in r["corridors"]

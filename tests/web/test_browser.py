@@ -142,6 +142,37 @@ def test_watch_q_learning_learn(page, tmp_path):
     screenshot(page, "learn.png", tmp_path)
 
 
+def test_watch_dyna_q_plan_with_its_slider(page, tmp_path):
+    """Dyna-Q on the Dyna maze: the slider sets the planning steps, and the learned
+    model's optimum is drawn beside the true one, certified on the true model."""
+    page.click("[data-tab=learn]")
+    assert page.is_hidden("#planning-row")
+    page.select_option("#problem", "dynamaze")
+    page.select_option("#rule", "dyna-q")
+    assert page.is_visible("#planning-row")
+    page.evaluate(
+        "() => { const s = document.getElementById('planning'); s.value = 50; "
+        "s.dispatchEvent(new Event('input')); }"
+    )
+    assert page.text_content("#planning-label") == "50"
+    before = page.get_attribute("#learn", "data-run") or ""
+    page.click("[data-action=start-run]")
+    page.wait_for_function(
+        "b => (document.getElementById('learn').dataset.run || '') !== b", arg=before
+    )
+    assert page.is_visible("#model-planned")
+    page.evaluate(SET_SPEED, 1)  # pieces of 10 episodes
+    page.click("[data-action=run]")
+    page.wait_for_function(f"{EPISODES} >= 30", timeout=60_000)
+    page.click("[data-action=stop]")
+    page.wait_for_function(
+        "document.querySelector('[data-field=model-gap]').textContent === '0.000'"
+    )
+    screenshot(page, "learn_dyna.png", tmp_path)
+    page.select_option("#rule", "q")
+    assert page.is_hidden("#planning-row")
+
+
 def test_pick_a_route(page, tmp_path):
     page.click("[data-tab=route]")
     page.click("[data-location=L1]")

@@ -100,6 +100,9 @@ class StepLearner:
         )
         return a_next
 
+    def begin(self, s: int) -> None:
+        """An episode starts in state s (a learner that keeps a model counts it)."""
+
     def close(self) -> None:
         """Hand the agent's stream back to its Generator."""
         set_pcg_state(self.rng, self.state)
@@ -116,22 +119,32 @@ def fit_env(
     progress: bool | None,
     label: str,
     first_episode: int = 0,
+    *,
+    learner: StepLearner | None = None,
+    step_budget: int | None = None,
 ) -> TrainResult:
     """Train the tables ``Q`` (shape (tables, S, A)) on a live env, in place; the
-    schedules are read at ``first_episode`` + the episode's index."""
+    schedules are read at ``first_episode`` + the episode's index. ``learner``: the
+    one to learn through (a Dyna agent's keeps its model), by default the rule's
+    ``StepLearner``. ``step_budget``: stop after that many steps in all, the episode
+    then cut short counted as the last."""
     alpha_s, eps_s = as_schedule(config.alpha), as_schedule(config.epsilon)
     gamma, threshold = config.signed_gamma, config.penalty_threshold
-    learner = StepLearner(Q, allowed, rule, rs.agent_rng)
-    returns = np.zeros(episodes)
-    lengths = np.zeros(episodes, np.int64)
-    penalties = np.zeros(episodes, np.int64)
+    learner = learner or StepLearner(Q, allowed, rule, rs.agent_rng)
+    returns, lengths, penalties = np.zeros(episodes), *np.zeros((2, episodes), np.int64)
+    budget = step_budget if step_budget is not None else np.iinfo(np.int64).max
+    steps, done = 0, 0
 
     def run(lo: int, hi: int) -> None:
+        nonlocal steps, done
         for i in range(lo, hi):
+            if steps >= budget:
+                return
             alpha, epsilon = alpha_s.at(first_episode + i), eps_s.at(first_episode + i)
             # info["action_mask"] (Taxi's) is a hint of which moves change the state,
             # not a rule: every action stays allowed, as in the FiniteMDP path.
             s, _ = env.reset(seed=rs.env_seed if i == 0 else None)
+            learner.begin(s)
             a = learner.act(s, epsilon)
             G, n_pen, t = 0.0, 0, 0
             while True:
@@ -142,11 +155,12 @@ def fit_env(
                 )
                 G += r
                 n_pen += r <= threshold
-                if terminated or truncated:
+                if terminated or truncated or steps + t >= budget:
                     break
                 s = s_next
                 a = a_next if rule == Rule.SARSA else learner.act(s, epsilon)
             returns[i], lengths[i], penalties[i] = G, t, n_pen
+            steps, done = steps + t, done + 1
 
     t0 = time.perf_counter()
     try:
@@ -154,4 +168,6 @@ def fit_env(
     finally:
         learner.close()
     seconds = time.perf_counter() - t0
-    return TrainResult(episodes, int(lengths.sum()), seconds, rs.seed, returns, lengths, penalties)
+    return TrainResult(
+        done, steps, seconds, rs.seed, returns[:done], lengths[:done], penalties[:done]
+    )

@@ -70,9 +70,10 @@ class TabularAgent:
     algorithm: ClassVar[str] = ""
     rule: ClassVar[Rule]
     n_tables: ClassVar[int] = 1
+    config_class: ClassVar[type[TabularConfig]] = TabularConfig
 
     def __init__(self, config: TabularConfig | None = None, **hyperparameters: Any) -> None:
-        self.config = make_config(TabularConfig, config, hyperparameters)
+        self.config = make_config(self.config_class, config, hyperparameters)
         self.tables: NDArray[np.float64] | None = None
         self.allowed: NDArray[np.bool_] | None = None
         self.env_id: str | None = None
@@ -238,14 +239,7 @@ class TabularAgent:
         >>> agent.fit("taxi", episodes=1_000, seed=1, warm_start=True, first_episode=1_000).episodes
         1000
         """
-        episodes = positive_int("episodes", episodes)
-        if (
-            isinstance(first_episode, bool)
-            or not isinstance(first_episode, int)
-            or first_episode < 0
-        ):
-            raise UserError(f"first_episode must be a whole number >= 0, got {first_episode!r}")
-        affordable(32.0 * episodes, f"a log of {episodes:,} episodes")
+        episodes = check_fit_args(episodes, first_episode)
         problem = as_problem(env)
         rs = streams(seed)
         if isinstance(problem, FiniteMDP):
@@ -253,10 +247,7 @@ class TabularAgent:
             self.env_id, self.env_kwargs = origin(problem)
             result = self.learn_model(problem, episodes, rs, progress, first_episode)
         else:
-            S, A = spaces_of(problem)
-            mask = getattr(problem.unwrapped, "action_mask_table", None)  # legal moves, if listed
-            self.setup_tables(S, A, np.ones((S, A), bool) if mask is None else mask, warm_start)
-            self.env_id, self.env_kwargs = origin(problem)
+            self.setup_live(problem, warm_start)
             assert self.tables is not None and self.allowed is not None
             result = fit_env(
                 self.tables,
@@ -272,6 +263,50 @@ class TabularAgent:
             )
         self.seed = rs.seed
         return result
+
+    def setup_live(self, env: Any, warm_start: bool) -> None:
+        """``fit``'s setup on a live env: the tables for its Discrete spaces (under the
+        env's ``action_mask_table`` where it lists legal moves), and where it came from.
+
+        Parameters
+        ----------
+        env : gymnasium.Env
+        warm_start : bool
+
+        Examples
+        --------
+        >>> import gymnasium as gym
+        >>> agent = QLearning()
+        >>> agent.setup_live(gym.make("FrozenLake-v1"), False)
+        >>> agent.tables.shape, agent.env_id
+        ((1, 16, 4), 'FrozenLake-v1')
+        """
+        S, A = spaces_of(env)
+        mask = getattr(env.unwrapped, "action_mask_table", None)  # legal moves, if listed
+        self.setup_tables(S, A, np.ones((S, A), bool) if mask is None else mask, warm_start)
+        self.env_id, self.env_kwargs = origin(env)
+
+    def step_learner(self, agent_rng: np.random.Generator) -> StepLearner:
+        """The learner that makes this agent's updates one step at a time (the Python
+        loop's and ``TrainingRun.step``'s), on its tables, drawing from ``agent_rng``.
+
+        Parameters
+        ----------
+        agent_rng : numpy.random.Generator
+
+        Returns
+        -------
+        StepLearner
+
+        Examples
+        --------
+        >>> agent = QLearning()
+        >>> agent.setup_tables(3, 2, np.ones((3, 2), bool), False)
+        >>> agent.step_learner(np.random.default_rng(0)).act(0, 0.1) in (0, 1)
+        True
+        """
+        assert self.tables is not None and self.allowed is not None
+        return StepLearner(self.tables, self.allowed, self.rule, agent_rng)
 
     def setup_tables(self, S: int, A: int, allowed: NDArray[np.bool_], warm_start: bool) -> None:
         """``fit``'s setup: tables of zeros for S states x A actions (or, with
@@ -346,7 +381,7 @@ class TabularAgent:
         """
         if mdp.max_steps is None and not mdp.episodes_end():
             raise UserError("episodes of this MDP never end: give it max_steps")
-        _check_value_range(mdp, self.config.gamma)
+        check_value_range(mdp, self.config.gamma)
         assert self.tables is not None and self.allowed is not None
         c = self.config
         params = TDParams(
@@ -412,7 +447,7 @@ class TabularAgent:
             raise UserError(f"{type(self).__name__} has not been trained: nothing to save")
         save_npz(
             path,
-            {"tables": self.tables, "allowed": self.allowed},
+            self.arrays_to_save(),
             {
                 "kind": "tabular",
                 "algorithm": self.algorithm,
@@ -455,13 +490,13 @@ class TabularAgent:
         """
         arrays, meta = load_npz(path, kind="tabular")
         algo = meta.get("algorithm")
-        if algo not in ALGORITHMS:
+        if algo not in AGENTS:
             raise ModelFileError(f"{path}: unknown algorithm {algo!r}")
-        klass = ALGORITHMS[algo]
+        klass = AGENTS[algo]
         if cls is not TabularAgent and klass is not cls:
             raise ModelFileError(f"{path}: holds a {algo} agent, not {cls.algorithm}")
         try:
-            config = TabularConfig.from_json(meta["config"])
+            config = klass.config_class.from_json(meta["config"])
             tables = np.asarray(arrays["tables"], dtype=np.float64)
             allowed = np.asarray(arrays["allowed"], dtype=bool)
         except (KeyError, TypeError, ValueError) as e:
@@ -478,12 +513,91 @@ class TabularAgent:
         agent.tables, agent.allowed = tables, allowed
         agent.env_id, agent.env_kwargs = meta.get("env_id"), dict(meta.get("env_kwargs") or {})
         agent.seed = meta.get("seed")
+        agent.load_more(path, arrays)
         return agent  # type: ignore[return-value]
 
+    def load_more(self, path: str | os.PathLike[str], arrays: dict[str, Any]) -> None:
+        """What a subclass keeps beside the tables, read back from a file's arrays
+        (``load`` calls it last; the TD agents keep nothing more).
 
-def _check_value_range(mdp: FiniteMDP, gamma: float) -> None:
+        Parameters
+        ----------
+        path : str or PathLike
+            The file, to name in errors.
+        arrays : dict of str to ndarray
+            The file's arrays.
+
+        Examples
+        --------
+        >>> QLearning().load_more("a.npz", {})
+        """
+
+    def arrays_to_save(self) -> dict[str, Any]:
+        """The arrays ``save`` writes: the tables and the mask (a subclass adds its own).
+
+        Returns
+        -------
+        dict of str to ndarray
+
+        Examples
+        --------
+        >>> agent = QLearning()
+        >>> agent.setup_tables(3, 2, np.ones((3, 2), bool), False)
+        >>> sorted(agent.arrays_to_save())
+        ['allowed', 'tables']
+        """
+        return {"tables": self.tables, "allowed": self.allowed}
+
+
+def check_fit_args(episodes: int, first_episode: int) -> int:
+    """``fit``'s checks of its counts: a UserError naming a bad one; the episodes.
+
+    Parameters
+    ----------
+    episodes : int
+    first_episode : int
+
+    Returns
+    -------
+    int
+        The episodes.
+
+    Raises
+    ------
+    UserError
+        Not a whole number in range, or a log too large for the machine.
+
+    Examples
+    --------
+    >>> check_fit_args(10, 0)
+    10
+    """
+    episodes = positive_int("episodes", episodes)
+    if isinstance(first_episode, bool) or not isinstance(first_episode, int) or first_episode < 0:
+        raise UserError(f"first_episode must be a whole number >= 0, got {first_episode!r}")
+    affordable(32.0 * episodes, f"a log of {episodes:,} episodes")
+    return episodes
+
+
+def check_value_range(mdp: FiniteMDP, gamma: float) -> None:
     """A UserError when rewards this large would carry Q past the range of a float:
-    |Q| <= max |r| / (1 - gamma), or max |r| * max_steps when gamma is 1."""
+    |Q| <= max |r| / (1 - gamma), or max |r| * max_steps when gamma is 1.
+
+    Parameters
+    ----------
+    mdp : FiniteMDP
+    gamma : float
+
+    Raises
+    ------
+    UserError
+        Values past the range of a float.
+
+    Examples
+    --------
+    >>> from qlearn.envs.mazes import maze_mdp
+    >>> check_value_range(maze_mdp(), 0.95)
+    """
     r_max = mdp.live_reward_bound
     horizon = 1.0 / (1.0 - gamma) if gamma < 1.0 else float(mdp.max_steps or 1)
     with np.errstate(over="ignore"):
@@ -598,11 +712,12 @@ class TrainingRun:
         alpha = as_schedule(c.alpha).at(self.done)
         epsilon = as_schedule(c.epsilon).at(self.done)
         if self._learner is None:  # after a piece of the kernel: its table and stream
-            self._learner = StepLearner(agent.tables, agent.allowed, agent.rule, rs.agent_rng)
+            self._learner = agent.step_learner(rs.agent_rng)
         learner = self._learner
         env_st = pcg_state(rs.env_rng)
         if self._episode is None:  # the kernel's reset: one draw on the start's cdf
             s = int(reset_step(mdp.flat, env_st))
+            learner.begin(s)
             self._episode = (s, learner.act(s, epsilon), 0)
         s, a, t = self._episode
         s_next, r, terminated = env_step(mdp.flat, s, a, env_st)
@@ -780,9 +895,12 @@ class DoubleQLearning(TabularAgent):
     n_tables = 2
 
 
+# The TD rules (what `qlearn train --algo` and the sweeps offer beside Dyna's planners).
 ALGORITHMS: dict[str, type[TabularAgent]] = {
     k.algorithm: k for k in (QLearning, Sarsa, ExpectedSarsa, DoubleQLearning)
 }
+# Every tabular agent a file may hold, by its algorithm (agents.dyna adds its own).
+AGENTS: dict[str, type[TabularAgent]] = dict(ALGORITHMS)
 
 
 if TYPE_CHECKING:  # mypy checks the contract: every tabular agent is a TableAgent

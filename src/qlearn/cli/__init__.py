@@ -22,6 +22,7 @@ from qlearn.apps.tictactoe.cli import play_group
 from qlearn.apps.traffic.cli import corridor, traffic
 from qlearn.apps.webconfig.cli import webconfig
 from qlearn.cli.bench import bench
+from qlearn.cli.book import book
 from qlearn.cli.dqn import dqn
 from qlearn.cli.evaluate import eval_
 from qlearn.cli.plan import plan
@@ -139,5 +140,6 @@ for command in (
     serve,
     sweep,
     bench,
+    book,
 ):
     main.add_command(command)

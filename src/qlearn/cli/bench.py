@@ -1,7 +1,8 @@
 """``qlearn bench taxi``: the seminar's plain-Python loop against the kernel, and many
 seeds at once; ``qlearn bench planning``: exact planning against QuantEcon;
 ``qlearn bench scale``: the TD kernel on big models, the layout before the packed
-table against it. Each side by side in one process."""
+table against it; ``qlearn bench dyna``: Dyna's kernel against the book's companion
+code's loop. Each side by side in one process."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from typing import Any
 
 import click
 
+from qlearn.bench.dyna import run_dyna_benchmark
 from qlearn.bench.planning import run_planning_benchmark
 from qlearn.bench.scale import RULES, run_scale_benchmark
 from qlearn.bench.taxi import run_taxi_benchmark
@@ -231,3 +233,33 @@ def scale(
     )
     if as_json:
         print_json({"cases": rows})
+
+
+@bench.command("dyna")
+@positive_int_option(
+    "--episodes", section="Options", default=10, maximum=10_000, help="episodes a run, from scratch"
+)
+@positive_int_option(
+    "--repeats",
+    section="Options",
+    default=3,
+    maximum=100,
+    help="runs of each side, taken in turn; each side's fastest is kept",
+)
+@seed_option(section="Options")
+@json_option(section="Options")
+def dyna(episodes: int, repeats: int, seed: int, as_json: bool) -> None:
+    """Speed: Dyna-Q (n = 50) and prioritized sweeping (n = 5) on the Dyna maze, the
+    book's companion code's plain-Python loop (chapter08/maze.py, ported operation for
+    operation) against qlearn's kernel, in updates per second."""
+    data = run_dyna_benchmark(episodes=episodes, seed=seed, repeats=repeats)
+    if as_json:
+        print_json(data)
+        return
+    for name, label in (("dyna_q", "Dyna-Q"), ("prioritized_sweeping", "Prioritized sweeping")):
+        d = data[name]
+        click.echo(
+            f"{label} (n = {d['planning_steps']}), {episodes} episodes a run: book-style loop "
+            f"{d['book_style']['updates_per_second']:,.0f} updates/s, qlearn "
+            f"{d['qlearn']['updates_per_second']:,.0f} updates/s: {d['ratio']:,.0f}x"
+        )

@@ -8,7 +8,8 @@ from typing import Any
 import click
 
 from qlearn.agents.config import TabularConfig, TrainResult
-from qlearn.agents.tabular import ALGORITHMS, TabularAgent, fit_many
+from qlearn.agents.dyna import DYNA_AGENTS, DynaAgent, DynaConfig
+from qlearn.agents.tabular import AGENTS, TabularAgent, fit_many
 from qlearn.console import (
     SectionedCommand,
     config_from,
@@ -34,6 +35,8 @@ from qlearn.plots import learning_curve, learning_curves
 from qlearn.plots.policy import has_policy_picture, policy_picture
 
 PER_ENV = ("alpha", "gamma", "epsilon")
+TD_FIELDS = tuple(f.name for f in dataclasses.fields(TabularConfig))
+DYNA_FIELDS = tuple(f.name for f in dataclasses.fields(DynaConfig) if f.name not in TD_FIELDS)
 
 
 @click.command(
@@ -43,13 +46,20 @@ PER_ENV = ("alpha", "gamma", "epsilon")
 @click.argument("env")
 @option(
     "--algo",
-    type=click.Choice(list(ALGORITHMS)),
+    type=click.Choice(list(AGENTS)),
     default="q",
     show_default=True,
     section="Agent (TabularConfig)",
-    help="the TD rule",
+    help="the TD rule, or a Dyna planner (dyna-q, dyna-q-plus, prioritized-sweeping: "
+    "Q-learning that learns a model and plans with it)",
 )
 @config_options(TabularConfig, section="Agent (TabularConfig)", per_env=PER_ENV)
+@config_options(
+    DynaConfig,
+    section="Dyna (DynaConfig: dyna-q, dyna-q-plus, prioritized-sweeping)",
+    skip=TD_FIELDS,
+    unset=DYNA_FIELDS,
+)
 @positive_int_option("--episodes", section="Run", default=100_000, help="training episodes")
 @positive_int_option(
     "--eval-episodes", section="Run", default=100, help="episodes to evaluate the trained agent on"
@@ -92,9 +102,11 @@ def train(
     **hyperparameters: Any,
 ) -> None:
     """Train a tabular agent on ENV (taxi, frozenlake, cliffwalking, slipgrid,
-    tictactoe, or a Gymnasium id with Discrete spaces) and report how it does,
-    beside a random agent and the exact optimum. alpha, gamma and epsilon default
-    to the env's recommended values (below).
+    tictactoe, dynamaze, blockingmaze, shortcutmaze, or a Gymnasium id with Discrete
+    spaces) and report how it does, beside a random agent and the exact optimum.
+    alpha, gamma and epsilon default to the env's recommended values (below). A Dyna
+    agent (--algo dyna-q and the like) also reports its learned model: what it saw,
+    and how far the model's optimal policy is from the true optimum.
 
     alpha and epsilon take a number or a schedule: linear:START:END:EPISODES,
     exponential:START:END:DECAY. For a Deep Q-Network see `qlearn dqn train`."""
@@ -140,13 +152,23 @@ def _check_pictures(problem: Any, env: str, plot_seeds: int, plot_policy: str | 
 
 def _agent(algo: str, problem: Any, hyperparameters: dict[str, Any]) -> TabularAgent:
     """The agent, alpha, gamma and epsilon not given taken from the env's recommended
-    values, else TabularConfig's defaults."""
-    fallback = {f.name: f.default for f in dataclasses.fields(TabularConfig)}
+    values, else TabularConfig's defaults; a Dyna option refused for a TD rule."""
+    fallback = {f.name: f.default for f in dataclasses.fields(DynaConfig)}
     fallback.update(recommended(origin(problem)[0]))
     for name in PER_ENV:
         if hyperparameters[name] is None:
             hyperparameters[name] = fallback[name]
-    return ALGORITHMS[algo](config_from(TabularConfig, hyperparameters))
+    klass = AGENTS[algo]
+    if algo not in DYNA_AGENTS:
+        given = [n for n in DYNA_FIELDS if hyperparameters.pop(n) is not None]
+        if given:
+            flag = "--" + given[0].replace("_", "-")
+            raise UserError(f"{flag} is for the Dyna agents ({', '.join(DYNA_AGENTS)}), not {algo}")
+        return klass(config_from(TabularConfig, hyperparameters))
+    for name in DYNA_FIELDS:
+        if hyperparameters[name] is None:
+            hyperparameters[name] = fallback[name]
+    return klass(config_from(DynaConfig, hyperparameters))
 
 
 def _report_data(
@@ -170,6 +192,8 @@ def _report_data(
         "steps_per_second": result.steps_per_second,
         **report_fields(report),
     }
+    if isinstance(agent, DynaAgent):
+        data["learned_model"] = _learned_model_data(agent, report)
     if isinstance(problem, FiniteMDP):
         rnd = evaluate(
             "random",
@@ -180,6 +204,25 @@ def _report_data(
             penalty_threshold=agent.config.penalty_threshold,
         )
         data["random"] = rnd.to_dict()
+    return data
+
+
+def _learned_model_data(agent: DynaAgent, report: EvalReport) -> dict[str, Any]:
+    """What a Dyna agent learned of its world, as ``--json`` prints it."""
+    m = agent.learned
+    assert m is not None and agent.tables is not None
+    S, A = agent.tables.shape[1:]
+    data: dict[str, Any] = {
+        "planning_steps": agent.config.planning_steps,
+        "updates": agent.updates,
+        "states_seen": int(m.counters[0]),
+        "states": int(S),
+        "pairs_tried": int((m.n_outcomes > 0).sum()),
+        "pairs": int(S * A),
+    }
+    opt = report.model_optimality
+    if opt is not None:
+        data["optimality"] = opt.to_dict()
     return data
 
 
@@ -210,9 +253,27 @@ def _report_lines(
             f"(optimum {opt.optimal_mean_steps:.2f}), optimality gap {opt.gap:.4g}, optimal "
             f"action in {opt.agreement:.2%} of {opt.states_checked} states"
         )
+    if "learned_model" in data:
+        lines.append(_model_line(data["learned_model"]))
     if "saved" in data:
         lines.append(f"Saved to {data['saved']}")
     return lines
+
+
+def _model_line(m: dict[str, Any]) -> str:
+    """A Dyna agent's model in one line: what it saw, and its optimum's certificate."""
+    line = (
+        f"Learned model: {m['states_seen']:,} of {m['states']:,} states acted from, "
+        f"{m['pairs_tried']:,} of {m['pairs']:,} (s, a) tried; {m['updates']:,} updates "
+        f"({m['planning_steps']} planned a step)"
+    )
+    opt = m.get("optimality")
+    if opt is not None:
+        line += (
+            f"; its optimal policy takes {opt['policy_mean_steps']:.2f} steps on the true "
+            f"model (optimum {opt['optimal_mean_steps']:.2f}), gap {opt['gap']:.4g}"
+        )
+    return line
 
 
 def _plot_curves(
@@ -231,7 +292,7 @@ def _plot_curves(
     if seeds == 1:
         learning_curve(result, path, title=f"{algo} on {env}, seed {seed}")
         return
-    runs = [ALGORITHMS[algo](agent.config) for _ in range(seeds)]
+    runs = [AGENTS[algo](agent.config) for _ in range(seeds)]
     results = fit_many(runs, problem, episodes=episodes, seeds=list(range(seed, seed + seeds)))
     plan = value_iteration(problem, agent.config.gamma, progress=False)
     optimum = evaluate_policy(problem, plan.policy).expected_return

@@ -59,6 +59,8 @@ class KnowsItsModel(Protocol):
 
 def _has_table(env: Any) -> bool:
     u = env.unwrapped
+    if getattr(u, "change_at", None) is not None:  # a maze whose wall moves: no one model
+        return False
     return isinstance(u, KnowsItsModel) or isinstance(getattr(u, "P", None), dict)
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.kernels.jit import U, inline, jit
-from qlearn.kernels.pcg import unit
+from qlearn.kernels.pcg import advance, as_double, unit
 
 # One outcome of an (s, a), packed (25 bytes, no padding): a FiniteMDP keeps its
 # outcomes as one (S, A, K) table of these, and its prob, next_state, reward and
@@ -284,3 +284,19 @@ def _fill_backup(model, expected, weight, next_state):  # type: ignore[no-untype
                 weight[sa, U(k)] = 0.0
                 next_state[sa, U(k)] = 0
         expected[sa] = r if model.allowed[sa] else -np.inf
+
+
+@inline
+def draw_outcome(model, sa, one_outcome, env):  # type: ignore[no-untyped-def]
+    """The outcome k of (s, a) = row ``sa`` of ``model``, drawn from the env's stream
+    env = (hi, lo, inc_hi, inc_lo) as Gymnasium's step draws it: one ``random()``
+    a step. ``one_outcome`` (every action of the model has one): no draw is made,
+    the caller skips them at the next reset (``pcg.skip``); a deterministic action
+    only advances the stream. Returns (k, hi, lo)."""
+    hi, lo, inc_hi, inc_lo = env
+    if one_outcome:
+        return U(0), hi, lo
+    hi, lo = advance(hi, lo, inc_hi, inc_lo)
+    if model.prob[sa, 0] == 1.0:  # deterministic: the draw cannot matter
+        return U(0), hi, lo
+    return sample(model.prob, sa, as_double(hi, lo)), hi, lo

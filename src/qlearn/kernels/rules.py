@@ -128,6 +128,17 @@ def td_update(Q, table, sa, alpha, target):  # type: ignore[no-untyped-def]
 
 
 @inline
+def move_toward(Q, cache, A, allowed, s, a, table, double, alpha, target):  # type: ignore[no-untyped-def]
+    """``td_update`` of Q(s, a) in table ``table`` toward ``target``, keeping the greedy
+    cache true: the last half of every update (``learn``'s, and the planners' in
+    ``kernels.dyna``, whose targets come from a learned model)."""
+    sa = s * A + a
+    old = action_value(Q, sa, double)
+    td_update(Q, table, sa, alpha, target)
+    recache(Q, s, a, old, action_value(Q, sa, double), A, allowed, double, cache)
+
+
+@inline
 def learn(  # type: ignore[no-untyped-def]
     rule, Q, cache, A, allowed, s, a, r, s_next, a_next, terminated, gamma, alpha, epsilon, rng
 ):
@@ -147,8 +158,5 @@ def learn(  # type: ignore[no-untyped-def]
             rule, Q, table, s_next * A, A, allowed, cache[s_next], a_next, epsilon,
             (hi, lo, inc_hi, inc_lo),
         )  # fmt: skip
-    sa = s * A + a
-    old = action_value(Q, sa, double)
-    td_update(Q, table, sa, alpha, r + gamma * v_next)
-    recache(Q, s, a, old, action_value(Q, sa, double), A, allowed, double, cache)
+    move_toward(Q, cache, A, allowed, s, a, table, double, alpha, r + gamma * v_next)
     return hi, lo

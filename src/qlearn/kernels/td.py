@@ -18,7 +18,14 @@ import numpy as np
 from qlearn.kernels.codes import Ending, Rule, ScheduleKind
 from qlearn.kernels.greedy import choose, refresh_all
 from qlearn.kernels.jit import jit
-from qlearn.kernels.model import TERMINATES, U, bucket_shift, sample, start_state
+from qlearn.kernels.model import (
+    TERMINATES,
+    U,
+    bucket_shift,
+    draw_outcome,
+    sample,
+    start_state,
+)
 from qlearn.kernels.pcg import advance, as_double, below53, skip, top53
 from qlearn.kernels.prefetch import prefetch
 from qlearn.kernels.rules import learn
@@ -119,14 +126,9 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
                     rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
                     a, a_hi, a_lo = choose(Q, s, A, allowed, double, below, rng, cache)
                 sa = s * A + a
-                k = U(0)
-                if one_outcome:
-                    pass  # this step's draw is skipped at the next reset
-                elif model.prob[sa, 0] == 1.0:  # deterministic: the draw cannot matter
-                    e_hi, e_lo = advance(e_hi, e_lo, e_inc_hi, e_inc_lo)
-                else:
-                    e_hi, e_lo = advance(e_hi, e_lo, e_inc_hi, e_inc_lo)
-                    k = sample(model.prob, sa, as_double(e_hi, e_lo))
+                k, e_hi, e_lo = draw_outcome(
+                    model, sa, one_outcome, (e_hi, e_lo, e_inc_hi, e_inc_lo)
+                )
                 if compact:
                     step = steps[sa, 0]
                     s_next = U(step.next_state & ~TERMINATES)

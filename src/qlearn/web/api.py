@@ -24,11 +24,20 @@ from qlearn.errors import UserError
 from qlearn.web import taxi
 from qlearn.web.games import Game, Models, new_game
 from qlearn.web.sessions import Session, SessionStore
-from qlearn.web.training import PROBLEMS, Run, defaults, most_episodes, start_run
+from qlearn.web.training import (
+    MOST_PLANNING_STEPS,
+    PROBLEMS,
+    Run,
+    defaults,
+    most_episodes,
+    start_run,
+)
 
 COOKIE = "qlearn_session"
-Rule = Literal["q", "sarsa", "expected-sarsa", "double-q"]
-Problem = Literal["factory", "slipgrid", "frozenlake", "cliffwalking", "taxi", "traffic"]
+Rule = Literal["q", "sarsa", "expected-sarsa", "double-q", "dyna-q"]
+Problem = Literal[
+    "factory", "slipgrid", "frozenlake", "cliffwalking", "taxi", "traffic", "dynamaze"
+]
 Location = Literal["L1", "L2", "L3", "L4", "L5", "L6", "L7", "L8", "L9"]
 
 
@@ -68,6 +77,9 @@ class NewRun(Body):
     gamma: float | None = Field(None, ge=0, le=1)
     epsilon: float | None = Field(None, ge=0, le=1)
     seed: int = Field(0, ge=0, le=2**32 - 1)
+    planning_steps: int | None = Field(
+        None, ge=0, le=MOST_PLANNING_STEPS, description="Dyna-Q's planning steps (dyna-q only)"
+    )
 
 
 class Episodes(Body):
@@ -173,6 +185,8 @@ def runs_router() -> APIRouter:
     @router.post("/api/runs", summary="Start a training run", responses=ERRORS)
     def create_run(body: NewRun, s: Sess) -> dict[str, Any]:
         settings = {"alpha": body.alpha, "gamma": body.gamma, "epsilon": body.epsilon}
+        if body.planning_steps is not None:
+            settings["planning_steps"] = body.planning_steps
         with s.lock:
             r = start_run(body.problem, body.rule, settings, body.seed)
             rid = s.runs.add(r)

@@ -1,6 +1,7 @@
-"""Training runs the page watches: a TD rule on one of qlearn's problems, run in
-pieces (each piece continues the last, so the table is fit's, bit for bit), with the
-planned optimum beside it and the certificate after each piece."""
+"""Training runs the page watches: a TD rule (or Dyna-Q) on one of qlearn's problems,
+run in pieces (each piece continues the last, so the table is fit's, bit for bit),
+with the planned optimum beside it and the certificate after each piece (and, for
+Dyna-Q, the optimum of the model it has learned, certified on the true one)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from qlearn.agents.config import TabularConfig
+from qlearn.agents.dyna import DynaAgent, DynaQ
 from qlearn.agents.tabular import ALGORITHMS, TabularAgent, TrainingRun
 from qlearn.apps.factory import factory_mdp
 from qlearn.apps.traffic import Intersection
@@ -23,7 +25,10 @@ from qlearn.mdp import FiniteMDP
 from qlearn.planning import PlanResult, value_iteration
 from qlearn.schedules import Schedule
 
-PROBLEMS = ("factory", "slipgrid", "frozenlake", "cliffwalking", "taxi", "traffic")
+PROBLEMS = ("factory", "slipgrid", "frozenlake", "cliffwalking", "taxi", "traffic", "dynamaze")
+RULES = (*ALGORITHMS, "dyna-q")
+MOST_PLANNING_STEPS = 200  # the slider's end: 200 updates a step keep a piece quick
+DEFAULT_PLANNING_STEPS = 5
 CURVE_POINTS = 2_000  # a run's learning curve keeps at most this many points
 STEPS_PER_REQUEST = 20_000_000  # the most steps' worth of episodes one request may ask for
 
@@ -122,10 +127,11 @@ class Run:
     partial: float = 0.0  # the return so far of an episode single updates began
 
     def train(self, episodes: int) -> None:
-        if episodes > most_episodes(self.name):
+        most = most_episodes(self.name) // (1 + int(self.settings.get("planning_steps", 0)))
+        if episodes > most:
             raise UserError(
                 f"{episodes:,} episodes of {self.name} are more than one request may ask "
-                f"for; at most {most_episodes(self.name):,}"
+                f"for; at most {max(1, most):,}"
             )
         mid = self.training.midway
         result = self.training.run(episodes)
@@ -146,6 +152,21 @@ class Run:
         if u.terminated or u.truncated:
             self.curve.append((self.training.done, self.partial))
             self.partial = 0.0
+
+    def model_fields(self) -> dict[str, Any]:
+        """Dyna-Q's: the learned model's optimal policy and its certificate on the true
+        model (None before the first real step)."""
+        agent = self.agent
+        if not isinstance(agent, DynaAgent):
+            return {}
+        fields: dict[str, Any] = {"model_greedy": None, "model_gap": None, "model_agreement": None}
+        if agent.learned is not None and agent.learned.counters[4] > 0:
+            cert = agent.model_optimality(problem(self.name))
+            fields["model_greedy"] = agent.model_policy().tolist()
+            fields["model_gap"] = _number(cert.gap)
+            fields["model_agreement"] = _number(cert.agreement)
+        fields["updates"] = agent.updates
+        return fields
 
     def state(self) -> dict[str, Any]:
         mdp = problem(self.name)
@@ -180,6 +201,7 @@ class Run:
             if mdp.state_names and mdp.n_states <= 100
             else None,
             "action_names": list(mdp.action_names) if mdp.action_names else None,
+            **self.model_fields(),
         }
 
 
@@ -192,14 +214,40 @@ def _finite(a: np.ndarray) -> list[list[float | None]]:
 
 
 def start_run(name: str, rule: str, settings: dict[str, float | None], seed: int) -> Run:
-    """A run of ``rule`` on problem ``name``; settings left None take the defaults."""
+    """A run of ``rule`` on problem ``name``; settings left None take the defaults
+    (``planning_steps``: Dyna-Q's only, 5 by default).
+
+    Examples
+    --------
+    >>> run = start_run("dynamaze", "dyna-q", {"planning_steps": 10}, 0)
+    >>> run.settings["planning_steps"], run.training.done
+    (10, 0)
+    """
     mdp = problem(name)
-    if rule not in ALGORITHMS:
-        raise UserError(f"unknown rule {rule!r}; valid: {', '.join(ALGORITHMS)}")
-    chosen = defaults(name)
+    if rule not in RULES:
+        raise UserError(f"unknown rule {rule!r}; valid: {', '.join(RULES)}")
+    n = settings.pop("planning_steps", None)
+    if n is not None and rule != "dyna-q":
+        raise UserError(f"planning_steps is for dyna-q, not {rule}")
+    chosen: dict[str, Any] = defaults(name)
     chosen.update({k: float(v) for k, v in settings.items() if v is not None})
     check_gamma(name, chosen["gamma"])
-    agent = ALGORITHMS[rule](
-        TabularConfig(alpha=chosen["alpha"], gamma=chosen["gamma"], epsilon=chosen["epsilon"])
-    )
+    config = TabularConfig(alpha=chosen["alpha"], gamma=chosen["gamma"], epsilon=chosen["epsilon"])
+    agent: TabularAgent
+    if rule == "dyna-q":
+        chosen["planning_steps"] = DEFAULT_PLANNING_STEPS if n is None else int(n)
+        agent = DynaQ(planning_steps=chosen["planning_steps"], **vars_of(config))
+    else:
+        agent = ALGORITHMS[rule](config)
     return Run(name, rule, chosen, seed, agent, TrainingRun(agent, mdp, seed=seed))
+
+
+def vars_of(config: TabularConfig) -> dict[str, Any]:
+    """A TabularConfig's fields as keywords.
+
+    Examples
+    --------
+    >>> vars_of(TabularConfig())["gamma"]
+    0.6
+    """
+    return {f: getattr(config, f) for f in ("alpha", "gamma", "epsilon", "penalty_threshold")}

@@ -190,7 +190,25 @@ function showRun(state) {
   $("[data-field=gap]").textContent = state.gap === null ? "-" : state.gap.toPrecision(4);
   $("[data-field=agreement]").textContent =
     state.agreement === null ? "-" : `${(100 * state.agreement).toFixed(1)}%`;
+  const dyna = state.rule === "dyna-q";
+  document.querySelectorAll("[data-dyna]").forEach((el) => (el.hidden = !dyna));
+  if (dyna) {
+    const greedy = state.model_greedy || state.greedy;
+    const wrong = new Set(
+      greedy.map((a, s) => (state.optimal_actions[s][a] ? -1 : s)).filter((s) => s >= 0)
+    );
+    drawPolicy($("#model-planned"), state, greedy, state.model_greedy ? wrong : new Set());
+    $("[data-field=model-gap]").textContent =
+      state.model_gap === null ? "-" : state.model_gap.toPrecision(4);
+  }
 }
+
+function showPlanning() {
+  $("#planning-row").hidden = $("#rule").value !== "dyna-q";
+  $("#planning-label").textContent = $("#planning").value;
+}
+$("#rule").addEventListener("change", showPlanning);
+$("#planning").addEventListener("input", showPlanning);
 
 function fail(e) {
   $("#learn-error").textContent = e.message;
@@ -230,6 +248,7 @@ $("[data-action=start-run]").addEventListener("click", async () => {
         gamma: Number($("#gamma").value),
         epsilon: Number($("#epsilon").value),
         seed: Number($("#seed").value),
+        ...($("#rule").value === "dyna-q" ? { planning_steps: Number($("#planning").value) } : {}),
       })
     );
   } catch (e) {
