@@ -145,3 +145,18 @@ def test_fifty_planning_steps_find_the_short_path_in_a_few_episodes():
     a = planned.fit("dynamaze", episodes=5, seed=0)
     b = plain.fit("dynamaze", episodes=5, seed=0)
     assert a.lengths[2:].max() <= 24 and b.lengths[2] > 50
+
+
+def test_a_warm_start_on_another_world_of_the_same_shape_has_room():
+    """The model keeps what it learned; the kernel gets room for as many new outcomes
+    again as the new model has (here each (s, a) may see 3 old and 3 new)."""
+    lake = qlearn.from_gymnasium("FrozenLake-v1")
+    shifted = qlearn.FiniteMDP(
+        prob=lake.prob, next_state=lake.next_state, reward=lake.reward + 1.0,
+        terminated=lake.terminated, allowed=lake.allowed, initial=lake.initial, max_steps=100,
+    )  # fmt: skip
+    agent = qlearn.DynaQ(planning_steps=2, epsilon=0.5)
+    agent.fit(lake, episodes=500, seed=0)
+    agent.fit(shifted, episodes=500, seed=1, warm_start=True)
+    assert agent.learned.n_outcomes.max() > 3  # old and new outcomes, side by side
+    assert np.isclose(agent.model.prob.sum(axis=2)[agent.model.allowed], 1.0).all()

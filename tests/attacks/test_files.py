@@ -305,8 +305,24 @@ def _corrupt_models() -> dict[str, Callable[[dict], None]]:
     def seen_twice(a: dict) -> None:
         a["model_seen"][1] = a["model_seen"][0]
 
+    def listed_full(a: dict) -> None:  # a row said full whose flags say otherwise
+        s = int(a["model_seen"][0])
+        a["model_n_listed"][s] = a["model_actions"].shape[1]
+        a["model_listed"][s * a["model_actions"].shape[1]] = False
+
+    def unseen_listed(a: dict) -> None:
+        unseen = np.flatnonzero(a["model_seen_at"] < 0)[0]
+        a["model_n_listed"][unseen] = 1
+
     cases.update(
-        {"a loop": loop, "counted 0": zero_count, "queue": queue, "seen twice": seen_twice}
+        {
+            "a loop": loop,
+            "counted 0": zero_count,
+            "queue": queue,
+            "seen twice": seen_twice,
+            "listed full": listed_full,
+            "unseen listed": unseen_listed,
+        }
     )
     return cases
 

@@ -27,6 +27,7 @@ from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, Optimality, optimality
 from qlearn.kernels.codes import Rule
 from qlearn.kernels.dyna import (
+    N_EDGES,
     NOW,
     OUTCOMES_FULL,
     RECORDED,
@@ -212,7 +213,9 @@ class DynaAgent(TabularAgent):
 
     def reserve_model(self, S: int, A: int, K: int) -> LearnedModel:
         """The learned model, made for S states x A actions where there is none (or one
-        of another shape), and grown to hold K outcomes an (s, a).
+        of another shape), and grown to hold K more outcomes an (s, a) than it has, and
+        as many more predecessor links as they may need: what a kernel run on a model
+        of K outcomes can add, so it never runs out of room.
 
         Parameters
         ----------
@@ -233,9 +236,9 @@ class DynaAgent(TabularAgent):
                 (8 * 4 * K + 8 * 8) * S * A, f"a learned model of {S:,} states x {A} actions"
             )
             m = learned_model(S, A, K)
-        while m.counts.shape[1] < K:
+        while m.counts.shape[1] < K + int(m.n_outcomes.max(initial=0)):
             m = grown(m, True)
-        while m.pred_sa.shape[0] < S * A * K:
+        while m.pred_sa.shape[0] < S * A * K + int(m.counters[N_EDGES]):
             m = grown(m, False)
         self.learned = m
         return m
@@ -754,6 +757,11 @@ def _model_inconsistency(m: LearnedModel, heap_size: int, n_seen: int) -> str | 
         return "the seen states disagree"
     if (m.n_listed[seen] < 1).any():
         return "a seen state has no action to plan"
+    S, A = m.actions.shape
+    unseen = np.ones(S, bool)
+    unseen[seen] = False
+    if (m.listed.reshape(S, A).sum(axis=1) != m.n_listed).any() or (m.n_listed[unseen] > 0).any():
+        return "the listed actions disagree"
     return None
 
 
