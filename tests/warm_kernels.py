@@ -73,6 +73,16 @@ def _bench_planning() -> None:
     planning.compare(random_mdp(200, 4, 3, seed=0), 0.9, tol=1e-4, name="warm")
 
 
+def _moving_wall(rule: str) -> Callable[[], object]:
+    """The TD kernel whose world changes (Layout.switch): the blocking maze."""
+
+    def task() -> object:
+        env = gym.make("qlearn/BlockingMaze-v0", change_at=5)
+        return ALGORITHMS[rule]().fit(env, episodes=2, seed=0, progress=False)
+
+    return task
+
+
 def _dyna() -> None:
     """The Dyna kernel (one for the three planners) and its single step."""
     qlearn.DynaQ().fit("FrozenLake-v1", episodes=2, seed=0, progress=False)
@@ -99,6 +109,7 @@ def tasks() -> list[tuple[str, Callable[[], object]]]:
     """Every task, the costliest (a TD kernel each) first."""
     out: list[tuple[str, Callable[[], object]]] = [("dyna", _dyna)]
     out += [(f"{rule} on {model}", _fit(rule, model)) for model in _models() for rule in RULES]
+    out += [(f"{rule}, a moving wall", _moving_wall(rule)) for rule in RULES]
     out += [(f"bench scale, {rule}", _bench_scale(rule)) for rule in scale.RULES]
     out += [(f"planning, {k} outcomes", lambda k=k: load_kernels(k)) for k in range(1, 9)]
     out += [("step by step", _step_by_step), ("evaluate", _evaluate)]

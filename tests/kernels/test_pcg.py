@@ -69,7 +69,7 @@ def test_kernel_draws_once_per_reset_and_step_from_the_env_stream(compact):
     steps_table = step_table(taxi.flat) if compact else NO_STEPS
     assert len(steps_table) == (taxi.n_states * taxi.n_actions if compact else 0)
     train = TRAIN[Rule.Q_LEARNING, Layout(steps=compact)]
-    steps = train(taxi.flat, steps_table, params, Q, cache, 0, env_st, agent_st, log)
+    steps = train(taxi.flat, taxi.flat, 0, steps_table, params, Q, cache, 0, env_st, agent_st, log)
     assert steps == log.lengths.sum() > n
     rs.env_rng.random(n + steps)
     assert np.array_equal(env_st, pcg_state(rs.env_rng))

@@ -152,6 +152,21 @@ def test_python_loop_on_live_env_equals_kernel(rule, env_id, episodes):
     assert result.episodes == episodes and np.count_nonzero(slow.tables) > 0  # it learned
 
 
+@pytest.mark.parametrize("rule", RULES)
+def test_a_moving_wall_in_the_kernel_is_the_live_maze(rule):
+    """The blocking maze's wall moves after 1,000 steps: the kernel switches models at
+    that step of its run (Layout.switch), the live env moves its wall; same numbers.
+    The env's clock goes on by the steps trained."""
+    fast = ALGORITHMS[rule](alpha=0.5, gamma=0.95, epsilon=0.2)
+    env = gym.make("qlearn/BlockingMaze-v0")
+    a = fast.fit(env, episodes=150, seed=3)
+    assert env.unwrapped.steps_taken == a.steps > 1_000 and env.unwrapped.changed
+    slow = ALGORITHMS[rule](alpha=0.5, gamma=0.95, epsilon=0.2)
+    b = slow.fit(NoTable(gym.make("qlearn/BlockingMaze-v0")), episodes=150, seed=3)
+    assert np.array_equal(fast.tables, slow.tables) and a.steps == b.steps
+    assert fast.evaluate(env, episodes=3).optimality.optimal_mean_steps == 16.0  # new walls
+
+
 def test_same_seed_same_table_bit_for_bit(taxi):
     a, b = qlearn.QLearning(), qlearn.QLearning()
     a.fit(taxi, episodes=20_000, seed=5)

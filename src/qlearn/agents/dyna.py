@@ -22,7 +22,7 @@ from qlearn.agents.config import TabularConfig, TrainResult, document_fields
 from qlearn.agents.loop import StepLearner, fit_env
 from qlearn.agents.tabular import AGENTS, TabularAgent, check_fit_args, check_value_range
 from qlearn.envs.adapters import as_problem, origin
-from qlearn.envs.mazes import MazeEnv
+from qlearn.envs.mazes import moving_walls
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, Optimality, optimality
 from qlearn.kernels.codes import Rule
@@ -299,7 +299,7 @@ class DynaAgent(TabularAgent):
         episodes = check_fit_args(episodes, first_episode)
         problem: Any = as_problem(env)
         rs = streams(seed)
-        world = _world_of(problem)
+        world = moving_walls(problem)
         if isinstance(problem, FiniteMDP) or world is not None:
             mdp, after, left = (problem, problem, NO_LIMIT) if world is None else world
             self.setup_tables(mdp.n_states, mdp.n_actions, mdp.allowed, warm_start)
@@ -603,7 +603,7 @@ class DynaAgent(TabularAgent):
         0.0
         """
         problem: Any = as_problem(env)
-        world = _world_of(problem)
+        world = moving_walls(problem)
         truth: Any = problem if world is None else problem.unwrapped.model
         report = super().evaluate(truth, episodes=episodes, seed=seed)
         if isinstance(truth, FiniteMDP) and truth.n_states == self.q.shape[0]:
@@ -826,17 +826,6 @@ class ModelLearner(StepLearner):
             if status == RECORDED:
                 return 0
             self.agent.learned = grown(m, status == OUTCOMES_FULL)
-
-
-def _world_of(problem: Any) -> tuple[FiniteMDP, FiniteMDP, int] | None:
-    """A maze whose wall moves, as the kernel runs it: its model now, its model after
-    the change, and the steps until it (a changed one: its last model, no change)."""
-    u = getattr(problem, "unwrapped", None)
-    if not isinstance(u, MazeEnv) or u.change_at is None:
-        return None
-    if u.changed:
-        return u.models[-1], u.models[-1], NO_LIMIT
-    return u.models[0], u.models[1], u.change_at - u.steps_taken
 
 
 class DynaQ(DynaAgent):

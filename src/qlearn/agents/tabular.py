@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from qlearn.agents.config import TabularConfig, TrainResult, make_config
 from qlearn.agents.loop import StepLearner, fit_env
 from qlearn.envs.adapters import as_problem, origin, spaces_of
+from qlearn.envs.mazes import moving_walls
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_npz, save_npz
@@ -27,7 +28,7 @@ from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import NO_STEPS, FlatMDP, episode_log, log_slice, step_table
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
 from qlearn.kernels.prefetch import worth_prefetching
-from qlearn.kernels.td import TRAIN, Layout, TDParams, env_step, reset_step
+from qlearn.kernels.td import NO_LIMIT, TRAIN, Layout, TDParams, env_step, reset_step
 from qlearn.mdp import FiniteMDP
 from qlearn.progress import run_in_chunks
 from qlearn.protocol import TableAgent
@@ -240,12 +241,18 @@ class TabularAgent:
         1000
         """
         episodes = check_fit_args(episodes, first_episode)
-        problem = as_problem(env)
+        problem: Any = as_problem(env)
         rs = streams(seed)
-        if isinstance(problem, FiniteMDP):
-            self.setup_tables(problem.n_states, problem.n_actions, problem.allowed, warm_start)
+        walls = moving_walls(problem)
+        if isinstance(problem, FiniteMDP) or walls is not None:
+            mdp, after, left = (problem, None, NO_LIMIT) if walls is None else walls
+            self.setup_tables(mdp.n_states, mdp.n_actions, mdp.allowed, warm_start)
             self.env_id, self.env_kwargs = origin(problem)
-            result = self.learn_model(problem, episodes, rs, progress, first_episode)
+            result = self.learn_model(
+                mdp, episodes, rs, progress, first_episode, after=after, change_in=left
+            )
+            if walls is not None:
+                problem.unwrapped.steps_taken += result.steps
         else:
             self.setup_live(problem, warm_start)
             assert self.tables is not None and self.allowed is not None
@@ -347,6 +354,9 @@ class TabularAgent:
         progress: bool | None,
         first: int = 0,
         layout: tuple[FlatMDP, bool] | None = None,
+        *,
+        after: FiniteMDP | None = None,
+        change_in: int = NO_LIMIT,
     ) -> TrainResult:
         """``fit``'s training on a model, from the streams ``rs``, after ``setup_tables``
         (``first``: the first episode in the schedules). ``layout``: the same numbers in
@@ -364,6 +374,11 @@ class TabularAgent:
         first : int, default 0
         layout : tuple of (FlatMDP, bool), optional
             Other arrays of the same model and whether to prefetch (benchmarks).
+        after : FiniteMDP, optional
+            The world from ``change_in`` steps on (a maze whose wall moves: the same
+            states, actions, start and time limit).
+        change_in : int
+            The steps before the change.
 
         Returns
         -------
@@ -393,21 +408,28 @@ class TabularAgent:
         # The agent's own mask (a warm start keeps the one it was trained with).
         flat = mdp.flat if layout is None else layout[0]
         model = flat._replace(allowed=self.allowed.reshape(-1))
-        records = step_table(flat) if layout is None else NO_STEPS  # scratch, as the cache is
+        switch = after is not None and change_in < NO_LIMIT
+        records = step_table(flat) if layout is None and not switch else NO_STEPS  # scratch
         read = records if len(records) else mdp.outcomes  # what a step reads
         prefetch = worth_prefetching(read.nbytes) if layout is None else layout[1]
+        layout_ = Layout(switch=True) if switch else Layout(len(records) > 0, prefetch)
+        world = model if after is None else after.flat._replace(allowed=model.allowed)
         self.tables = np.ascontiguousarray(self.tables)
         Q = self.tables.reshape(self.n_tables, -1)  # a view: updates land in place
         log = episode_log(episodes)
         cache = greedy_cache(mdp.n_states, mdp.n_actions)
         env_st, agent_st = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
-        train = TRAIN[self.rule, Layout(len(records) > 0, prefetch)]
+        train = TRAIN[self.rule, layout_]
         steps = 0
 
         def run(lo: int, hi: int) -> None:
             nonlocal steps
             chunk = log_slice(log, lo, hi)
-            steps += train(model, records, params, Q, cache, first + lo, env_st, agent_st, chunk)
+            change_at = max(0, change_in - steps)  # (this call's steps until the change)
+            steps += train(
+                model, world, change_at, records, params, Q, cache, first + lo, env_st,
+                agent_st, chunk,
+            )  # fmt: skip
 
         run(0, 0)  # loads the compiled kernel from numba's cache outside the timing
         t0 = time.perf_counter()

@@ -26,6 +26,7 @@ from qlearn.console import (
     writable_file,
 )
 from qlearn.envs.adapters import as_problem, origin
+from qlearn.envs.mazes import moving_walls
 from qlearn.envs.registry import recommended, recommended_table
 from qlearn.errors import UserError
 from qlearn.evaluate import EvalReport, Optimality, evaluate
@@ -194,7 +195,7 @@ def _report_data(
     }
     if isinstance(agent, DynaAgent):
         data["learned_model"] = _learned_model_data(agent, report)
-    if isinstance(problem, FiniteMDP):
+    if isinstance(problem, FiniteMDP) or moving_walls(problem) is not None:
         rnd = evaluate(
             "random",
             problem,

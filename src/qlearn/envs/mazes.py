@@ -348,6 +348,34 @@ class MazeEnv(gym.Env):
         return grid_frame(self.render_mode, self.layouts[int(self.changed)], self.s, "A")
 
 
+def moving_walls(problem: Any) -> tuple[FiniteMDP, FiniteMDP, int] | None:
+    """A maze whose wall is still to move, as a kernel runs it: its model now, its
+    model after the change, and the steps until it; one that has moved: its last
+    model twice, and no change; None for anything else.
+
+    Parameters
+    ----------
+    problem : Any
+        An env (or a model, or anything).
+
+    Returns
+    -------
+    tuple of (FiniteMDP, FiniteMDP, int) or None
+
+    Examples
+    --------
+    >>> before, after, steps = moving_walls(MazeEnv(maze="blocking"))
+    >>> steps, moving_walls(MazeEnv()) is None
+    (1000, True)
+    """
+    u = getattr(problem, "unwrapped", None)
+    if not isinstance(u, MazeEnv) or u.change_at is None:
+        return None
+    if u.changed:
+        return u.models[-1], u.models[-1], int(np.iinfo(np.int64).max)
+    return u.models[0], u.models[1], u.change_at - u.steps_taken
+
+
 def _grid_of(name: str) -> Callable[[dict[str, Any]], Grid]:
     """The pictures' view of a maze: its first walls at its scale."""
 

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from qlearn.kernels.codes import Ending, Rule
 from qlearn.kernels.greedy import choose, refresh_all
-from qlearn.kernels.jit import U, jit
+from qlearn.kernels.jit import U, inline, jit
 from qlearn.kernels.model import bucket_shift, draw_outcome, start_state
 from qlearn.kernels.pcg import advance, as_double, below53, skip, top53
 from qlearn.kernels.rules import bootstrap, learn, move_toward
@@ -172,7 +172,7 @@ class DynaParams(NamedTuple):
 
 
 # ------------------------------------------------------------------ the model
-@jit
+@inline
 def _outcome_slot(m, sa, s_next, r, terminated):  # type: ignore[no-untyped-def]
     """Which of sa's recorded outcomes is (s', r, terminated), -1 if none."""
     for j in range(m.n_outcomes[sa]):
@@ -185,7 +185,7 @@ def _outcome_slot(m, sa, s_next, r, terminated):  # type: ignore[no-untyped-def]
     return -1
 
 
-@jit
+@inline
 def _has_link(m, sa, s_next):  # type: ignore[no-untyped-def]
     e = m.pred_head[s_next]
     while e >= 0:
@@ -195,7 +195,7 @@ def _has_link(m, sa, s_next):  # type: ignore[no-untyped-def]
     return False
 
 
-@jit
+@inline
 def observe(m, A, allowed, s, a, r, s_next, terminated, plus, last_only):  # type: ignore[no-untyped-def]
     """Record the real step (s, a, r, s', terminated) in the model, one more real step
     on its clock (NOW). ``plus``: a state seen for the first time lists all its allowed
@@ -248,7 +248,7 @@ def observe(m, A, allowed, s, a, r, s_next, terminated, plus, last_only):  # typ
     return RECORDED
 
 
-@jit
+@inline
 def _modelled(m, sa, s, u):  # type: ignore[no-untyped-def]
     """An outcome of sa from the model, by its counts (``u`` ~ U[0, 1), read only
     where it has several): (s', r, terminated); an untried action stays put, reward 0."""
@@ -267,7 +267,7 @@ def _modelled(m, sa, s, u):  # type: ignore[no-untyped-def]
     return m.next_state[sa, j], m.reward[sa, j], m.terminated[sa, j]
 
 
-@jit
+@inline
 def _v(Q, cache, A, allowed, s, epsilon, rng):  # type: ignore[no-untyped-def]
     """v(s) by the Q-learning unit (``rules.bootstrap``): max_a Q(s, a)."""
     v, _, _ = bootstrap(
@@ -276,7 +276,7 @@ def _v(Q, cache, A, allowed, s, epsilon, rng):  # type: ignore[no-untyped-def]
     return v
 
 
-@jit
+@inline
 def _expected_target(m, sa, s, Q, cache, A, allowed, gamma, epsilon, rng):  # type: ignore[no-untyped-def]
     """sum over sa's outcomes, by their counts, of r + gamma v(s') (v the Q-learning
     unit's, 0 where s' terminates): the expected update's target (one outcome: the
@@ -299,7 +299,7 @@ def _expected_target(m, sa, s, Q, cache, A, allowed, gamma, epsilon, rng):  # ty
 
 
 # ------------------------------------------------------- the priority queue
-@jit
+@inline
 def _before(m, i, j):  # type: ignore[no-untyped-def]
     """Heap entry i comes out before entry j: higher priority, else queued first."""
     a, b = m.heap[i], m.heap[j]
@@ -307,14 +307,14 @@ def _before(m, i, j):  # type: ignore[no-untyped-def]
     return pa > pb or (pa == pb and m.pushed[a] < m.pushed[b])
 
 
-@jit
+@inline
 def _swap(m, i, j):  # type: ignore[no-untyped-def]
     a, b = m.heap[i], m.heap[j]
     m.heap[i], m.heap[j] = b, a
     m.heap_pos[b], m.heap_pos[a] = i, j
 
 
-@jit
+@inline
 def _sift(m, i):  # type: ignore[no-untyped-def]
     """Restore the heap's order around entry i (up, then down)."""
     while i > 0 and _before(m, i, (i - 1) // 2):
@@ -333,7 +333,7 @@ def _sift(m, i):  # type: ignore[no-untyped-def]
         i = best
 
 
-@jit
+@inline
 def push(m, sa, p):  # type: ignore[no-untyped-def]
     """Queue sa with priority p; one already queued takes the new priority and its
     place in line (the companion code's queue, chapter08/maze.py, does the same)."""
@@ -350,7 +350,7 @@ def push(m, sa, p):  # type: ignore[no-untyped-def]
     _sift(m, i)
 
 
-@jit
+@inline
 def pop(m):  # type: ignore[no-untyped-def]
     """The first (s, a) in the queue, taken out."""
     c = m.counters
@@ -366,7 +366,7 @@ def pop(m):  # type: ignore[no-untyped-def]
 
 
 # ------------------------------------------------------------------ planning
-@jit
+@inline
 def _sweep(m, p, Q, cache, A, allowed, alpha, epsilon, rng):  # type: ignore[no-untyped-def]
     """Prioritized sweeping's planning: up to n updates, the queue's first each time,
     its predecessors queued by their own error. Draws nothing."""
@@ -417,7 +417,7 @@ def _replay(m, p, Q, cache, A, allowed, alpha, epsilon, rng):  # type: ignore[no
     return hi, lo
 
 
-@jit
+@inline
 def dyna_update(m, p, Q, cache, A, allowed, s, a, r, s_next, terminated, alpha, epsilon, rng):  # type: ignore[no-untyped-def]
     """Everything a Dyna agent does after the real step (s, a, r, s'): the model's
     record, the direct update (not prioritized sweeping's), the planning. Returns

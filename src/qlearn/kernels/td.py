@@ -53,6 +53,9 @@ class Layout(NamedTuple):
     # Ask for s''s rows as soon as s' is known (kernels/prefetch.py): worth it where
     # the model does not fit in the caches, a few instructions wasted where it does.
     prefetch: bool = False
+    # The world changes: from step ``change_at`` of the call on, it is ``after`` (a
+    # maze whose wall moves). Read from the outcomes, never prefetched.
+    switch: bool = False
 
 
 def _make_train(rule: Rule, layout: Layout) -> Any:
@@ -61,6 +64,7 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
     double = rule == Rule.DOUBLE_Q
     compact = layout.steps
     prefetching = layout.prefetch
+    switching = layout.switch
     sarsa = rule == Rule.SARSA
 
     # Longer than a screen on purpose: the streams' states live in locals across the
@@ -69,11 +73,13 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
     # the helpers left as calls, a Taxi step took 36 ns instead of 13 (measured).
     @jit
     def train(  # type: ignore[no-untyped-def]
-        model, steps, params, Q, cache, first_episode, env_st, agent_st, log
+        model, after, change_at, steps, params, Q, cache, first_episode, env_st, agent_st, log
     ):
         """Run ``len(log.returns)`` episodes of TD learning on ``model`` (a FlatMDP),
         updating Q in place; returns the total steps. ``steps`` is the model's
-        ``step_table`` where the layout reads it (else NO_STEPS: never read).
+        ``step_table`` where the layout reads it (else NO_STEPS: never read). Where
+        the layout switches, the world is ``after`` from this call's step
+        ``change_at`` on (else ``after`` is never read).
 
         Q has shape (1, S*A), or (2, S*A) for Double Q-learning. Schedules are
         evaluated at the global episode index ``first_episode + i``. ``cache``
@@ -96,7 +102,7 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
         limit = model.max_steps if model.max_steps > 0 else NO_LIMIT
         # One outcome an action: no step's draw can matter, so none is computed; the
         # episode's length counts them and the next reset skips them at once (pcg.skip).
-        one_outcome = model.prob.shape[1] == 1
+        one_outcome = model.prob.shape[1] == 1 and after.prob.shape[1] == 1
         refresh_all(Q, A, allowed, double, cache)
         e_hi, e_lo, e_inc_hi, e_inc_lo = env_st[0], env_st[1], env_st[2], env_st[3]
         a_hi, a_lo, a_inc_hi, a_inc_lo = agent_st[0], agent_st[1], agent_st[2], agent_st[3]
@@ -116,7 +122,10 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
                 below = below53(epsilon)
             # the skipped draws and the reset's own in one jump: a short wait at each reset
             e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped + 1)
-            s = start_state(model, top53(e_hi, e_lo), shift)
+            world = model
+            if switching and total >= change_at:
+                world = after
+            s = start_state(world, top53(e_hi, e_lo), shift)
             G = 0.0
             n_penalties = 0
             t = 0
@@ -126,8 +135,10 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
                     rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
                     a, a_hi, a_lo = choose(Q, s, A, allowed, double, below, rng, cache)
                 sa = s * A + a
+                if switching and total + t >= change_at:
+                    world = after
                 k, e_hi, e_lo = draw_outcome(
-                    model, sa, one_outcome, (e_hi, e_lo, e_inc_hi, e_inc_lo)
+                    world, sa, one_outcome, (e_hi, e_lo, e_inc_hi, e_inc_lo)
                 )
                 if compact:
                     step = steps[sa, 0]
@@ -135,9 +146,9 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
                     r = np.float64(step.reward)
                     terminated = step.next_state >= TERMINATES
                 else:
-                    s_next = U(model.next_state[sa, k])
-                    r = model.reward[sa, k]
-                    terminated = model.terminated[sa, k]
+                    s_next = U(world.next_state[sa, k])
+                    r = world.reward[sa, k]
+                    terminated = world.terminated[sa, k]
                 base_next = s_next * A
                 if prefetching:  # (s''s Q row too: measured, no gain)
                     if compact:  # a line holds 8 records: each line of the row once
@@ -181,11 +192,11 @@ def _make_train(rule: Rule, layout: Layout) -> Any:
 
 
 # One kernel per rule and layout; each is compiled on first use and cached on disk.
-TRAIN = {
-    (rule, layout): _make_train(rule, layout)
-    for rule in Rule
-    for layout in (Layout(steps, prefetch) for steps in (False, True) for prefetch in (False, True))
-}
+LAYOUTS = (
+    *(Layout(steps, prefetch) for steps in (False, True) for prefetch in (False, True)),
+    Layout(switch=True),
+)
+TRAIN = {(rule, layout): _make_train(rule, layout) for rule in Rule for layout in LAYOUTS}
 
 
 # The same step, one at a time, for the paths the episode loop does not serve: the
