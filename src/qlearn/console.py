@@ -358,10 +358,11 @@ def config_options(
                     shown, default = f"the env's, else {default}", None
                 elif f.name in unset:
                     shown, default = str(default), None
+                choices = f.metadata.get("choices")
                 decl = option(
                     name,
                     f.name,
-                    type=_click_type(hints[f.name]),
+                    type=click.Choice(choices) if choices else _click_type(hints[f.name]),
                     default=default,
                     show_default=shown,
                     section=section,

@@ -88,7 +88,8 @@ class DynaConfig(TabularConfig):
         metadata={
             "help": "the learned model: counts (each (s, a)'s outcomes, by how often "
             "seen) or last (its latest outcome only: the book's, for a deterministic "
-            "world that may change)"
+            "world that may change)",
+            "choices": MODELS,
         },
     )
 
