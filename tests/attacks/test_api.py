@@ -53,6 +53,8 @@ CALLS = {
     "dyna fit neither": lambda: qlearn.DynaQ().fit("dynamaze"),
     "dyna fit steps 0": lambda: qlearn.DynaQ().fit("dynamaze", steps=0),
     "dyna fit steps float": lambda: qlearn.DynaQ().fit("dynamaze", steps=2.5),
+    "dyna fit steps huge": lambda: qlearn.DynaQ().fit("dynamaze", steps=10**13),
+    "dyna planning past 10,000": lambda: qlearn.DynaQ(planning_steps=10_001),
     "dyna fit episodes 0": lambda: qlearn.DynaQ().fit("dynamaze", episodes=0, steps=5),
     "dyna fit continuous": lambda: qlearn.DynaQ().fit("CartPole-v1", episodes=1),
     "dyna model untrained": lambda: qlearn.DynaQ().model,

@@ -214,7 +214,7 @@ FAST = {
     "bench dyna": ["bench", "dyna", "--episodes", "1", "--repeats", "1"],
 }  # fmt: skip
 BAD_WEIGHT = ["-1", "-1e-9", "nan", "inf", "1e400", *NOT_A_NUMBER]
-BAD_PLANNING = ["-1", "1.5", "nan", "inf", "1000001", *NOT_A_NUMBER, *HUGE]
+BAD_PLANNING = ["-1", "1.5", "nan", "inf", "10001", "1000001", *NOT_A_NUMBER, *HUGE]
 OPTIONS = [
     ("traffic", "--arrival-rate", ["0", "-0.1", "0.5", "1", "nan", "inf", *NOT_A_NUMBER]),
     ("traffic", "--queue-cap", [*BAD_COUNT, "41", *HUGE]),

@@ -51,7 +51,7 @@ from qlearn.seeding import Streams, streams
 
 NO_LIMIT = int(np.iinfo(np.int64).max)
 MODELS = ("counts", "last")
-MAX_PLANNING_STEPS = 1_000_000
+MAX_PLANNING_STEPS = 10_000  # (the book plans 5 to 50; a step of 10,000 takes about 0.2 ms)
 
 
 @document_fields
@@ -67,7 +67,8 @@ class DynaConfig(TabularConfig):
     """
 
     planning_steps: int = field(
-        default=5, metadata={"help": "n, the model's updates after each real step (0 or more)"}
+        default=5,
+        metadata={"help": "n, the model's updates after each real step (0 to 10,000)"},
     )
     kappa: float = field(
         default=1e-3,
@@ -295,8 +296,9 @@ class DynaAgent(TabularAgent):
         if episodes is None and steps is None:
             raise UserError("give episodes, steps or both")
         budget = NO_LIMIT if steps is None else positive_int("steps", steps)
-        if episodes is None:
-            episodes = budget  # every episode takes a step at least
+        if episodes is None:  # every episode takes a step at least: a log as long as steps
+            affordable(32.0 * budget, f"a log of up to {budget:,} episodes (give fewer steps)")
+            episodes = budget
         episodes = check_fit_args(episodes, first_episode)
         problem: Any = as_problem(env)
         rs = streams(seed)
