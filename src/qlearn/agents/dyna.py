@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import time
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -20,7 +19,13 @@ from numpy.typing import NDArray
 
 from qlearn.agents.config import TabularConfig, TrainResult, document_fields
 from qlearn.agents.loop import StepLearner, fit_env
-from qlearn.agents.tabular import AGENTS, TabularAgent, check_fit_args, check_value_range
+from qlearn.agents.tabular import (
+    AGENTS,
+    TabularAgent,
+    check_fit_args,
+    check_value_range,
+    timed_kernel_run,
+)
 from qlearn.envs.adapters import as_problem, origin
 from qlearn.envs.mazes import moving_walls
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
@@ -42,10 +47,9 @@ from qlearn.kernels.dyna import (
 )
 from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import episode_log, log_slice
-from qlearn.kernels.pcg import pcg_state, set_pcg_state
+from qlearn.kernels.pcg import pcg_state
 from qlearn.mdp import FiniteMDP
 from qlearn.planning import value_iteration
-from qlearn.progress import run_in_chunks
 from qlearn.schedules import as_schedule
 from qlearn.seeding import Streams, streams
 
@@ -441,12 +445,8 @@ class DynaAgent(TabularAgent):
             )  # fmt: skip
             total, done = total + ran, done + n
 
-        run(0, 0)  # loads the compiled kernel outside the timing
-        t0 = time.perf_counter()
-        run_in_chunks(run, episodes, progress, f"{self.algorithm} on {mdp.env_id or 'MDP'}")
-        seconds = time.perf_counter() - t0
-        set_pcg_state(rs.env_rng, env_st)
-        set_pcg_state(rs.agent_rng, agent_st)
+        label = f"{self.algorithm} on {mdp.env_id or 'MDP'}"
+        seconds = timed_kernel_run(run, episodes, progress, label, rs, env_st, agent_st)
         return TrainResult(
             done,
             total,

@@ -431,12 +431,8 @@ class TabularAgent:
                 agent_st, chunk,
             )  # fmt: skip
 
-        run(0, 0)  # loads the compiled kernel from numba's cache outside the timing
-        t0 = time.perf_counter()
-        run_in_chunks(run, episodes, progress, f"{self.algorithm} on {mdp.env_id or 'MDP'}")
-        seconds = time.perf_counter() - t0
-        set_pcg_state(rs.env_rng, env_st)
-        set_pcg_state(rs.agent_rng, agent_st)
+        label = f"{self.algorithm} on {mdp.env_id or 'MDP'}"
+        seconds = timed_kernel_run(run, episodes, progress, label, rs, env_st, agent_st)
         return TrainResult(
             episodes, steps, seconds, rs.seed, log.returns, log.lengths, log.penalties
         )
@@ -569,6 +565,37 @@ class TabularAgent:
         ['allowed', 'tables']
         """
         return {"tables": self.tables, "allowed": self.allowed}
+
+
+def timed_kernel_run(
+    run: Any,
+    episodes: int,
+    progress: bool | None,
+    label: str,
+    rs: Streams,
+    env_st: NDArray[np.uint64],
+    agent_st: NDArray[np.uint64],
+) -> float:
+    """A kernel's episodes through ``run(lo, hi)`` in chunks (a bar when long), the
+    kernel loaded first outside the timing, and the streams' states handed back to
+    ``rs``'s Generators: every ``learn_model``'s last half. Returns the seconds.
+
+    Examples
+    --------
+    >>> from qlearn.kernels.pcg import pcg_state
+    >>> from qlearn.seeding import streams
+    >>> rs = streams(0)
+    >>> e, a = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
+    >>> timed_kernel_run(lambda lo, hi: None, 3, False, "demo", rs, e, a) >= 0
+    True
+    """
+    run(0, 0)  # loads the compiled kernel from numba's cache outside the timing
+    t0 = time.perf_counter()
+    run_in_chunks(run, episodes, progress, label)
+    seconds = time.perf_counter() - t0
+    set_pcg_state(rs.env_rng, env_st)
+    set_pcg_state(rs.agent_rng, agent_st)
+    return seconds
 
 
 def check_fit_args(episodes: int, first_episode: int) -> int:

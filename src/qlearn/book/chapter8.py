@@ -346,17 +346,7 @@ def example_8_4(
         ),
         "Dyna-Q": lambda: DynaQ(planning_steps=5, alpha=0.5, gamma=0.95),
     }
-    series = {}
-    with TrialBar(2 * runs * len(mazes), progress, "Example 8.4") as bar:
-        for label, make in makers.items():
-            rows = []
-            for s in seeds:
-                row = []
-                for m, k in zip(mazes, scales, strict=True):
-                    row.append(_updates_until_optimal(make(), m, 14 * k, s))
-                    bar.advance(1)
-                rows.append(row)
-            series[label] = _series(rows)
+    series = _updates_by_size(makers, mazes, scales, seeds, progress)
     floor = [sum(len(r) - r.count("#") for r in scaled(DYNA_MAZE, k)) for k in scales]
     return Figure(
         "example-8.4",
@@ -380,6 +370,28 @@ def example_8_4(
         "size, on a log scale",
         log_y=True,
     )
+
+
+def _updates_by_size(
+    makers: dict[str, Callable[[], DynaAgent]],
+    mazes: list[FiniteMDP],
+    scales: Sequence[int],
+    seeds: list[int],
+    progress: bool | None,
+) -> dict[str, Series]:
+    """Example 8.4's series: for each agent, each seed's updates on each maze."""
+    series = {}
+    with TrialBar(len(makers) * len(seeds) * len(mazes), progress, "Example 8.4") as bar:
+        for label, make in makers.items():
+            rows = []
+            for s in seeds:
+                row = []
+                for m, k in zip(mazes, scales, strict=True):
+                    row.append(_updates_until_optimal(make(), m, 14 * k, s))
+                    bar.advance(1)
+                rows.append(row)
+            series[label] = _series(rows)
+    return series
 
 
 def _updates_until_optimal(agent: DynaAgent, mdp: FiniteMDP, shortest: int, seed: int) -> int:
