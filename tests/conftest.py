@@ -44,6 +44,7 @@ def pytest_configure(config):
 COSTLY = (
     "tests/test_readme.py::",
     "tests/agents/test_dqn.py::",
+    "tests/agents/test_dqn_batched.py::test_alone_and_batched",
     "tests/apps/traffic/test_corridor.py::",
     "tests/cli/test_cli.py::test_train_dqn",
     "tests/cli/test_cli.py::test_plan",

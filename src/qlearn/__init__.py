@@ -19,6 +19,7 @@ from qlearn.agents import dqn as _dqn
 from qlearn.agents.config import TabularConfig, TrainResult
 from qlearn.agents.dyna import DynaAgent, DynaConfig, DynaQ, DynaQPlus, PrioritizedSweeping
 from qlearn.agents.linear import LinearAgent, LinearConfig, LinearQ, LinearSarsa
+from qlearn.agents.many import fit_many
 from qlearn.agents.multistep import (
     MultistepAgent,
     MultistepConfig,
@@ -34,7 +35,6 @@ from qlearn.agents.tabular import (
     Sarsa,
     TabularAgent,
     TrainingRun,
-    fit_many,
 )
 from qlearn.envs.adapters import as_problem, from_gymnasium
 from qlearn.errors import ModelFileError, UserError

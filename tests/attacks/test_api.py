@@ -139,6 +139,34 @@ CALLS = {
     "DQN act untrained": lambda: qlearn.DQN().act(np.zeros(4)),
     "DQN load device": lambda: qlearn.DQN.load("x.safetensors", device="banana"),
     "DQN config and keywords": lambda: qlearn.DQN(qlearn.DQNConfig(), lr=0.1),
+    # Issue 27: many seeds at once.
+    "DQN fit_many no seeds": lambda: qlearn.DQN().fit_many("CartPole-v1", seeds=[], steps=1),
+    "DQN fit_many seed twice": lambda: qlearn.DQN().fit_many("CartPole-v1", seeds=[3, 3], steps=1),
+    "DQN fit_many seed negative": lambda: qlearn.DQN().fit_many("CartPole-v1", seeds=[-2], steps=1),
+    "DQN fit_many seed float": lambda: qlearn.DQN().fit_many("CartPole-v1", seeds=[0.5], steps=1),
+    "DQN fit_many seed bool": lambda: qlearn.DQN().fit_many("CartPole-v1", seeds=[True], steps=1),
+    "DQN fit_many seeds text": lambda: qlearn.DQN().fit_many("CartPole-v1", seeds="0-3", steps=1),
+    "DQN fit_many seeds int": lambda: qlearn.DQN().fit_many("CartPole-v1", seeds=20, steps=1),
+    "DQN fit_many steps 0": lambda: qlearn.DQN().fit_many("CartPole-v1", seeds=[0], steps=0),
+    "DQN fit_many steps text": lambda: qlearn.DQN().fit_many("CartPole-v1", seeds=[0], steps="9"),
+    "DQN fit_many unknown env": lambda: qlearn.DQN().fit_many("Nope-v9", seeds=[0], steps=1),
+    "DQN fit_many env by hand": lambda: qlearn.DQN().fit_many(
+        gym.make("CartPole-v1").unwrapped.__class__(), seeds=[0], steps=1
+    ),
+    "DQN fit_many continuous": lambda: qlearn.DQN().fit_many("Pendulum-v1", seeds=[0], steps=1),
+    "DQN fit_many too many": lambda: qlearn.DQN(buffer_size=10**9).fit_many(
+        "CartPole-v1", seeds=range(5000), steps=1
+    ),
+    "fit_many mixed kinds": lambda: qlearn.fit_many(
+        [qlearn.QLearning(), qlearn.DQN()], "taxi", seeds=[0, 1], episodes=1
+    ),
+    "fit_many DQN episodes": lambda: qlearn.fit_many([qlearn.DQN()], "taxi", seeds=[0], episodes=5),
+    "fit_many tabular steps": lambda: qlearn.fit_many(
+        [qlearn.QLearning()], "taxi", seeds=[0], steps=5
+    ),
+    "fit_many DQN seeds short": lambda: qlearn.fit_many(
+        [qlearn.DQN(), qlearn.DQN()], "CartPole-v1", seeds=[0], steps=5
+    ),
     "factory end": lambda: factory_mdp("L99"),
     "factory matrix shape": lambda: factory_mdp("L1", np.zeros((3, 3))),
     "factory nan": lambda: factory_mdp("L1", np.full((9, 9), np.nan)),
@@ -281,4 +309,4 @@ def test_a_bad_call_raises_a_user_error(name, tmp_path, monkeypatch):
 
 
 def test_there_are_many_bad_calls():
-    assert len(CALLS) >= 76 + 16 + 22 + 40  # issue 9's, the mazes', Dyna's, issue 26's
+    assert len(CALLS) >= 76 + 16 + 22 + 40 + 18  # issue 9's, the mazes', Dyna's, 26's, 27's

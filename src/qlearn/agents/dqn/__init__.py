@@ -4,7 +4,8 @@ network.py the Q-network, replay.py the buffer, learner.py the training step,
 agent.py the DQN with fit/act/evaluate/save/load, training.py the steps of its fit,
 checkpoint.py and logger.py what a long run needs. ``config.py`` and ``logger.py``
 need no torch, so the CLI can read the hyperparameters' help without loading it:
-``DQN`` and ``DQNResult`` load on first use, here and nowhere else.
+``DQN``, ``DQNResult`` and ``fit_batch`` (batched.py: many seeds at once, on
+vector.py's envs) load on first use, here and nowhere else.
 """
 
 from __future__ import annotations
@@ -13,11 +14,11 @@ from typing import Any
 
 from qlearn.agents.dqn.config import DQNConfig
 
-__all__ = ["DQN", "DQNConfig", "DQNResult"]
+__all__ = ["DQN", "DQNConfig", "DQNResult", "fit_batch", "vector_source"]
 
 
 def __getattr__(name: str) -> Any:
-    if name in ("DQN", "DQNResult"):
+    if name in ("DQN", "DQNResult", "fit_batch", "vector_source"):
         try:
             from qlearn.agents.dqn import agent  # the torch gate
         except ImportError as e:

@@ -13,16 +13,17 @@ import torch
 from numpy.typing import NDArray
 
 from qlearn.agents.config import make_config
+from qlearn.agents.dqn.batched import fit_batch, seed_list
 from qlearn.agents.dqn.config import DQNConfig
 from qlearn.agents.dqn.network import QNetwork
 from qlearn.agents.dqn.training import DQNResult, Training
-from qlearn.envs.registry import make
+from qlearn.envs.registry import make, resolve
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_safetensors, save_safetensors
 from qlearn.protocol import TableAgent
 
-__all__ = ["DQN", "DQNResult"]
+__all__ = ["DQN", "DQNResult", "fit_batch", "vector_source"]
 
 
 def _device(name: str) -> torch.device:
@@ -31,6 +32,40 @@ def _device(name: str) -> torch.device:
     if name.startswith("cuda") and not torch.cuda.is_available():
         raise UserError(f"device {name!r}: CUDA is not available here; use cpu or auto")
     return torch.device(name)
+
+
+def vector_source(env: Any) -> tuple[str, dict[str, Any]]:
+    """The Gymnasium id and keyword arguments a vector version of ``env`` is made from.
+
+    Parameters
+    ----------
+    env : str or gymnasium.Env
+        An id (or one of qlearn's names for it), or an env made from an id.
+
+    Returns
+    -------
+    tuple
+        The id and its keyword arguments.
+
+    Raises
+    ------
+    UserError
+        An env made by hand, with no id to make copies from.
+
+    Examples
+    --------
+    >>> vector_source("taxi")[0].startswith("Taxi-v")
+    True
+    """
+    if isinstance(env, str):
+        return resolve(env), {}
+    spec = getattr(env, "spec", None)
+    if spec is None or not getattr(spec, "id", None):
+        raise UserError(
+            f"{type(env).__name__} was not made from a Gymnasium id: a batch of seeds "
+            "makes its vector version from one (give the id, such as 'CartPole-v1')"
+        )
+    return spec.id, dict(spec.kwargs)
 
 
 def finite_observation(obs: Any) -> NDArray[Any]:
@@ -397,6 +432,66 @@ class DQN:
             if made:
                 env.close()
         return run.result()
+
+    def fit_many(
+        self,
+        env: Any,
+        *,
+        seeds: Any,
+        steps: int,
+        progress: bool | None = None,
+        threads: int | None = None,
+    ) -> tuple[list[DQN], list[DQNResult]]:
+        """Train one new agent of this config per seed, all at once as one batch
+        (``batched.fit_batch``: stacked networks, a vector env, one buffer per seed);
+        this agent is the template and stays as it is.
+
+        Each seed's first weights, draws, buffer, clipping, evaluations, early stop
+        and kept weights are its own, so a seed of a batch is the same learner as
+        the seed trained alone by ``fit`` (tested to be so in distribution; not bit
+        for bit: a batched product sums in another order, and the vector env draws
+        its start states otherwise). The same seeds give the same agents bit for bit.
+
+        Parameters
+        ----------
+        env : str or gymnasium.Env
+            A Gymnasium id (or an env made from one) whose vector version
+            ``gymnasium.make_vec`` makes.
+        seeds : iterable of int
+            Distinct, non-negative: one agent each.
+        steps : int
+            Environment steps of each seed at most.
+        progress : bool or None
+            A bar: None for a batch past 20,000 seed-steps.
+        threads : int or None
+            torch threads (None: every core the process may use).
+
+        Returns
+        -------
+        tuple of list
+            The N agents and their N results, in the seeds' order.
+
+        Raises
+        ------
+        UserError
+            Empty, repeated or negative seeds, an env without a vector version, or
+            N beyond the machine's memory.
+
+        Examples
+        --------
+        >>> template = DQN(hidden=(16,), learning_starts=100)
+        >>> agents, results = template.fit_many("CartPole-v1", seeds=[0, 1], steps=400)
+        >>> len(agents), [r.seed for r in results], template.online is None
+        (2, [0, 1], True)
+        """
+        steps = positive_int("steps", steps)
+        seeds = seed_list(seeds)
+        env_id, env_kwargs = vector_source(env)
+        agents = [DQN(self.config) for _ in seeds]
+        results = fit_batch(
+            agents, env_id, env_kwargs, seeds, steps=steps, progress=progress, threads=threads
+        )
+        return agents, results
 
     def _env_of(self, env: Any) -> tuple[Any, bool]:
         """The env to train on (made from an id, then closed by fit) and where it is from."""

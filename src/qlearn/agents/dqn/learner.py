@@ -6,7 +6,10 @@
 
 R is the n-step return and d its discount on s' (gamma^n, 0 at termination), as
 the replay buffer stores them. Actions that s' does not allow are masked out of
-both the argmax and the max.
+both the argmax and the max. One ``Learner`` trains one network or N stacked ones
+(``StackedQNetwork``, one per seed): then each seed's loss is the mean over its own
+minibatch, its gradient is clipped by its own norm, and the N losses are summed, so no
+seed's gradient depends on another's.
 """
 
 from __future__ import annotations
@@ -17,8 +20,78 @@ import numpy as np
 import torch
 from torch import nn
 
-from qlearn.agents.dqn.network import QNetwork
-from qlearn.agents.dqn.replay import ReplayBuffer
+from qlearn.agents.dqn.network import QNetwork, StackedQNetwork
+
+
+def td_target(
+    reward: torch.Tensor,
+    discount: torch.Tensor,
+    q_next_target: torch.Tensor,
+    q_next_online: torch.Tensor | None,
+    next_mask: torch.Tensor,
+) -> torch.Tensor:
+    """The target y = R + d V(s'), over the last axis of actions (any leading axes).
+
+    V(s') is the target net's value of the online net's argmax (Double DQN) where
+    ``q_next_online`` is given, else the target net's max; actions ``next_mask``
+    forbids are out of both, and a terminal s' (d = 0) that allows none is worth 0.
+
+    Parameters
+    ----------
+    reward, discount : Tensor
+        R and d of each transition, shape (..., ).
+    q_next_target : Tensor
+        Q_target(s', .), shape (..., A).
+    q_next_online : Tensor or None
+        Q_online(s', .) for Double DQN; None for DQN's max.
+    next_mask : Tensor of bool
+        The actions s' allows, shape (..., A).
+
+    Returns
+    -------
+    Tensor
+        y, shape (..., ).
+
+    Examples
+    --------
+    >>> q_target = torch.tensor([[1.0, 5.0], [2.0, 3.0]])
+    >>> q_online = torch.tensor([[9.0, 0.0], [0.0, 9.0]])
+    >>> allow = torch.ones(2, 2, dtype=torch.bool)
+    >>> td_target(torch.ones(2), torch.tensor([0.5, 0.0]), q_target, q_online, allow)
+    tensor([1.5000, 1.0000])
+    >>> td_target(torch.ones(2), torch.tensor([0.5, 0.0]), q_target, None, allow)
+    tensor([3.5000, 1.0000])
+    """
+    masked = not bool(next_mask.all())
+    if masked:
+        q_next_target = q_next_target.masked_fill(~next_mask, -torch.inf)
+    if q_next_online is not None:
+        if masked:
+            q_next_online = q_next_online.masked_fill(~next_mask, -torch.inf)
+        pick = q_next_online.argmax(dim=-1, keepdim=True)
+        v_next = q_next_target.gather(-1, pick).squeeze(-1)
+    else:
+        v_next = q_next_target.max(dim=-1).values
+    if masked:  # a terminal s' may allow nothing: its value is never used
+        v_next = torch.where(discount > 0, v_next, torch.zeros_like(v_next))
+    return reward + discount * v_next
+
+
+def clip_per_network(grads: list[torch.Tensor], max_norm: float) -> None:
+    """Scale each stacked network's gradient (the first axis) to an L2 norm of at most
+    ``max_norm``, as ``clip_grad_norm_`` does one network's.
+
+    Examples
+    --------
+    >>> g = [torch.tensor([[3.0, 4.0], [0.3, 0.4]])]
+    >>> clip_per_network(g, 1.0); g[0]
+    tensor([[0.6000, 0.8000],
+            [0.3000, 0.4000]])
+    """
+    squares = torch.stack([g.pow(2).flatten(1).sum(1) for g in grads]).sum(0)
+    scale = (max_norm / (squares.sqrt() + 1e-6)).clamp(max=1.0)
+    for g in grads:
+        g.mul_(scale.view(-1, *([1] * (g.dim() - 1))))
 
 
 class Learner:
@@ -26,8 +99,8 @@ class Learner:
 
     def __init__(
         self,
-        online: QNetwork,
-        target: QNetwork,
+        online: QNetwork | StackedQNetwork,
+        target: QNetwork | StackedQNetwork,
         *,
         lr: float,
         double_dqn: bool,
@@ -46,52 +119,52 @@ class Learner:
         self.double_dqn, self.max_grad_norm = double_dqn, max_grad_norm
         self.tau, self.target_update_interval = tau, target_update_interval
         self.device = device
+        self.stacked = isinstance(online, StackedQNetwork)
         self.gradient_steps = 0
         self._lr = lr
 
-    def _batch(self, buffer: ReplayBuffer, idx: np.ndarray) -> tuple[torch.Tensor, ...]:
-        d = self.device
-        return (
-            torch.from_numpy(buffer.obs[idx]).to(d),
-            torch.from_numpy(buffer.action[idx]).to(d),
-            torch.from_numpy(buffer.reward[idx]).to(d),
-            torch.from_numpy(buffer.next_obs[idx]).to(d),
-            torch.from_numpy(buffer.discount[idx]).to(d),
-            torch.from_numpy(buffer.next_mask[idx]).to(d),
-        )
-
-    def step(self, buffer: ReplayBuffer, idx: np.ndarray, lr: float) -> float:
-        """One gradient step on the minibatch ``idx``; returns the loss."""
-        s, a, R, s_next, discount, mask_next = self._batch(buffer, idx)
-        q_sa = self.online(s).gather(1, a.unsqueeze(1)).squeeze(1)
+    def step(self, batch: tuple[torch.Tensor, ...], lr: float) -> torch.Tensor:
+        """One gradient step on a minibatch (``ReplayBuffer.batch``'s tensors, or
+        ``StackedReplay.batch``'s with a first axis of seeds); returns the loss (one
+        per seed where stacked), detached."""
+        s, a, R, s_next, discount, mask_next = batch
+        q_sa = self.online(s).gather(-1, a.unsqueeze(-1)).squeeze(-1)
         with torch.no_grad():
-            masked = not bool(mask_next.all())
-            q_next_target = self.target(s_next)
-            if masked:
-                q_next_target = q_next_target.masked_fill(~mask_next, -torch.inf)
-            if self.double_dqn:
-                q_next_online = self.online(s_next)
-                if masked:
-                    q_next_online = q_next_online.masked_fill(~mask_next, -torch.inf)
-                v_next = q_next_target.gather(1, q_next_online.argmax(dim=1, keepdim=True))
-                v_next = v_next.squeeze(1)
-            else:
-                v_next = q_next_target.max(dim=1).values
-            if masked:  # a terminal s' may allow nothing: its value is never used
-                v_next = torch.where(discount > 0, v_next, torch.zeros_like(v_next))
-            y = R + discount * v_next
-        loss = nn.functional.smooth_l1_loss(q_sa, y)
+            q_next_online = self.online(s_next) if self.double_dqn else None
+            y = td_target(R, discount, self.target(s_next), q_next_online, mask_next)
+        if self.stacked:  # each seed's mean over its own minibatch
+            loss = nn.functional.smooth_l1_loss(q_sa, y, reduction="none").mean(dim=-1)
+        else:
+            loss = nn.functional.smooth_l1_loss(q_sa, y)
         if lr != self._lr:
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
             self._lr = lr
         self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        nn.utils.clip_grad_norm_(self.params, self.max_grad_norm, foreach=True)
+        (loss.sum() if self.stacked else loss).backward()
+        if self.stacked:
+            clip_per_network(
+                [p.grad for p in self.params if p.grad is not None], self.max_grad_norm
+            )
+        else:
+            nn.utils.clip_grad_norm_(self.params, self.max_grad_norm, foreach=True)
         self.optimizer.step()
         self.gradient_steps += 1
         self._update_target()
-        return float(loss.detach())
+        return loss.detach()
+
+    def keep(self, rows: torch.Tensor) -> None:
+        """Stacked networks: keep only the seeds at ``rows``, their Adam moments with
+        them (the seeds that stopped cost nothing from here on)."""
+        assert isinstance(self.online, StackedQNetwork)
+        assert isinstance(self.target, StackedQNetwork)
+        self.online.keep(rows)
+        self.target.keep(rows)
+        for p in self.params:
+            state = self.optimizer.state.get(p, {})
+            for k in ("exp_avg", "exp_avg_sq"):
+                if k in state:
+                    state[k] = state[k][rows].contiguous()
 
     def _update_target(self) -> None:
         """Every target_update_interval gradient steps: theta' <- tau theta + (1 - tau)

@@ -72,3 +72,116 @@ def observation_shape(space: Any) -> tuple[tuple[int, ...], Any, int, bool]:
     if isinstance(space, gym.spaces.Box):
         return tuple(space.shape), np.float32, int(np.prod(space.shape)), False
     raise UserError(f"DQN takes Box or Discrete observations, got {type(space).__name__}")
+
+
+class StackedQNetwork(nn.Module):
+    """N Q-networks of one shape as one module: each layer's weights stacked over a
+    first axis of seeds, so one batched matrix product runs that layer for all N.
+
+    A layer's weights are kept as (N, inputs, outputs), the transpose of
+    ``nn.Linear``'s, so ``x @ W`` needs no transposed copy; its biases as (N, 1, outputs).
+    Seed ``i``'s slice computes what ``nets[i]`` computes (up to the order of the
+    floating-point sums inside a batched product).
+
+    Example:
+        >>> g = torch.Generator().manual_seed(0)
+        >>> nets = [QNetwork(4, 2, (8,), generator=g) for _ in range(3)]
+        >>> stacked = StackedQNetwork(nets)
+        >>> x = torch.randn(3, 5, 4, generator=g)
+        >>> bool(torch.allclose(stacked(x)[1], nets[1](x[1]), atol=1e-6))
+        True
+    """
+
+    def __init__(self, nets: list[QNetwork]) -> None:
+        super().__init__()
+        first = nets[0]
+        self.n_inputs, self.one_hot = first.n_inputs, first.one_hot
+        self.hidden = tuple(m.out_features for m in first.linears[:-1])
+        self.n_actions = first.linears[-1].out_features
+        self.weights = nn.ParameterList(
+            nn.Parameter(torch.stack([n.linears[k].weight.detach().T for n in nets]).contiguous())
+            for k in range(len(first.linears))
+        )
+        self.biases = nn.ParameterList(
+            nn.Parameter(torch.stack([n.linears[k].bias.detach()[None] for n in nets]))
+            for k in range(len(first.linears))
+        )
+        self._layers: list[tuple[torch.Tensor, torch.Tensor]] | None = None
+        self._numpy: list[tuple[np.ndarray, np.ndarray]] | None = None
+
+    @property
+    def seeds(self) -> int:
+        """How many networks are stacked."""
+        return int(self.weights[0].shape[0])
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Q-values of a batch per network: (N, B, *observation) to (N, B, A)."""
+        if self.one_hot:
+            x = nn.functional.one_hot(x.long().reshape(x.shape[0], -1), self.n_inputs).float()
+        elif x.dim() > 3:
+            x = x.reshape(x.shape[0], x.shape[1], -1)
+        layers = self.layers
+        last = len(layers) - 1
+        for k, (w, b) in enumerate(layers):
+            x = torch.baddbmm(b, x, w)
+            if k < last:
+                x = torch.relu_(x)  # in place: baddbmm's backward needs not its output
+        return x
+
+    @property
+    def layers(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """Each layer's (weights, biases), without ParameterList's lookups per call."""
+        if self._layers is None:
+            self._layers = list(zip(self.weights, self.biases, strict=True))
+        return self._layers
+
+    def numpy_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """On the CPU: NumPy views of each layer's (weights, biases), current as the
+        optimizer writes in place (acting on a few observations is a few microseconds
+        in NumPy, ten times torch's dispatch)."""
+        if self._numpy is None:
+            self._numpy = [(w.detach().numpy(), b.detach().numpy()) for w, b in self.layers]
+        return self._numpy
+
+    def q_numpy(self, x: np.ndarray) -> np.ndarray:
+        """On the CPU: the Q-values of (N, B, ...) observations, shape (N, B, A),
+        computed with ``numpy_layers``.
+
+        Example:
+            >>> g = torch.Generator().manual_seed(0)
+            >>> net = StackedQNetwork([QNetwork(3, 2, (4,), one_hot=True, generator=g)] * 2)
+            >>> x = np.array([[0, 2], [1, 1]])
+            >>> bool(np.allclose(net.q_numpy(x), net(torch.as_tensor(x)).detach().numpy()))
+            True
+        """
+        layers = self.numpy_layers()
+        last = len(layers) - 1
+        for k, (w, b) in enumerate(layers):
+            if k == 0 and self.one_hot:  # a one-hot input picks one row of the weights
+                h = w[np.arange(len(w))[:, None], np.asarray(x, np.int64).reshape(len(w), -1)]
+                h = h + b
+            else:
+                if k == 0:
+                    h = np.asarray(x, np.float32).reshape(x.shape[0], x.shape[1], -1)
+                h = np.matmul(h, w)
+                h += b
+            if k < last:
+                np.maximum(h, 0.0, out=h)
+        return h
+
+    def keep(self, rows: torch.Tensor) -> None:
+        """Keep only the networks at ``rows`` (the seeds still training); the
+        parameters stay the same objects, so an optimizer's state can follow them."""
+        with torch.no_grad():
+            for p in self.parameters():
+                p.data = p.data[rows].contiguous()
+                p.grad = None
+        self._numpy = None  # views of the old tensors
+
+    def state_of(self, row: int) -> dict[str, torch.Tensor]:
+        """Network ``row`` as the ``state_dict`` of a ``QNetwork`` of the same layers."""
+        out: dict[str, torch.Tensor] = {}
+        for k, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            out[f"body.{2 * k}.weight"] = w.detach()[row].T.clone()
+            out[f"body.{2 * k}.bias"] = b.detach()[row, 0].clone()
+        return out

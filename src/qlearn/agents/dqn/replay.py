@@ -6,6 +6,7 @@ from collections import deque
 from typing import Any
 
 import numpy as np
+import torch
 from numpy.typing import NDArray
 
 
@@ -85,6 +86,14 @@ class ReplayBuffer:
         """Indices of a uniform minibatch."""
         return rng.integers(0, self.size, batch)
 
+    def batch(self, idx: NDArray[np.int64], device: torch.device) -> tuple[torch.Tensor, ...]:
+        """The minibatch ``idx`` as tensors on ``device``: (s, a, R, s', d, mask')."""
+        return tuple(
+            torch.from_numpy(a[idx]).to(device)
+            for a in (self.obs, self.action, self.reward, self.next_obs, self.discount,
+                      self.next_mask)
+        )  # fmt: skip
+
     def arrays(self) -> dict[str, NDArray[Any]]:
         """The stored part, for a checkpoint (nothing is pending at an episode's end)."""
         n = self.size
@@ -103,3 +112,152 @@ class ReplayBuffer:
             getattr(self, name)[:n] = a
         self.size, self.pos = n, pos
         self._pending.clear()
+
+
+class StackedReplay:
+    """N replay buffers, one per seed, in one set of arrays with a first axis of seeds;
+    each folds its own n-step window in as ``ReplayBuffer`` does.
+
+    Example:
+        >>> buf = StackedReplay(2, 10, (1,), np.float32, 2, gamma=0.5, n_step=2)
+        >>> s = np.zeros((2, 1), np.float32)
+        >>> both, no = np.ones(2, bool), np.zeros(2, bool)
+        >>> buf.push(both, s, np.array([0, 1]), np.array([1.0, 2.0]), s, None, no, no)
+        >>> buf.push(both, s, np.array([1, 0]), np.array([4.0, 4.0]), s, None, no, no)
+        >>> buf.size.tolist(), buf.reward[:, 0].tolist(), buf.discount[:, 0].tolist()
+        ([1, 1], [3.0, 4.0], [0.25, 0.25])
+    """
+
+    def __init__(
+        self,
+        seeds: int,
+        capacity: int,
+        obs_shape: tuple[int, ...],
+        obs_dtype: Any,
+        n_actions: int,
+        *,
+        gamma: float,
+        n_step: int = 1,
+    ) -> None:
+        self.capacity, self.gamma, self.n_step = capacity, gamma, n_step
+        self.obs = np.zeros((seeds, capacity, *obs_shape), obs_dtype)
+        self.next_obs = np.zeros((seeds, capacity, *obs_shape), obs_dtype)
+        self.action = np.zeros((seeds, capacity), np.int64)
+        self.reward = np.zeros((seeds, capacity), np.float32)
+        self.discount = np.zeros((seeds, capacity), np.float32)
+        self.next_mask = np.ones((seeds, capacity, n_actions), bool)
+        self.pos = np.zeros(seeds, np.int64)
+        self.size = np.zeros(seeds, np.int64)
+        # The n-step windows, oldest first, and how full each is:
+        self.window_obs = np.zeros((seeds, n_step, *obs_shape), obs_dtype)
+        self.window_action = np.zeros((seeds, n_step), np.int64)
+        self.window_reward = np.zeros((seeds, n_step), np.float64)
+        self.window_len = np.zeros(seeds, np.int64)
+        self.powers = gamma ** np.arange(n_step + 1, dtype=np.float64)
+
+    def _store(self, rows: Any, obs: Any, a: Any, R: Any, next_obs: Any, d: Any, mask: Any) -> None:
+        i = self.pos[rows]
+        self.obs[rows, i], self.action[rows, i], self.reward[rows, i] = obs, a, R
+        self.next_obs[rows, i], self.discount[rows, i] = next_obs, d
+        self.next_mask[rows, i] = True if mask is None else mask
+        self.pos[rows] = (i + 1) % self.capacity
+        self.size[rows] = np.minimum(self.size[rows] + 1, self.capacity)
+
+    def push(
+        self,
+        live: NDArray[np.bool_],
+        obs: NDArray[Any],
+        a: NDArray[np.int64],
+        r: NDArray[Any],
+        next_obs: NDArray[Any],
+        next_mask: NDArray[np.bool_] | None,
+        terminated: NDArray[np.bool_],
+        truncated: NDArray[np.bool_],
+    ) -> None:
+        """One step of every seed where ``live`` (the others made no transition); each
+        array has a first axis of seeds."""
+        ended = terminated | truncated
+        n = self.n_step
+        if live.all() and not ended.any() and (self.window_len == n - 1).all():
+            self._push_steady(obs, a, r, next_obs, next_mask)
+            return
+        rows = np.flatnonzero(live)
+        k = self.window_len[rows]
+        self.window_obs[rows, k], self.window_action[rows, k] = obs[rows], a[rows]
+        self.window_reward[rows, k] = r[rows]
+        self.window_len[rows] = k + 1
+        full = np.flatnonzero(live & ~ended & (self.window_len == self.n_step))
+        if full.size:
+            R = self.window_reward[full] @ self.powers[: self.n_step]
+            mask = None if next_mask is None else next_mask[full]
+            g = self.powers[self.n_step]
+            first = (full, 0)
+            self._store(full, self.window_obs[first], self.window_action[first], R,
+                        next_obs[full], g, mask)  # fmt: skip
+            for w in (self.window_obs, self.window_action, self.window_reward):
+                w[full, :-1] = w[full, 1:]
+            self.window_len[full] -= 1
+        for i in np.flatnonzero(live & ended):  # rare: the whole window, as ReplayBuffer
+            self._flush(int(i), next_obs[i], None if next_mask is None else next_mask[i],
+                        bool(terminated[i]))  # fmt: skip
+
+    def _push_steady(
+        self, obs: Any, a: Any, r: Any, next_obs: Any, next_mask: NDArray[np.bool_] | None
+    ) -> None:
+        """The usual step (every seed in mid-episode with a full window) on whole
+        arrays: no fancy indexing but the stores."""
+        n, last = self.n_step, self.n_step - 1
+        self.window_obs[:, last], self.window_action[:, last] = obs, a
+        self.window_reward[:, last] = r
+        R = self.window_reward @ self.powers[:n]
+        every = np.arange(len(self.pos))
+        self._store(every, self.window_obs[:, 0], self.window_action[:, 0], R, next_obs,
+                    self.powers[n], next_mask)  # fmt: skip
+        if n > 1:
+            for w in (self.window_obs, self.window_action, self.window_reward):
+                w[:, :-1] = w[:, 1:]
+
+    def _flush(self, i: int, next_obs: Any, next_mask: Any, terminated: bool) -> None:
+        n = int(self.window_len[i])
+        for j in range(n):
+            R = self.window_reward[i, j:n] @ self.powers[: n - j]
+            d = 0.0 if terminated else self.powers[n - j]
+            self._store(i, self.window_obs[i, j], self.window_action[i, j], R, next_obs, d,
+                        next_mask)  # fmt: skip
+        self.window_len[i] = 0
+
+    def sample(self, u: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Each seed's minibatch indices, from uniforms ``u`` of shape (N, B)."""
+        return (u * self.size[:, None]).astype(np.int64)
+
+    def batch(self, idx: NDArray[np.int64], device: torch.device) -> tuple[torch.Tensor, ...]:
+        """The minibatches ``idx`` (N, B) as tensors on ``device``, each (N, B, ...)."""
+        flat = torch.from_numpy((idx + self.capacity * np.arange(len(idx))[:, None]).ravel())
+        out = []
+        for a in self.fields():  # torch's gather over a flat view: one pass, threaded
+            t = torch.from_numpy(a)
+            rows = t.view(-1, *t.shape[2:]).index_select(0, flat)
+            out.append(rows.view(*idx.shape, *t.shape[2:]).to(device))
+        return tuple(out)
+
+    def fields(self) -> tuple[NDArray[Any], ...]:
+        """(s, a, R, s', d, mask'), each with a first axis of seeds."""
+        return (self.obs, self.action, self.reward, self.next_obs, self.discount, self.next_mask)
+
+    def keep(self, rows: NDArray[np.int64]) -> None:
+        """Keep only the buffers at ``rows`` (the seeds still training)."""
+        for name in (
+            "obs",
+            "next_obs",
+            "action",
+            "reward",
+            "discount",
+            "next_mask",
+            "pos",
+            "size",
+            "window_obs",
+            "window_action",
+            "window_reward",
+            "window_len",
+        ):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name)[rows]))  # fmt: skip

@@ -181,7 +181,8 @@ class Training:
             lr = c.lr_at(self.step, self.steps)
             for _ in range(c.gradient_steps):
                 idx = self.buffer.sample(self.rng, c.batch_size)
-                self.losses.append(self.learner.step(self.buffer, idx, lr))
+                batch = self.buffer.batch(idx, self.learner.device)
+                self.losses.append(float(self.learner.step(batch, lr)))
 
     def select(self) -> None:
         """Every select_every steps and at the last: the greedy policy's evaluation."""
