@@ -300,6 +300,34 @@ class SizesType(click.ParamType):
             self.fail(f"{shown(value)}: give {self.example}", param, ctx)
 
 
+class SeedsType(click.ParamType):
+    """Distinct seeds written as ranges and single seeds: 0-19, or 0,3,7, or 0-4,10."""
+
+    name = "SEEDS"
+    most = 100_000
+
+    def convert(self, value: Any, param: Any, ctx: Any) -> tuple[int, ...]:
+        if isinstance(value, tuple):
+            return value
+        seeds: list[int] = []
+        for piece in str(value).split(","):
+            lo, _, hi = piece.strip().partition("-")
+            if not (lo.isdigit() and (hi.isdigit() or not _)):
+                self.fail(f"{shown(value)}: give seeds like 0-19, 0,3,7 or 0-4,10", param, ctx)
+            first, last = int(lo), int(hi) if _ else int(lo)
+            if last < first:
+                self.fail(f"{shown(piece)}: a range runs up, such as 0-19", param, ctx)
+            if len(seeds) + last - first + 1 > self.most:
+                self.fail(f"{shown(value)}: at most {self.most:,} seeds", param, ctx)
+            seeds.extend(range(first, last + 1))
+        seen: set[int] = set()
+        for s in seeds:
+            if s in seen:
+                self.fail(f"{shown(value)}: seed {s} is given twice", param, ctx)
+            seen.add(s)
+        return tuple(seeds)
+
+
 class FiniteFloatRange(click.FloatRange):
     """click's FloatRange, refusing NaN too (its comparisons let NaN through)."""
 

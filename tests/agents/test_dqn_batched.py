@@ -234,3 +234,38 @@ def test_bad_batches_are_refused(call, message):
 def test_a_config_change_is_a_new_batch():
     config = DQN(hidden=(8,)).config
     assert dataclasses.replace(config, lr=0.1) != config  # grouping by config is by value
+
+
+def test_with_separate_copies_a_seed_s_numbers_are_its_own_whatever_its_batch():
+    """vectorization="sync" (each copy its seed's own env stream): seed 1 in the batch
+    [0, 1, 2] is seed 1 alone in a batch of one, bit for bit, on 1 thread or 2."""
+    from qlearn.agents.dqn import fit_batch
+
+    config = dict(hidden=(64, 64), learning_starts=300, select_every=1000, select_episodes=3)
+    for threads in (1, 2):
+        three = [DQN(**config) for _ in range(3)]
+        r3 = fit_batch(three, "CartPole-v1", {}, [0, 1, 2], steps=2500, progress=False,
+                       threads=threads, vectorization="sync")  # fmt: skip
+        one = [DQN(**config)]
+        r1 = fit_batch(one, "CartPole-v1", {}, [1], steps=2500, progress=False,
+                       threads=threads, vectorization="sync")  # fmt: skip
+        pairs = zip(_weights(three[1]), _weights(one[0]), strict=True)
+        assert all(np.array_equal(u, v) for u, v in pairs)
+        assert np.array_equal(r3[1].returns, r1[0].returns)
+        assert np.array_equal(r3[1].eval_returns, r1[0].eval_returns)
+
+
+def test_a_sweep_trains_each_setting_s_seeds_as_one_batch():
+    from qlearn.sweep.run import _batches  # noqa: PLC2701  (the sweep's own grouping)
+    from qlearn.sweep.spec import parse_spec
+    from qlearn.sweep.trials import run_dqn
+
+    spec = parse_spec({"env": "CartPole-v1", "algo": "dqn", "steps": 400, "seeds": 3,
+                       "grid": {"lr": [0.001, 0.01]},
+                       "fixed": {"hidden": [16], "learning_starts": 100}})  # fmt: skip
+    batches = _batches(spec, spec.trials())
+    assert [len(b) for b in batches] == [3, 3]
+    assert all(len({t.settings["lr"] for t in b}) == 1 for b in batches)
+    whole = run_dqn(spec, batches[1])
+    alone = run_dqn(spec, batches[1][2:])  # a resumed sweep's batch: the same numbers
+    assert whole[2] == alone[0]

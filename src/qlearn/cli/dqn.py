@@ -13,12 +13,15 @@ from pathlib import Path
 from typing import Any
 
 import click
+import gymnasium as gym
+import numpy as np
 
 from qlearn.agents import dqn as dqn_extra
 from qlearn.agents.dqn.config import DQNConfig
 from qlearn.agents.dqn.logger import tensorboard_installed
 from qlearn.console import (
     SectionedCommand,
+    SeedsType,
     config_from,
     config_options,
     distinct_outputs,
@@ -55,6 +58,13 @@ def dqn() -> None:
 )
 @seed_option()
 @option(
+    "--seeds",
+    type=SeedsType(),
+    section="Run",
+    help="train many seeds at once, as one batch (such as 0-19): a table of the seeds "
+    "and a summary; each model saved in the run folder",
+)
+@option(
     "--run-dir",
     type=click.Path(file_okay=False),
     section="Run",
@@ -83,6 +93,7 @@ def train(
     steps: int,
     eval_episodes: int,
     seed: int,
+    seeds: tuple[int, ...] | None,
     run_dir: str | None,
     checkpoint_every: int,
     resume: bool,
@@ -96,6 +107,10 @@ def train(
     action space), save it, and report its greedy return (and, on a model, the
     exact certificate)."""
     config = config_from(DQNConfig, hyperparameters)
+    if seeds is not None:
+        _refuse_with_seeds(resume=resume, out=out, plot=plot, tensorboard=tensorboard)
+        _train_batch(env, config, seeds, steps, eval_episodes, run_dir, as_json)
+        return
     writable_file(out, "--out")
     writable_file(plot, "--plot")
     distinct_outputs({"--out": out, "--plot": plot})
@@ -186,3 +201,87 @@ def _print_run(data: dict[str, Any]) -> None:
         f"Run folder {data['run_dir']}: metrics.csv, checkpoint.safetensors; model saved to "
         f"{data['saved']}"
     )
+
+
+def _refuse_with_seeds(**given: Any) -> None:
+    """The options of one run that a batch does not take, given with ``--seeds``."""
+    ctx = click.get_current_context()
+    named = [f"--{k}" for k, v in given.items() if v]
+    if ctx.get_parameter_source("seed") != click.core.ParameterSource.DEFAULT:
+        named.insert(0, "--seed")
+    if named:
+        raise click.UsageError(
+            f"{', '.join(named)} with --seeds: a batch takes --steps, --eval-episodes, "
+            "--run-dir, --json and the agent's options"
+        )
+
+
+def _train_batch(
+    env: str,
+    config: DQNConfig,
+    seeds: tuple[int, ...],
+    steps: int,
+    eval_episodes: int,
+    run_dir: str | None,
+    as_json: bool,
+) -> None:
+    """``--seeds``: one batch of seeds, each model saved, each seed's greedy episodes."""
+    env_id, env_kwargs = dqn_extra.vector_source(env)
+    threshold = gym.spec(env_id).reward_threshold
+    label = f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else f"{seeds[0]}"
+    folder = Path(run_dir or Path("runs") / f"{env_id.replace('/', '_')}-dqn-seeds{label}")
+    writable_folder(folder, "--run-dir")
+    with folder_lock(folder):
+        agents, results = dqn_extra.DQN(config).fit_many(env_id, seeds=seeds, steps=steps)
+        returns = dqn_extra.evaluate_batch(
+            agents, env_id, env_kwargs, episodes=eval_episodes, seed=seeds[0] + 1
+        )
+        runs = []
+        for agent, result, G in zip(agents, results, returns, strict=True):
+            saved = folder / f"model-s{result.seed}.safetensors"
+            agent.save(saved)
+            mean = float(G.mean())
+            runs.append({
+                "seed": result.seed, "solved": None if threshold is None else mean >= threshold,
+                "final_mean_return": mean, "steps": result.steps, "episodes": result.episodes,
+                "reached_threshold": result.reached_threshold, "best_step": result.best_step,
+                "saved": str(saved),
+            })  # fmt: skip
+    finals = np.array([r["final_mean_return"] for r in runs])
+    data = {
+        "env": env_id, "algo": "dqn", "seeds": list(seeds), "steps": steps,
+        "eval_episodes": eval_episodes, "threshold": threshold,
+        "train_seconds": max(r.seconds for r in results), "run_dir": str(folder), "runs": runs,
+        "summary": {
+            "seeds": len(runs),
+            "solved": None if threshold is None else sum(bool(r["solved"]) for r in runs),
+            "median": float(np.median(finals)), "min": float(finals.min()),
+            "mean_steps": float(np.mean([r["steps"] for r in runs])),
+        },
+    }  # fmt: skip
+    if as_json:
+        print_json(data)
+    else:
+        _print_batch(data)
+
+
+def _print_batch(data: dict[str, Any]) -> None:
+    click.echo(f"{'seed':>6}  {'solved':>6}  {'final mean return':>17}  {'steps':>8}")
+    for r in data["runs"]:
+        solved = "-" if r["solved"] is None else ("yes" if r["solved"] else "no")
+        click.echo(
+            f"{r['seed']:>6}  {solved:>6}  {r['final_mean_return']:>17.1f}  {r['steps']:>8,}"
+        )
+    s, n = data["summary"], len(data["runs"])
+    solved = (
+        f"solved {s['solved']} of {n} (mean return >= {data['threshold']:g} over "
+        f"{data['eval_episodes']} greedy episodes); "
+        if s["solved"] is not None
+        else ""
+    )
+    click.echo(
+        f"{data['env']}, {n} seeds in one batch, {data['train_seconds']:.1f} s: {solved}"
+        f"final mean return median {s['median']:.1f}, min {s['min']:.1f}; "
+        f"{s['mean_steps']:,.0f} steps a seed on average"
+    )
+    click.echo(f"Run folder {data['run_dir']}: model-sSEED.safetensors for each seed")

@@ -149,8 +149,14 @@ def _parse_row(spec: SweepSpec, r: dict[str, str]) -> dict[str, Any]:
 
 
 def _batches(spec: SweepSpec, todo: list[Trial]) -> list[list[Trial]]:
-    size = 1 if spec.is_dqn else BATCH
-    return [todo[i : i + size] for i in range(0, len(todo), size)]
+    """Tabular trials in batches of BATCH; DQN trials one batch per setting (its seeds
+    trained at once: ``trials.run_dqn``)."""
+    if spec.is_dqn:
+        by_setting: dict[str, list[Trial]] = {}
+        for t in todo:
+            by_setting.setdefault(json.dumps(t.settings, sort_keys=True), []).append(t)
+        return list(by_setting.values())
+    return [todo[i : i + BATCH] for i in range(0, len(todo), BATCH)]
 
 
 def _cores() -> int:
@@ -174,7 +180,7 @@ def _stream(
 
 
 def _run_batch(spec: SweepSpec, batch: list[Trial]) -> list[dict[str, Any]]:
-    raw = [run_dqn(spec, batch[0])] if spec.is_dqn else run_tabular(spec, batch, workers=1)
+    raw = run_dqn(spec, batch) if spec.is_dqn else run_tabular(spec, batch, workers=1)
     return [
         {**t.settings, "seed": t.seed, **m, "trial": t.index, "key": t.key}
         for t, m in zip(batch, raw, strict=True)

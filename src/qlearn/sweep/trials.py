@@ -125,19 +125,36 @@ def run_tabular(
         return list(pool.map(one, range(len(trials))))
 
 
-def run_dqn(spec: SweepSpec, trial: Trial) -> dict[str, Any]:
-    """Train and measure one DQN trial (DQNConfig's one torch thread by default, so
-    trials run side by side)."""
-    agent = dqn.DQN(spec.config(trial.settings))
-    result = agent.fit(spec.env, steps=spec.budget, seed=trial.seed, progress=False)
-    report = agent.evaluate(spec.env, episodes=spec.eval_episodes, seed=trial.seed + 1000)
-    opt = report.optimality
-    return {
-        "eval_mean_return": report.mean_return,
-        "eval_mean_steps": report.mean_steps,
-        "optimality_gap": None if opt is None else opt.gap,
-        "policy_agreement": None if opt is None else opt.agreement,
-        "train_mean_return": float(np.mean(result.returns)) if len(result.returns) else None,
-        "episodes_to_agreement": None,
-        "curve": curve(result.returns) if len(result.returns) else [],
-    }
+def run_dqn(spec: SweepSpec, trials: Sequence[Trial]) -> list[dict[str, Any]]:
+    """Train and measure DQN trials of one setting as one batch (``dqn.fit_batch`` on
+    one torch thread, so batches run side by side), each copy of the env reset from
+    its trial's own stream: a trial's numbers are its own whatever batch it is in
+    (a resumed sweep, another backend).
+
+    Example:
+        >>> from qlearn.sweep.spec import parse_spec
+        >>> spec = parse_spec({"env": "CartPole-v1", "algo": "dqn", "steps": 300, "seeds": 2,
+        ...                    "fixed": {"hidden": [8]}})
+        >>> [len(row["curve"]) > 0 for row in run_dqn(spec, spec.trials())]
+        [True, True]
+    """
+    agents = [dqn.DQN(spec.config(t.settings)) for t in trials]
+    env_id, env_kwargs = dqn.vector_source(spec.env)
+    results = dqn.fit_batch(
+        agents, env_id, env_kwargs, [t.seed for t in trials], steps=spec.budget,
+        progress=False, threads=1, vectorization="sync",
+    )  # fmt: skip
+    rows = []
+    for t, agent, result in zip(trials, agents, results, strict=True):
+        report = agent.evaluate(spec.env, episodes=spec.eval_episodes, seed=t.seed + 1000)
+        opt = report.optimality
+        rows.append({
+            "eval_mean_return": report.mean_return,
+            "eval_mean_steps": report.mean_steps,
+            "optimality_gap": None if opt is None else opt.gap,
+            "policy_agreement": None if opt is None else opt.agreement,
+            "train_mean_return": float(np.mean(result.returns)) if len(result.returns) else None,
+            "episodes_to_agreement": None,
+            "curve": curve(result.returns) if len(result.returns) else [],
+        })  # fmt: skip
+    return rows

@@ -14,11 +14,11 @@ from typing import Any
 
 from qlearn.agents.dqn.config import DQNConfig
 
-__all__ = ["DQN", "DQNConfig", "DQNResult", "fit_batch", "vector_source"]
+__all__ = ["DQN", "DQNConfig", "DQNResult", "evaluate_batch", "fit_batch", "vector_source"]
 
 
 def __getattr__(name: str) -> Any:
-    if name in ("DQN", "DQNResult", "fit_batch", "vector_source"):
+    if name in ("DQN", "DQNResult", "evaluate_batch", "fit_batch", "vector_source"):
         try:
             from qlearn.agents.dqn import agent  # the torch gate
         except ImportError as e:

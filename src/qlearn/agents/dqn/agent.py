@@ -13,7 +13,7 @@ import torch
 from numpy.typing import NDArray
 
 from qlearn.agents.config import make_config
-from qlearn.agents.dqn.batched import fit_batch, seed_list
+from qlearn.agents.dqn.batched import evaluate_batch, fit_batch, seed_list
 from qlearn.agents.dqn.config import DQNConfig
 from qlearn.agents.dqn.network import QNetwork
 from qlearn.agents.dqn.training import DQNResult, Training
@@ -23,7 +23,7 @@ from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_safetensors, save_safetensors
 from qlearn.protocol import TableAgent
 
-__all__ = ["DQN", "DQNResult", "fit_batch", "vector_source"]
+__all__ = ["DQN", "DQNResult", "evaluate_batch", "fit_batch", "vector_source"]
 
 
 def _device(name: str) -> torch.device:

@@ -104,6 +104,7 @@ class BatchedTraining:
         *,
         steps: int,
         progress: bool | None,
+        vectorization: str | None = None,
     ) -> None:
         c = self.config = agents[0].config
         self.agents, self.seeds, self.steps, self.n = list(agents), seeds, steps, len(seeds)
@@ -115,7 +116,8 @@ class BatchedTraining:
         probe.close()
         self.spec = spec = network_spec(single)
         self._check_memory(spec)
-        self.env = vector_env(env_id, env_kwargs, self.n)
+        self.env = vector_env(env_id, env_kwargs, self.n, vectorization)
+        self.vectorization = vectorization
         self.rs = [streams(s) for s in seeds]
         self.device = agents[0].device
         first = [self._first_network(i) for i in range(self.n)]
@@ -184,7 +186,7 @@ class BatchedTraining:
         self.eval_env: Any = None
         if c.select_every:
             E = c.select_episodes
-            self.eval_env = vector_env(env_id, env_kwargs, n * E)
+            self.eval_env = vector_env(env_id, env_kwargs, n * E, self.vectorization)
             self.eval_seeds = [
                 int(np.random.SeedSequence([selection_seed(r.seed), k]).generate_state(1)[0])
                 for r in self.rs
@@ -203,17 +205,9 @@ class BatchedTraining:
     # ---------------------------------------------------------------- acting
     def greedy(self, x: NDArray[Any], mask: NDArray[np.bool_] | None) -> NDArray[np.int64]:
         """The greedy actions of the training seeds for (len(rows), B, ...) observations."""
-        online = self.online
-        if self.device.type == "cpu":
-            q_np = online.q_numpy(x)
-            if mask is not None and self.config.use_action_mask:
-                q_np = np.where(mask, q_np, -np.inf)
-            return q_np.argmax(axis=-1)
-        with torch.inference_mode():
-            q = online(torch.as_tensor(x, device=self.device))
-            if mask is not None and self.config.use_action_mask:
-                q = q.masked_fill(~torch.as_tensor(mask, device=self.device), -torch.inf)
-            return q.argmax(dim=-1).cpu().numpy()
+        if not self.config.use_action_mask:
+            mask = None
+        return stacked_greedy(self.online, x, mask, self.device)
 
     def _explore_draws(self) -> NDArray[np.float64]:
         """This step's two uniforms of each seed, from its own stream."""
@@ -378,6 +372,87 @@ class BatchedTraining:
         )
 
 
+def stacked_greedy(
+    net: StackedQNetwork, x: NDArray[Any], mask: NDArray[np.bool_] | None, device: torch.device
+) -> NDArray[np.int64]:
+    """Each stacked network's greedy actions for (N, B, ...) observations (among
+    ``mask``'s, if given), in NumPy on the CPU (a tenth of torch's dispatch), shape (N, B).
+
+    Examples
+    --------
+    >>> g = torch.Generator().manual_seed(0)
+    >>> net = StackedQNetwork([QNetwork(2, 3, (4,), generator=g) for _ in range(2)])
+    >>> x = np.zeros((2, 1, 2), np.float32)
+    >>> only_1 = np.array([[[False, True, False]]] * 2)
+    >>> stacked_greedy(net, x, only_1, torch.device("cpu")).tolist()
+    [[1], [1]]
+    """
+    if device.type == "cpu":
+        q_np = net.q_numpy(x)
+        if mask is not None:
+            q_np = np.where(mask, q_np, -np.inf)
+        return q_np.argmax(axis=-1)
+    with torch.inference_mode():
+        q = net(torch.as_tensor(x, device=device))
+        if mask is not None:
+            q = q.masked_fill(~torch.as_tensor(mask, device=device), -torch.inf)
+        return q.argmax(dim=-1).cpu().numpy()
+
+
+def evaluate_batch(
+    agents: Sequence[Any], env_id: str, env_kwargs: dict[str, Any], *, episodes: int, seed: int
+) -> NDArray[np.float64]:
+    """Each trained agent's greedy returns on ``episodes`` episodes, all played at once
+    on one vector env (its copies reset from seeds derived from ``seed``).
+
+    Parameters
+    ----------
+    agents : sequence of DQN
+        Trained, of one network shape.
+    env_id : str
+        A Gymnasium id with a vector version.
+    env_kwargs : dict
+        Its keyword arguments.
+    episodes : int
+        Episodes of each agent.
+    seed : int
+        Where the episodes' start states come from.
+
+    Returns
+    -------
+    ndarray of float64, shape (len(agents), episodes)
+
+    Examples
+    --------
+    >>> from qlearn.agents.dqn import DQN
+    >>> agents, _ = DQN(hidden=(8,), learning_starts=100).fit_many(
+    ...     "CartPole-v1", seeds=[0, 1], steps=200)
+    >>> evaluate_batch(agents, "CartPole-v1", {}, episodes=3, seed=0).shape
+    (2, 3)
+    """
+    n = len(agents)
+    net = StackedQNetwork([a.online.cpu() for a in agents])
+    use_mask = agents[0].config.use_action_mask
+    for a in agents:
+        a.online.to(a.device)
+    venv = vector_env(env_id, env_kwargs, n * episodes)
+    seeds = [
+        int(np.random.SeedSequence([seed, i, k]).generate_state(1)[0])
+        for i in range(n)
+        for k in range(episodes)
+    ]
+    cpu = torch.device("cpu")
+
+    def act(x: NDArray[Any], mask: NDArray[np.bool_] | None) -> NDArray[np.int64]:
+        return stacked_greedy(net, x, mask if use_mask else None, cpu)
+
+    try:
+        G, _ = play_greedy(venv, seeds, np.arange(n), n, act)
+    finally:
+        venv.close()
+    return G
+
+
 def fit_batch(
     agents: Sequence[Any],
     env_id: str,
@@ -387,6 +462,7 @@ def fit_batch(
     steps: int,
     progress: bool | None = None,
     threads: int | None = None,
+    vectorization: str | None = None,
 ) -> list[DQNResult]:
     """Train ``agents`` (DQNs of one config), agent ``i`` on seed ``seeds[i]``, as one
     batch; each agent is left with its kept weights, as its ``fit`` leaves it.
@@ -407,6 +483,10 @@ def fit_batch(
         A bar: None for a batch past 20,000 seed-steps.
     threads : int or None
         torch threads for the run (None: every core; put back after).
+    vectorization : str or None
+        ``vector.vector_env``'s mode: None for Gymnasium's NumPy vector env where there
+        is one; "sync" for separate copies, each reset from its seed's own stream, so
+        that a seed's numbers are its own whatever batch it is in.
 
     Returns
     -------
@@ -432,7 +512,10 @@ def fit_batch(
         raise UserError(f"{len(agents)} agents but {len(seeds)} seeds")
     if any(a.config != agents[0].config for a in agents):
         raise UserError("a batch trains agents of one config: group them by config first")
-    run = BatchedTraining(agents, env_id, env_kwargs, seeds, steps=steps, progress=progress)
+    run = BatchedTraining(
+        agents, env_id, env_kwargs, seeds, steps=steps, progress=progress,
+        vectorization=vectorization,
+    )  # fmt: skip
     before = torch.get_num_threads()
     torch.set_num_threads(threads or available_cores())
     try:

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from qlearn.errors import UserError
 
 
-def vector_env(env_id: str, env_kwargs: dict[str, Any], n: int) -> Any:
+def vector_env(env_id: str, env_kwargs: dict[str, Any], n: int, mode: str | None = None) -> Any:
     """``n`` copies of ``env_id`` as one Gymnasium vector env.
 
     Parameters
@@ -31,6 +31,9 @@ def vector_env(env_id: str, env_kwargs: dict[str, Any], n: int) -> Any:
         Its keyword arguments.
     n : int
         How many copies.
+    mode : str or None
+        ``make_vec``'s ``vectorization_mode``: None for the NumPy vector env where
+        there is one, "sync" for separate copies (each with a stream of its own).
 
     Returns
     -------
@@ -53,7 +56,7 @@ def vector_env(env_id: str, env_kwargs: dict[str, Any], n: int) -> Any:
     qlearn.errors.UserError: NoSuchEnv-v0 has no vector version: Environment `NoSuchEnv` ...
     """
     try:
-        venv = gym.make_vec(env_id, num_envs=n, **env_kwargs)
+        venv = gym.make_vec(env_id, num_envs=n, vectorization_mode=mode, **env_kwargs)
     except (gym.error.Error, TypeError, ValueError) as e:
         raise UserError(
             f"{env_id} has no vector version: {e} (give a Gymnasium id that gym.make_vec "
