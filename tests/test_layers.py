@@ -60,10 +60,12 @@ EXTRAS = {
     "uvicorn": "qlearn.cli.serve",
     "ray": "qlearn.sweep.ray_backend",
     "optuna": "qlearn.sweep.search",
+    "onnx": "qlearn.agents.dqn.export",
 }
 LAZY = {
     "qlearn.agents.dqn": {"qlearn.agents.dqn.agent"},  # loads torch on first use of DQN
     "qlearn.agents.dqn.logger": {"torch.utils.tensorboard"},
+    "qlearn.agents.dqn.export": {"onnx"},  # the export extra, on DQN.export_onnx
     # numba's inliner, 0.4 s of a start-up, needed only when a kernel compiles
     "qlearn.kernels.jit": {"numba.core.inline_closurecall"},
     "qlearn.plots": {"matplotlib", "matplotlib.pyplot"},

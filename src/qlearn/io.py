@@ -304,3 +304,55 @@ def _flock(folder: Path, what: str) -> Iterator[None]:
         yield
     finally:
         os.close(fd)
+
+
+Q_TABLE_FORMAT = "qlearn-q-table"  # TabularAgent.to_json's "format"
+
+
+def load_q_table(path: str | os.PathLike[str]) -> tuple[NDArray[np.float64], dict[str, Any]]:
+    """Read a Q-table exported as JSON (``TabularAgent.export_json``): the table, equal
+    to the agent's bit for bit, and the rest of the file. Nothing but JSON is parsed.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The .json file.
+
+    Returns
+    -------
+    tuple
+        The (S, A) table of float64, and the file's other keys.
+
+    Raises
+    ------
+    ModelFileError
+        A missing or unreadable file, not JSON, not a qlearn Q-table, or a table of
+        another shape than it says or with values that are not finite numbers.
+
+    Examples
+    --------
+    >>> load_q_table("missing.json")
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.ModelFileError: missing.json: no such file
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ModelFileError(f"{path}: {'a folder, not a file' if p.is_dir() else 'no such file'}")
+    try:
+        data = json.loads(p.read_bytes())
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as e:
+        raise ModelFileError(f"{path}: not a JSON Q-table ({type(e).__name__})") from None
+    if not isinstance(data, dict) or data.get("format") != Q_TABLE_FORMAT:
+        raise ModelFileError(f"{path}: not a qlearn Q-table (no format {Q_TABLE_FORMAT!r})")
+    try:
+        q = np.array(data["q"], dtype=np.float64)
+        shape = (int(data["n_states"]), int(data["n_actions"]))
+    except (KeyError, TypeError, ValueError) as e:
+        raise ModelFileError(f"{path}: corrupt Q-table ({type(e).__name__}: {e})") from None
+    if q.shape != shape or not np.isfinite(q).all():
+        raise ModelFileError(
+            f"{path}: corrupt Q-table (a table of shape {q.shape} where the file says "
+            f"{shape}, or values that are not finite)"
+        )
+    return q, {k: v for k, v in data.items() if k != "q"}

@@ -387,3 +387,62 @@ def test_a_learner_on_an_env_it_cannot_learn_is_one_line(args, says, tmp_path, m
     monkeypatch.chdir(tmp_path)
     _refused(args, says)
     assert list(tmp_path.iterdir()) == []
+
+
+# Issue 27's exports, on real models: (command line, what its one line says).
+EXPORT_LINES = [
+    (["export"], "Missing argument 'MODEL'"),
+    (["export", "taxi.npz"], "give one of --json and --onnx"),
+    (["export", "taxi.npz", "--json", "--onnx", "x.onnx"], "give one of --json and --onnx"),
+    (["export", "taxi.npz", "--onnx", "x.onnx"], "--onnx is for a DQN"),
+    (["export", "cp.safetensors", "--json"], "not a Q-table: use --onnx"),
+    (["export", "car.npz", "--json"], "it has no table to export"),
+    (["export", "car.npz", "--onnx", "x.onnx"], "--onnx is for a DQN"),
+    (["export", "cp.safetensors", "--onnx", "x.onnx", "--out", "y.json"], "--out is where"),
+    (["export", "taxi.npz", "--json", "--out", "nofolder/t.json"], "nofolder"),
+    (["export", "taxi.npz", "--json", "--out", "taxi.npz"], "the same file"),
+    (["export", "taxi.npz", "--json", "--out", "."], "'.'"),
+    (["export", "taxi.npz", "--json", "--out", str(PACKAGE / "t.json")], "installed qlearn"),
+    (["export", "missing.npz", "--json"], "missing.npz"),
+    (["export", "junk.npz", "--json"], "junk.npz"),
+    (["export", "junk.safetensors", "--onnx", "x.onnx"], "junk.safetensors"),
+    (["export", "cp.safetensors", "--onnx", "cp.safetensors"], "the same file"),
+    (["export", "cp.safetensors", "--onnx", "nofolder/x.onnx"], "nofolder"),
+    (["dqn", "export"], "Missing argument 'MODEL'"),
+    (["dqn", "export", "cp.safetensors"], "Missing option '--onnx'"),
+    (["dqn", "export", "taxi.npz", "--onnx", "x.onnx"], "taxi.npz"),
+    (["dqn", "export", "missing.safetensors", "--onnx", "x.onnx"], "missing.safetensors"),
+    (["dqn", "export", "cp.safetensors", "--onnx", "cp.safetensors"], "the same file"),
+    (["dqn", "export", "cp.safetensors", "--onnx", "."], "'.'"),
+    (["dqn", "export", "cp.safetensors", "--onnx", str(PACKAGE / "x.onnx")], "installed qlearn"),
+]
+
+
+@pytest.fixture(scope="module")
+def export_models(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("models")
+    table = qlearn.QLearning()
+    table.fit("taxi", episodes=50, seed=0)
+    table.save(folder / "taxi.npz")
+    net = qlearn.DQN(hidden=(8,), learning_starts=10, batch_size=4)
+    net.fit("CartPole-v1", steps=30, seed=0, progress=False)
+    net.save(folder / "cp.safetensors")
+    car = qlearn.LinearSarsa(tilings=2, tiles_per_dim=2)
+    car.fit("MountainCar-v0", episodes=1, seed=0, progress=False)
+    car.save(folder / "car.npz")
+    return folder
+
+
+@pytest.mark.parametrize("args,says", EXPORT_LINES, ids=[" ".join(a) for a, _ in EXPORT_LINES])
+def test_a_bad_export_is_refused_and_writes_nothing(args, says, export_models, tmp_path,
+                                                    monkeypatch, package_before):  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    for p in export_models.iterdir():
+        (tmp_path / p.name).write_bytes(p.read_bytes())
+    (tmp_path / "junk.npz").write_bytes(b"PK\x03\x04 not a zip")
+    (tmp_path / "junk.safetensors").write_bytes(b"\x08\x00\x00\x00\x00\x00\x00\x00{}")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    _refused(args, says)
+    after = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    assert after == before  # nothing written, nothing changed
+    assert _snapshot(PACKAGE) == package_before

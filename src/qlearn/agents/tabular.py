@@ -7,6 +7,7 @@ and q and policy()) and one kernel; the TD rule is the only thing that differs
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from collections.abc import Sequence
@@ -22,7 +23,7 @@ from qlearn.envs.adapters import as_problem, origin, spaces_of
 from qlearn.envs.mazes import moving_walls
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, evaluate
-from qlearn.io import load_npz, save_npz
+from qlearn.io import Q_TABLE_FORMAT, atomic_write_bytes, load_npz, save_npz
 from qlearn.kernels.codes import Rule
 from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import NO_STEPS, FlatMDP, episode_log, log_slice, step_table
@@ -474,6 +475,75 @@ class TabularAgent:
                 "seed": self.seed,
             },
         )
+
+    def to_json(self) -> dict[str, Any]:
+        """The Q-table as plain JSON data (``io.Q_TABLE_FORMAT``): the table, the greedy
+        policy, the allowed actions, and what the agent was (algorithm, config, env,
+        seed). Floats are written exactly (JSON's shortest round-trip repr).
+
+        Returns
+        -------
+        dict
+
+        Raises
+        ------
+        UserError
+            Untrained, or a table holding a value that is not finite.
+
+        Examples
+        --------
+        >>> agent = QLearning()
+        >>> _ = agent.fit("FrozenLake-v1", episodes=100, seed=0)
+        >>> data = agent.to_json()
+        >>> data["format"], data["n_states"], len(data["q"][0])
+        ('qlearn-q-table', 16, 4)
+        """
+        q, allowed = self.q, self.allowed
+        assert allowed is not None
+        if not np.isfinite(q).all():
+            raise UserError(f"{type(self).__name__}'s Q-table holds values that are not finite")
+        return {
+            "format": Q_TABLE_FORMAT,
+            "version": 1,
+            "algorithm": self.algorithm,
+            "config": self.config.to_json(),
+            "env_id": self.env_id,
+            "env_kwargs": self.env_kwargs,
+            "seed": self.seed,
+            "n_states": int(q.shape[0]),
+            "n_actions": int(q.shape[1]),
+            "q": q.tolist(),
+            "policy": self.policy().tolist(),
+            "allowed": np.asarray(allowed, bool).tolist(),
+        }
+
+    def export_json(self, path: str | os.PathLike[str]) -> None:
+        """Write ``to_json`` to ``path`` (atomic); ``io.load_q_table`` reads it back.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The .json file.
+
+        Raises
+        ------
+        UserError
+            Untrained, or a path that cannot be written.
+
+        Examples
+        --------
+        >>> import os, tempfile
+        >>> from qlearn.io import load_q_table
+        >>> agent = QLearning()
+        >>> _ = agent.fit("taxi", episodes=500, seed=0)
+        >>> path = os.path.join(tempfile.mkdtemp(), "taxi.json")
+        >>> agent.export_json(path)
+        >>> q, meta = load_q_table(path)
+        >>> bool((q == agent.q).all()), meta["algorithm"]
+        (True, 'q')
+        """
+        text = json.dumps(self.to_json(), allow_nan=False, separators=(",", ":"))
+        atomic_write_bytes(path, text.encode())
 
     @classmethod
     def load(cls: type[T], path: str | os.PathLike[str]) -> T:

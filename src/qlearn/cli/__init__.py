@@ -25,6 +25,7 @@ from qlearn.cli.bench import bench
 from qlearn.cli.book import book
 from qlearn.cli.dqn import dqn
 from qlearn.cli.evaluate import eval_
+from qlearn.cli.export import export
 from qlearn.cli.plan import plan
 from qlearn.cli.serve import serve
 from qlearn.cli.sweep import sweep
@@ -129,6 +130,7 @@ for command in (
     train,
     dqn,
     eval_,
+    export,
     plan,
     route,
     tictactoe_group,

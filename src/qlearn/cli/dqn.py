@@ -19,6 +19,7 @@ import numpy as np
 from qlearn.agents import dqn as dqn_extra
 from qlearn.agents.dqn.config import DQNConfig
 from qlearn.agents.dqn.logger import tensorboard_installed
+from qlearn.cli.export import export_onnx
 from qlearn.console import (
     SectionedCommand,
     SeedsType,
@@ -147,6 +148,22 @@ def train(
         print_json(data)
     else:
         _print_run(data)
+
+
+@dqn.command("export")
+@click.argument("model", type=click.Path(dir_okay=False))
+@option(
+    "--onnx",
+    type=click.Path(dir_okay=False),
+    required=True,
+    help="write the greedy network here as ONNX",
+)
+def export(model: str, onnx: str) -> None:
+    """Export a trained DQN (MODEL, a .safetensors file) as ONNX: input observation,
+    outputs q_values and action (the export extra: onnx)."""
+    writable_file(onnx, "--onnx")
+    distinct_outputs({"MODEL": model, "--onnx": onnx})
+    export_onnx(dqn_extra.DQN.load(model), model, onnx)
 
 
 def _run_data(

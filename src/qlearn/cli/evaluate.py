@@ -31,7 +31,7 @@ from qlearn.io import load_npz
 def eval_(model: str, env_name: str | None, episodes: int, seed: int, as_json: bool) -> None:
     """Evaluate a saved agent (MODEL, written by `qlearn train --out` or
     `qlearn dqn train`: a tabular or linear .npz, or a DQN .safetensors)."""
-    agent = _load(model)
+    agent = load_agent(model)
     name = env_name or agent.env_id
     if not name:
         raise UserError(f"{model} does not say which env it was trained on: give --env")
@@ -55,7 +55,7 @@ def eval_(model: str, env_name: str | None, episodes: int, seed: int, as_json: b
         )
 
 
-def _load(model: str) -> Any:
+def load_agent(model: str) -> Any:
     """The agent a file holds, by its kind: DQN weights, a linear learner, a table."""
     if model.endswith(".safetensors"):
         return dqn_extra.DQN.load(model)

@@ -15,12 +15,13 @@ from numpy.typing import NDArray
 from qlearn.agents.config import make_config
 from qlearn.agents.dqn.batched import evaluate_batch, fit_batch, seed_list
 from qlearn.agents.dqn.config import DQNConfig
+from qlearn.agents.dqn.export import greedy_onnx
 from qlearn.agents.dqn.network import QNetwork
 from qlearn.agents.dqn.training import DQNResult, Training
 from qlearn.envs.registry import make, resolve
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.evaluate import EvalReport, evaluate
-from qlearn.io import load_safetensors, save_safetensors
+from qlearn.io import atomic_write_bytes, load_safetensors, save_safetensors
 from qlearn.protocol import TableAgent
 
 __all__ = ["DQN", "DQNResult", "evaluate_batch", "fit_batch", "vector_source"]
@@ -566,6 +567,38 @@ class DQN:
         if self.mask_table is not None:
             arrays["mask_table"] = self.mask_table.astype(np.uint8)
         save_safetensors(path, arrays, self.metadata())
+
+    def export_onnx(self, path: str | os.PathLike[str]) -> None:
+        """Write the greedy network as an ONNX model (atomic; the ``export`` extra):
+        input ``observation``, outputs ``q_values`` and ``action`` (``export.py``);
+        the metadata (algorithm, env, config, spec) in its metadata_props.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The .onnx file.
+
+        Raises
+        ------
+        UserError
+            Untrained, onnx not installed, or a path that cannot be written.
+
+        Examples
+        --------
+        >>> import os, tempfile
+        >>> agent = DQN(hidden=(16,), learning_starts=100)
+        >>> _ = agent.fit("CartPole-v1", steps=300, seed=0, progress=False)
+        >>> path = os.path.join(tempfile.mkdtemp(), "cartpole.onnx")
+        >>> agent.export_onnx(path)
+        >>> os.path.getsize(path) > 0
+        True
+        """
+        net = self._net()
+        layers = [(m.weight.detach().cpu().numpy(), m.bias.detach().cpu().numpy())
+                  for m in net.linears]  # fmt: skip
+        meta = self.metadata()
+        del meta["kind"]
+        atomic_write_bytes(path, greedy_onnx(layers, self.spec, meta))
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], *, device: str = "auto") -> DQN:
