@@ -142,6 +142,7 @@ WHOLE_LINES = [
     [*FAST_DQN, "--seeds", "0-1", "--plot", "c.png"],
     [*FAST_DQN, "--seeds", "0-1", "--out", "m.safetensors"],
     [*FAST_DQN, "--seeds", "0-1", "--tensorboard"],
+    [*FAST_DQN, "--seeds", "0-1", "--checkpoint-every", "100"],
     ["dqn", "train", "Nope-v0", "--seeds", "0-1"],
     ["dqn", "train", "Pendulum-v1", "--seeds", "0-1", "--steps", "10"],
     ["dqn", "train", "CartPole-v1", "--seeds", "0-3000", "--buffer-size", "100000000"],

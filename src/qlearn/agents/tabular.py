@@ -466,15 +466,29 @@ class TabularAgent:
         save_npz(
             path,
             self.arrays_to_save(),
-            {
-                "kind": "tabular",
-                "algorithm": self.algorithm,
-                "config": self.config.to_json(),
-                "env_id": self.env_id,
-                "env_kwargs": self.env_kwargs,
-                "seed": self.seed,
-            },
+            {"kind": "tabular", **self.provenance()},
         )
+
+    def provenance(self) -> dict[str, Any]:
+        """What made this agent, as a saved file and an export say: its algorithm,
+        config, env and seed.
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> sorted(QLearning().provenance())
+        ['algorithm', 'config', 'env_id', 'env_kwargs', 'seed']
+        """
+        return {
+            "algorithm": self.algorithm,
+            "config": self.config.to_json(),
+            "env_id": self.env_id,
+            "env_kwargs": self.env_kwargs,
+            "seed": self.seed,
+        }
 
     def to_json(self) -> dict[str, Any]:
         """The Q-table as plain JSON data (``io.Q_TABLE_FORMAT``): the table, the greedy
@@ -505,11 +519,7 @@ class TabularAgent:
         return {
             "format": Q_TABLE_FORMAT,
             "version": 1,
-            "algorithm": self.algorithm,
-            "config": self.config.to_json(),
-            "env_id": self.env_id,
-            "env_kwargs": self.env_kwargs,
-            "seed": self.seed,
+            **self.provenance(),
             "n_states": int(q.shape[0]),
             "n_actions": int(q.shape[1]),
             "q": q.tolist(),

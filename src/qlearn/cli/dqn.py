@@ -224,8 +224,9 @@ def _refuse_with_seeds(**given: Any) -> None:
     """The options of one run that a batch does not take, given with ``--seeds``."""
     ctx = click.get_current_context()
     named = [f"--{k}" for k, v in given.items() if v]
-    if ctx.get_parameter_source("seed") != click.core.ParameterSource.DEFAULT:
-        named.insert(0, "--seed")
+    for name in ("checkpoint_every", "seed"):  # given on the command line, not defaults
+        if ctx.get_parameter_source(name) != click.core.ParameterSource.DEFAULT:
+            named.insert(0, "--" + name.replace("_", "-"))
     if named:
         raise click.UsageError(
             f"{', '.join(named)} with --seeds: a batch takes --steps, --eval-episodes, "

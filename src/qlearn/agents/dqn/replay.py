@@ -10,6 +10,19 @@ import torch
 from numpy.typing import NDArray
 
 
+def allocate_transitions(
+    store: Any, lead: tuple[int, ...], obs_shape: tuple[int, ...], obs_dtype: Any, n_actions: int
+) -> None:
+    """Give ``store`` its transition arrays (s, a, R, s', d, mask'), each with the
+    leading axes ``lead``: (capacity,) for one buffer, (seeds, capacity) for stacked ones."""
+    store.obs = np.zeros((*lead, *obs_shape), obs_dtype)
+    store.next_obs = np.zeros((*lead, *obs_shape), obs_dtype)
+    store.action = np.zeros(lead, np.int64)
+    store.reward = np.zeros(lead, np.float32)
+    store.discount = np.zeros(lead, np.float32)
+    store.next_mask = np.ones((*lead, n_actions), bool)
+
+
 class ReplayBuffer:
     """A ring of transitions (s, a, R, s', discount, mask'), all preallocated.
 
@@ -26,6 +39,13 @@ class ReplayBuffer:
         (2, 1.9, 0.0, 0.0)
     """
 
+    obs: NDArray[Any]  # the transitions (allocate_transitions)
+    next_obs: NDArray[Any]
+    action: NDArray[np.int64]
+    reward: NDArray[np.float32]
+    discount: NDArray[np.float32]
+    next_mask: NDArray[np.bool_]
+
     def __init__(
         self,
         capacity: int,
@@ -37,12 +57,7 @@ class ReplayBuffer:
         n_step: int = 1,
     ) -> None:
         self.capacity, self.gamma, self.n_step = capacity, gamma, n_step
-        self.obs = np.zeros((capacity, *obs_shape), obs_dtype)
-        self.next_obs = np.zeros((capacity, *obs_shape), obs_dtype)
-        self.action = np.zeros(capacity, np.int64)
-        self.reward = np.zeros(capacity, np.float32)
-        self.discount = np.zeros(capacity, np.float32)
-        self.next_mask = np.ones((capacity, n_actions), bool)
+        allocate_transitions(self, (capacity,), obs_shape, obs_dtype, n_actions)
         self.pos = 0
         self.size = 0
         self._pending: deque[tuple[Any, int, float]] = deque()
@@ -128,6 +143,13 @@ class StackedReplay:
         ([1, 1], [3.0, 4.0], [0.25, 0.25])
     """
 
+    obs: NDArray[Any]  # the transitions (allocate_transitions)
+    next_obs: NDArray[Any]
+    action: NDArray[np.int64]
+    reward: NDArray[np.float32]
+    discount: NDArray[np.float32]
+    next_mask: NDArray[np.bool_]
+
     def __init__(
         self,
         seeds: int,
@@ -140,12 +162,7 @@ class StackedReplay:
         n_step: int = 1,
     ) -> None:
         self.capacity, self.gamma, self.n_step = capacity, gamma, n_step
-        self.obs = np.zeros((seeds, capacity, *obs_shape), obs_dtype)
-        self.next_obs = np.zeros((seeds, capacity, *obs_shape), obs_dtype)
-        self.action = np.zeros((seeds, capacity), np.int64)
-        self.reward = np.zeros((seeds, capacity), np.float32)
-        self.discount = np.zeros((seeds, capacity), np.float32)
-        self.next_mask = np.ones((seeds, capacity, n_actions), bool)
+        allocate_transitions(self, (seeds, capacity), obs_shape, obs_dtype, n_actions)
         self.pos = np.zeros(seeds, np.int64)
         self.size = np.zeros(seeds, np.int64)
         # The n-step windows, oldest first, and how full each is:
