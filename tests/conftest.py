@@ -10,6 +10,13 @@ import qlearn
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+# One thread of torch (and of OpenMP's BLAS) a pytest-xdist worker, one worker a
+# core: a batch of DQN seeds takes torch's own thread count, every core, and two
+# workers of two threads each on two cores fight (a batch test took 34 s, 5.7 alone).
+# Set before any test imports torch; the processes tests start inherit it.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 
 def pytest_configure(config):
     """Under pytest-xdist, before its workers start: the kernels the suite uses compiled

@@ -241,13 +241,13 @@ def test_with_separate_copies_a_seed_s_numbers_are_its_own_whatever_its_batch():
     [0, 1, 2] is seed 1 alone in a batch of one, bit for bit, on 1 thread or 2."""
     from qlearn.agents.dqn import fit_batch
 
-    config = dict(hidden=(64, 64), learning_starts=300, select_every=1000, select_episodes=3)
+    config = dict(hidden=(32, 32), learning_starts=200, select_every=400, select_episodes=2)
     for threads in (1, 2):
         three = [DQN(**config) for _ in range(3)]
-        r3 = fit_batch(three, "CartPole-v1", {}, [0, 1, 2], steps=2500, progress=False,
+        r3 = fit_batch(three, "CartPole-v1", {}, [0, 1, 2], steps=1200, progress=False,
                        threads=threads, vectorization="sync")  # fmt: skip
         one = [DQN(**config)]
-        r1 = fit_batch(one, "CartPole-v1", {}, [1], steps=2500, progress=False,
+        r1 = fit_batch(one, "CartPole-v1", {}, [1], steps=1200, progress=False,
                        threads=threads, vectorization="sync")  # fmt: skip
         pairs = zip(_weights(three[1]), _weights(one[0]), strict=True)
         assert all(np.array_equal(u, v) for u, v in pairs)

@@ -465,7 +465,8 @@ class DQN:
         progress : bool or None
             A bar: None for a batch past 20,000 seed-steps.
         threads : int or None
-            torch threads (None: every core the process may use).
+            torch threads (None: torch's own setting, every core unless
+            OMP_NUM_THREADS says fewer).
 
         Returns
         -------

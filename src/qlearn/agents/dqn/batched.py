@@ -14,7 +14,6 @@ early stop; a seed that stops is dropped from the stacks and costs nothing more.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Sequence
 from types import SimpleNamespace
@@ -482,7 +481,8 @@ def fit_batch(
     progress : bool or None
         A bar: None for a batch past 20,000 seed-steps.
     threads : int or None
-        torch threads for the run (None: every core; put back after).
+        torch threads for the run, put back after (None: torch's own setting,
+        every core unless OMP_NUM_THREADS says fewer).
     vectorization : str or None
         ``vector.vector_env``'s mode: None for Gymnasium's NumPy vector env where there
         is one; "sync" for separate copies, each reset from its seed's own stream, so
@@ -517,7 +517,7 @@ def fit_batch(
         vectorization=vectorization,
     )  # fmt: skip
     before = torch.get_num_threads()
-    torch.set_num_threads(threads or available_cores())
+    torch.set_num_threads(threads or torch.get_num_threads())
     try:
         while run.rows.size:
             run.collect()
@@ -531,17 +531,3 @@ def fit_batch(
     finally:
         run.close()
         torch.set_num_threads(before)
-
-
-def available_cores() -> int:
-    """The cores this process may run on.
-
-    Examples
-    --------
-    >>> available_cores() >= 1
-    True
-    """
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # not on Linux
-        return os.cpu_count() or 1
