@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 RUN_STAMP := $(VENV)/.installed-run
 DEV_STAMP := $(VENV)/.installed-dev
 
-.PHONY: demo test lint bench bench-dqn bench-planning bench-scale bench-serve bench-serve-attack clean
+.PHONY: demo test lint docs docs-serve bench bench-dqn bench-planning bench-scale bench-serve bench-serve-attack clean
 
 # The demo needs the package and its runtime extras; the tests also the dev tools.
 # uv installs them under the constraints file (in under half of pip's time: 44 s
@@ -63,6 +63,14 @@ lint: $(DEV_STAMP)
 # shown.
 test: lint
 	$(BIN)/pytest -q -n auto --dist loadgroup --durations=15
+
+# The documentation site (mkdocs.yml): built strictly (a warning fails it) into site/,
+# or served on localhost while you edit.
+docs: $(DEV_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+docs-serve: $(DEV_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs serve -a 127.0.0.1:8000
 
 bench: $(RUN_STAMP)
 	$(BIN)/python benchmarks/bench_taxi.py
