@@ -36,6 +36,9 @@ markdown_extensions:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - Tutorials:
+      - The factory robot: tutorials/factory-robot.md
+      - "Taxi: random against trained": tutorials/taxi.md
   - How-to:
       - Run a sweep on Ray: ray.md
   - Reference:
