@@ -83,11 +83,18 @@ def fit_many(
         return tabular.fit_many(agents, env, episodes=episodes, seeds=seeds, workers=workers)
     if episodes is not None or steps is None:
         raise UserError("DQN agents train for steps: give steps (each run's at most)")
+    return _fit_dqn_batches(agents, env, seeds, steps, progress)
+
+
+def _fit_dqn_batches(
+    agents: Sequence[Any], env: Any, seeds: Sequence[int], steps: int, progress: bool | None
+) -> list[Any]:
+    """DQN agents as one batch per config; the results in the agents' order."""
     if len(agents) != len(seeds):
         raise UserError(f"{len(agents)} agents but {len(seeds)} seeds")
     env_id, env_kwargs = dqn_extra.vector_source(env)
     groups: dict[Any, list[int]] = {}
-    for i, agent in enumerate(agents):  # one batch per config
+    for i, agent in enumerate(agents):
         groups.setdefault(agent.config, []).append(i)
     results: list[Any] = [None] * len(agents)
     for members in groups.values():

@@ -115,8 +115,8 @@ class BatchedTraining:
         probe.close()
         self.spec = spec = network_spec(single)
         self._check_memory(spec)
-        self.env = vector_env(env_id, env_kwargs, self.n, vectorization)
         self.vectorization = vectorization
+        self.env = vector_env(env_id, env_kwargs, self.n, vectorization)
         self.rs = [streams(s) for s in seeds]
         self.device = agents[0].device
         first = [self._first_network(i) for i in range(self.n)]
@@ -133,7 +133,8 @@ class BatchedTraining:
         )  # fmt: skip
         self.rows = np.arange(self.n)  # the seeds still training, in the stacks' order
         self.step = 0
-        self.obs, self.info = reset_vector(self.env, [r.env_seed for r in self.rs])
+        self.obs, info = reset_vector(self.env, [r.env_seed for r in self.rs])
+        self.mask = self._mask(info)  # the actions each copy allows now (None: all)
         self._setup_per_seed(env_id, env_kwargs)
         self.log = RunLog(
             total_steps=steps,
@@ -221,7 +222,7 @@ class BatchedTraining:
         before learning starts), their transitions into their buffers."""
         c, rows, n_actions = self.config, self.rows, self.spec["n_actions"]
         epsilon = c.epsilon_at(self.step, self.steps)
-        mask = action_mask(self.info, self.n, n_actions) if c.use_action_mask else None
+        mask = self.mask
         if self.mask_table is not None and mask is not None:
             self.mask_table[rows, self.obs[rows]] = mask[rows]
         uv = self._explore_draws()
@@ -232,10 +233,10 @@ class BatchedTraining:
                 m = None if mask is None else mask[rows][:, None]
                 chosen = self.greedy(self.obs[rows][:, None], m)[:, 0]
                 actions[rows[exploit]] = chosen[exploit]
-        next_obs, r, terminated, truncated, self.info = self.env.step(actions)
+        next_obs, r, terminated, truncated, info = self.env.step(actions)
         self.step += 1
         live = ~self.restarting[rows]
-        next_mask = action_mask(self.info, self.n, n_actions) if c.use_action_mask else None
+        next_mask = self._mask(info)
         self.buffer.push(
             live, self.obs[rows], actions[rows], r[rows], next_obs[rows],
             None if next_mask is None else next_mask[rows], terminated[rows], truncated[rows],
@@ -247,7 +248,26 @@ class BatchedTraining:
         for i in moved[ended[moved]]:
             self._end_episode(int(i), epsilon)
         self.restarting = ended
-        self.obs = next_obs
+        self.obs, self.mask = next_obs, next_mask
+
+    def _mask(self, info: dict[str, Any]) -> NDArray[np.bool_] | None:
+        """The (N, A) actions a vector env's ``info`` allows, where masks are used."""
+        if not self.config.use_action_mask:
+            return None
+        return action_mask(info, self.n, self.spec["n_actions"])
+
+    def run(self) -> list[DQNResult]:
+        """Collect, train and select until every seed has stopped (at the threshold,
+        or at the step budget); each agent given its kept weights."""
+        while self.rows.size:
+            self.collect()
+            self.train()
+            self.select()
+            if self.step % 1000 == 0:
+                self.log.tick(self.step)
+            if self.step >= self.steps:
+                self.stop(np.arange(len(self.rows)))
+        return self.finish()
 
     def _end_episode(self, i: int, epsilon: float) -> None:
         n_loss = self.loss_count[i]
@@ -430,10 +450,8 @@ def evaluate_batch(
     (2, 3)
     """
     n = len(agents)
-    net = StackedQNetwork([a.online.cpu() for a in agents])
+    net = StackedQNetwork([a.online for a in agents]).cpu()  # a copy: acting in NumPy
     use_mask = agents[0].config.use_action_mask
-    for a in agents:
-        a.online.to(a.device)
     venv = vector_env(env_id, env_kwargs, n * episodes)
     seeds = [
         int(np.random.SeedSequence([seed, i, k]).generate_state(1)[0])
@@ -519,15 +537,7 @@ def fit_batch(
     before = torch.get_num_threads()
     torch.set_num_threads(threads or torch.get_num_threads())
     try:
-        while run.rows.size:
-            run.collect()
-            run.train()
-            run.select()
-            if run.step % 1000 == 0:
-                run.log.tick(run.step)
-            if run.step >= steps:
-                run.stop(np.arange(len(run.rows)))
-        return run.finish()
+        return run.run()
     finally:
         run.close()
         torch.set_num_threads(before)

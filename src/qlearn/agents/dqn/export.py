@@ -55,37 +55,15 @@ def greedy_onnx(layers: list[tuple[np.ndarray, np.ndarray]], spec: dict[str, Any
     """
     try:
         import onnx  # the export extra's gate
-        from onnx import TensorProto, helper, numpy_helper
     except ImportError as e:
         raise UserError(f"ONNX export needs onnx: pip install 'qlearn[export]' ({e})") from None
-    nodes, inits = [], []
-    one_hot, shape = bool(spec["one_hot"]), tuple(spec["shape"])
-    if one_hot:
-        obs = helper.make_tensor_value_info("observation", TensorProto.INT64, ["batch"])
-    else:
-        obs = helper.make_tensor_value_info(
-            "observation", TensorProto.FLOAT, ["batch", *[int(d) for d in shape]]
-        )
-    x = "observation"
-    if not one_hot and len(shape) != 1:
-        nodes.append(helper.make_node("Flatten", [x], ["flat"], axis=1))
-        x = "flat"
+    helper, TensorProto = onnx.helper, onnx.TensorProto
+    obs, nodes = _input(spec, onnx)
+    inits: list[Any] = []
+    x = nodes[-1].output[0] if nodes else "observation"
     for k, (w, b) in enumerate(layers):
-        w32, b32 = np.asarray(w, np.float32), np.asarray(b, np.float32)
-        out = "q_values" if k == len(layers) - 1 else f"h{k}"
-        if k == 0 and one_hot:  # a one-hot input picks one column of the weights
-            inits += [numpy_helper.from_array(np.ascontiguousarray(w32.T), "W0_rows"),
-                      numpy_helper.from_array(b32, "b0")]  # fmt: skip
-            nodes += [helper.make_node("Gather", ["W0_rows", x], ["picked"], axis=0),
-                      helper.make_node("Add", ["picked", "b0"], [out + "_pre"])]  # fmt: skip
-        else:
-            inits += [numpy_helper.from_array(w32, f"W{k}"), numpy_helper.from_array(b32, f"b{k}")]
-            nodes.append(helper.make_node("Gemm", [x, f"W{k}", f"b{k}"], [out + "_pre"], transB=1))
-        if out == "q_values":
-            nodes.append(helper.make_node("Identity", [out + "_pre"], [out]))
-        else:
-            nodes.append(helper.make_node("Relu", [out + "_pre"], [out]))
-        x = out
+        last, one_hot = k == len(layers) - 1, bool(spec["one_hot"])
+        x = _layer(onnx, k, w, b, x, nodes, inits, last=last, one_hot=one_hot)
     nodes.append(helper.make_node("ArgMax", ["q_values"], ["action"], axis=1, keepdims=0))
     n_actions = int(spec["n_actions"])
     outputs = [
@@ -102,3 +80,33 @@ def greedy_onnx(layers: list[tuple[np.ndarray, np.ndarray]], spec: dict[str, Any
         entry.key, entry.value = key, json.dumps(value)
     onnx.checker.check_model(model, full_check=True)
     return bytes(model.SerializeToString())
+
+
+def _input(spec: dict[str, Any], onnx: Any) -> tuple[Any, list[Any]]:
+    """The graph's input ``observation``, and a Flatten node where it has more than one
+    axis."""
+    helper, shape = onnx.helper, tuple(int(d) for d in spec["shape"])
+    if spec["one_hot"]:
+        return helper.make_tensor_value_info("observation", onnx.TensorProto.INT64, ["batch"]), []
+    obs = helper.make_tensor_value_info("observation", onnx.TensorProto.FLOAT, ["batch", *shape])
+    if len(shape) == 1:
+        return obs, []
+    return obs, [helper.make_node("Flatten", ["observation"], ["flat"], axis=1)]
+
+
+def _layer(onnx: Any, k: int, w: Any, b: Any, x: str, nodes: list[Any], inits: list[Any], *,
+           last: bool, one_hot: bool) -> str:  # fmt: skip
+    """Layer ``k``'s nodes and weights appended to ``nodes`` and ``inits``; the name of
+    its output."""
+    make, tensor = onnx.helper.make_node, onnx.numpy_helper.from_array
+    w32, b32 = np.asarray(w, np.float32), np.asarray(b, np.float32)
+    out = "q_values" if last else f"h{k}"
+    if k == 0 and one_hot:  # a one-hot input picks one column of the weights
+        inits += [tensor(np.ascontiguousarray(w32.T), "W0_rows"), tensor(b32, "b0")]
+        nodes += [make("Gather", ["W0_rows", x], ["picked"], axis=0),
+                  make("Add", ["picked", "b0"], [out + "_pre"])]  # fmt: skip
+    else:
+        inits += [tensor(w32, f"W{k}"), tensor(b32, f"b{k}")]
+        nodes.append(make("Gemm", [x, f"W{k}", f"b{k}"], [out + "_pre"], transB=1))
+    nodes.append(make("Identity" if last else "Relu", [out + "_pre"], [out]))
+    return out

@@ -10,20 +10,30 @@ import torch
 from numpy.typing import NDArray
 
 
-def allocate_transitions(
-    store: Any, lead: tuple[int, ...], obs_shape: tuple[int, ...], obs_dtype: Any, n_actions: int
-) -> None:
-    """Give ``store`` its transition arrays (s, a, R, s', d, mask'), each with the
-    leading axes ``lead``: (capacity,) for one buffer, (seeds, capacity) for stacked ones."""
-    store.obs = np.zeros((*lead, *obs_shape), obs_dtype)
-    store.next_obs = np.zeros((*lead, *obs_shape), obs_dtype)
-    store.action = np.zeros(lead, np.int64)
-    store.reward = np.zeros(lead, np.float32)
-    store.discount = np.zeros(lead, np.float32)
-    store.next_mask = np.ones((*lead, n_actions), bool)
+class Transitions:
+    """The arrays of stored transitions (s, a, R, s', d, mask') both buffers keep."""
+
+    obs: NDArray[Any]
+    next_obs: NDArray[Any]
+    action: NDArray[np.int64]
+    reward: NDArray[np.float32]
+    discount: NDArray[np.float32]
+    next_mask: NDArray[np.bool_]
+
+    def allocate(
+        self, lead: tuple[int, ...], obs_shape: tuple[int, ...], obs_dtype: Any, n_actions: int
+    ) -> None:
+        """The arrays, each with the leading axes ``lead``: (capacity,) for one buffer,
+        (seeds, capacity) for stacked ones."""
+        self.obs = np.zeros((*lead, *obs_shape), obs_dtype)
+        self.next_obs = np.zeros((*lead, *obs_shape), obs_dtype)
+        self.action = np.zeros(lead, np.int64)
+        self.reward = np.zeros(lead, np.float32)
+        self.discount = np.zeros(lead, np.float32)
+        self.next_mask = np.ones((*lead, n_actions), bool)
 
 
-class ReplayBuffer:
+class ReplayBuffer(Transitions):
     """A ring of transitions (s, a, R, s', discount, mask'), all preallocated.
 
     ``R`` is the n-step return r_0 + gamma r_1 + ... and ``discount`` the factor
@@ -39,13 +49,6 @@ class ReplayBuffer:
         (2, 1.9, 0.0, 0.0)
     """
 
-    obs: NDArray[Any]  # the transitions (allocate_transitions)
-    next_obs: NDArray[Any]
-    action: NDArray[np.int64]
-    reward: NDArray[np.float32]
-    discount: NDArray[np.float32]
-    next_mask: NDArray[np.bool_]
-
     def __init__(
         self,
         capacity: int,
@@ -57,7 +60,7 @@ class ReplayBuffer:
         n_step: int = 1,
     ) -> None:
         self.capacity, self.gamma, self.n_step = capacity, gamma, n_step
-        allocate_transitions(self, (capacity,), obs_shape, obs_dtype, n_actions)
+        self.allocate((capacity,), obs_shape, obs_dtype, n_actions)
         self.pos = 0
         self.size = 0
         self._pending: deque[tuple[Any, int, float]] = deque()
@@ -129,7 +132,7 @@ class ReplayBuffer:
         self._pending.clear()
 
 
-class StackedReplay:
+class StackedReplay(Transitions):
     """N replay buffers, one per seed, in one set of arrays with a first axis of seeds;
     each folds its own n-step window in as ``ReplayBuffer`` does.
 
@@ -143,13 +146,6 @@ class StackedReplay:
         ([1, 1], [3.0, 4.0], [0.25, 0.25])
     """
 
-    obs: NDArray[Any]  # the transitions (allocate_transitions)
-    next_obs: NDArray[Any]
-    action: NDArray[np.int64]
-    reward: NDArray[np.float32]
-    discount: NDArray[np.float32]
-    next_mask: NDArray[np.bool_]
-
     def __init__(
         self,
         seeds: int,
@@ -162,7 +158,7 @@ class StackedReplay:
         n_step: int = 1,
     ) -> None:
         self.capacity, self.gamma, self.n_step = capacity, gamma, n_step
-        allocate_transitions(self, (seeds, capacity), obs_shape, obs_dtype, n_actions)
+        self.allocate((seeds, capacity), obs_shape, obs_dtype, n_actions)
         self.pos = np.zeros(seeds, np.int64)
         self.size = np.zeros(seeds, np.int64)
         # The n-step windows, oldest first, and how full each is:
