@@ -2,9 +2,11 @@
 
 import dataclasses
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
+import qlearn
 from qlearn import FiniteMDP, UserError
 from qlearn.mdp import outcome_table
 
@@ -169,3 +171,53 @@ def test_masked_action_may_have_empty_row():
 def test_taxi_reachable_states(taxi):
     assert taxi.reachable().sum() == 400
     assert taxi.best_terminal_reward() == 20.0
+
+
+def _chain(s, a):
+    """Tutorial 4's chain: 'on' moves right with probability 0.9 (else stays), 'stay'
+    stays; entering state 3 pays 1 and ends the episode."""
+    if a == 1:
+        return [(1.0, s, 0.0, False)]
+    nxt = s + 1
+    return [(0.9, nxt, float(nxt == 3), nxt == 3), (0.1, s, 0.0, False)]
+
+
+def test_from_function_equals_from_arrays():
+    P = np.zeros((4, 2, 4))
+    R = np.zeros((4, 2, 4))
+    for s in range(3):
+        P[s, 0, s + 1], P[s, 0, s] = 0.9, 0.1
+        P[s, 1, s] = 1.0
+    P[3, :, 3] = 1.0
+    R[2, 0, 3] = 1.0
+    allowed = np.ones((4, 2), bool)
+    allowed[3] = False
+    by_arrays = FiniteMDP.from_arrays(P, R, terminal=[3], allowed=allowed, initial=[1, 0, 0, 0])
+    by_function = FiniteMDP.from_function(4, 2, _chain, initial=0, allowed=allowed)
+    plan_a = qlearn.value_iteration(by_arrays, 0.9, tol=1e-12)
+    plan_f = qlearn.value_iteration(by_function, 0.9, tol=1e-12)
+    np.testing.assert_allclose(plan_f.V, plan_a.V, atol=1e-12)
+    # V(2) = 0.9 * 1 + 0.1 * 0.9 * V(2): the closed form of one state's geometric stay
+    assert plan_f.V[2] == pytest.approx(0.9 / (1 - 0.09))
+    assert by_function.prob[0, 0].tolist() == [0.9, 0.1]  # outcomes in the listed order
+
+
+def test_from_function_reads_a_gymnasium_p_table_as_from_gymnasium_does():
+    env = gym.make("FrozenLake-v1")
+    u = env.unwrapped
+    built = FiniteMDP.from_function(16, 4, lambda s, a: u.P[s][a], initial=u.initial_state_distrib)
+    ref = qlearn.from_gymnasium("FrozenLake-v1")
+    for name in ("prob", "next_state", "reward", "terminated", "initial"):
+        np.testing.assert_array_equal(getattr(built, name), getattr(ref, name), err_msg=name)
+
+
+def test_from_function_never_asks_about_a_disallowed_pair():
+    asked = []
+
+    def outcomes(s, a):
+        asked.append((s, a))
+        return [(1.0, 1, 1.0, True)]
+
+    mdp = FiniteMDP.from_function(2, 2, outcomes, initial=0, allowed=[[True, False], [0, 0]])
+    assert asked == [(0, 0)]
+    assert not mdp.allowed[0, 1] and mdp.prob[0, 1, 0] == 1.0

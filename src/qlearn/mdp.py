@@ -9,7 +9,7 @@ source lists them in, so that sampling them draws exactly what Gymnasium draws.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, NamedTuple
@@ -538,6 +538,94 @@ class FiniteMDP:
             action_names=tuple(action_names) if action_names is not None else None,
         )
 
+    @classmethod
+    def from_function(
+        cls,
+        n_states: int,
+        n_actions: int,
+        outcomes: Callable[[int, int], Sequence[tuple[float, int, float, bool]]],
+        *,
+        initial: int | ArrayLike,
+        allowed: ArrayLike | None = None,
+        max_steps: int | None = None,
+        state_names: Sequence[str] | None = None,
+        action_names: Sequence[str] | None = None,
+    ) -> FiniteMDP:
+        """Build from a function: ``outcomes(s, a)`` lists what action ``a`` in state
+        ``s`` may lead to, as Gymnasium's ``P[s][a]`` does.
+
+        Each outcome is a tuple ``(probability, next_state, reward, terminated)``, in
+        the order sampling should draw them. The function is called once for every
+        allowed (s, a); a disallowed pair (``allowed``) is not asked about.
+
+        Parameters
+        ----------
+        n_states, n_actions : int
+            S and A (at least 1 each).
+        outcomes : callable
+            ``outcomes(s, a)``, a sequence of ``(p, s', r, terminated)`` tuples.
+        initial : int or array_like, shape (S,)
+            The start state, or the start distribution.
+        allowed : array_like of bool, shape (S, A), optional
+            The action mask (default: every action).
+        max_steps : int, optional
+            Truncation.
+        state_names, action_names : sequence of str, optional
+            For people.
+
+        Returns
+        -------
+        FiniteMDP
+
+        Raises
+        ------
+        UserError
+            A bad size or start, an answer of ``outcomes`` that is not a list of
+            4-tuples of numbers, a next state out of range, and what the table's own
+            checks refuse (probabilities that do not sum to 1, naming the state and
+            action).
+
+        Examples
+        --------
+        >>> def walk(s, a):                     # a corridor of 4: left or right
+        ...     s_next = max(s - 1, 0) if a == 0 else s + 1
+        ...     return [(1.0, s_next, 1.0 if s_next == 3 else 0.0, s_next == 3)]
+        >>> mdp = FiniteMDP.from_function(4, 2, walk, initial=0, allowed=[[1, 1]] * 3 + [[0, 0]])
+        >>> mdp.n_states, mdp.n_outcomes, float(mdp.reward[2, 1, 0])
+        (4, 1, 1.0)
+        """
+        S, A = _positive_int("n_states", n_states), _positive_int("n_actions", n_actions)
+        if not callable(outcomes):
+            raise UserError(f"outcomes must be a function of (s, a), got {type(outcomes).__name__}")
+        allowed_ = np.ones((S, A), bool) if allowed is None else np.asarray(allowed, dtype=bool)
+        if allowed_.shape != (S, A):
+            raise UserError(f"allowed must have shape {(S, A)}, got {allowed_.shape}")
+        lists = {
+            (s, a): _outcome_list(outcomes(s, a), s, a, S)
+            for s in range(S)
+            for a in range(A)
+            if allowed_[s, a]
+        }
+        K = max((len(v) for v in lists.values()), default=1)
+        prob, rew = np.zeros((S, A, K)), np.zeros((S, A, K))
+        nxt, term = np.repeat(np.arange(S), A * K).reshape(S, A, K), np.zeros((S, A, K), bool)
+        prob[~allowed_, 0] = 1.0  # a disallowed action: one outcome, never taken
+        for (s, a), listed in lists.items():
+            for k, (p, s_next, r, done) in enumerate(listed):
+                prob[s, a, k], nxt[s, a, k], rew[s, a, k], term[s, a, k] = p, s_next, r, done
+            nxt[s, a, len(listed) :] = listed[0][1]
+        return cls(
+            prob=prob,
+            next_state=nxt,
+            reward=rew,
+            terminated=term,
+            allowed=allowed_,
+            initial=_start_of(initial, S),
+            max_steps=max_steps,
+            state_names=tuple(state_names) if state_names is not None else None,
+            action_names=tuple(action_names) if action_names is not None else None,
+        )
+
 
 # ------------------------------------------------------- from_arrays, in its steps
 def _dense_model(
@@ -619,3 +707,70 @@ def _successors(
     prob[row, k_i] = P[s_i, a_i, t_i]
     rew[row, k_i] = R[s_i, a_i, t_i]
     return prob.reshape(S, A, K), nxt.reshape(S, A, K), rew.reshape(S, A, K)
+
+
+# ------------------------------------------------------------- from_function's checks
+def _positive_int(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise UserError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def _outcome_list(listed: Any, s: int, a: int, S: int) -> list[tuple[float, int, float, bool]]:
+    """One answer of ``outcomes(s, a)``, checked: a non-empty sequence of
+    (probability, next state in range, finite reward, bool) tuples."""
+    where = f"outcomes({s}, {a})"
+    if isinstance(listed, (str, bytes)) or not isinstance(listed, Sequence) or not listed:
+        raise UserError(
+            f"{where} must return a non-empty list of (probability, next_state, reward, "
+            f"terminated) tuples, got {_short(listed)}"
+        )
+    checked = []
+    for item in listed:
+        if isinstance(item, (str, bytes)) or not isinstance(item, Sequence) or len(item) != 4:
+            raise UserError(
+                f"{where} lists {_short(item)}; each outcome is a tuple "
+                "(probability, next_state, reward, terminated)"
+            )
+        p, s_next, r, done = item
+        if isinstance(s_next, bool) or not isinstance(s_next, (int, np.integer)):
+            raise UserError(f"{where}: next_state must be an integer, got {_short(s_next)}")
+        if not 0 <= s_next < S:
+            raise UserError(f"{where}: next_state {s_next} is out of range 0..{S - 1}")
+        try:
+            p_, r_ = float(p), float(r)
+        except (TypeError, ValueError):
+            raise UserError(
+                f"{where}: probability and reward must be numbers, got {_short(p)} and {_short(r)}"
+            ) from None
+        if not (np.isfinite(p_) and p_ >= 0):
+            raise UserError(f"{where}: probability must be finite and >= 0, got {p_}")
+        if not np.isfinite(r_):
+            raise UserError(f"{where}: reward must be finite, got {r_}")
+        flag = isinstance(done, (bool, np.bool_, int, np.integer)) and int(done) in (0, 1)
+        if not flag:
+            raise UserError(f"{where}: terminated must be True or False, got {_short(done)}")
+        checked.append((p_, int(s_next), r_, bool(done)))
+    return checked
+
+
+def _start_of(initial: Any, S: int) -> NDArray[np.float64]:
+    """A start state as a distribution; a distribution as it is (the table checks it)."""
+    if isinstance(initial, (int, np.integer)) and not isinstance(initial, bool):
+        if not 0 <= initial < S:
+            raise UserError(f"initial state {initial} is out of range 0..{S - 1}")
+        start = np.zeros(S)
+        start[initial] = 1.0
+        return start
+    start = np.asarray(initial, dtype=np.float64)
+    if start.shape != (S,):
+        raise UserError(
+            f"initial must be a state 0..{S - 1} or a distribution of shape {(S,)}, "
+            f"got shape {start.shape}"
+        )
+    return start
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."

@@ -20,6 +20,11 @@ P2 = np.zeros((2, 1, 2))
 P2[:, 0, 1] = 1.0
 R2 = np.zeros((2, 1))
 
+
+def ONE(s, a):
+    return [(1.0, 1, 0.0, True)]
+
+
 CALLS = {
     "maze unknown": lambda: MazeEnv(maze="labyrinth"),
     "maze change on a still maze": lambda: MazeEnv(maze="dyna", change_at=10),
@@ -121,6 +126,57 @@ CALLS = {
     "from_arrays inf R": lambda: qlearn.FiniteMDP.from_arrays(P2, np.full((2, 1), np.inf)),
     "from_arrays initial": lambda: qlearn.FiniteMDP.from_arrays(P2, R2, initial=[2, -1]),
     "from_arrays max_steps": lambda: qlearn.FiniteMDP.from_arrays(P2, R2, max_steps=-3),
+    "from_function states 0": lambda: qlearn.FiniteMDP.from_function(0, 1, ONE, initial=0),
+    "from_function states bool": lambda: qlearn.FiniteMDP.from_function(True, 1, ONE, initial=0),
+    "from_function actions float": lambda: qlearn.FiniteMDP.from_function(2, 1.5, ONE, initial=0),
+    "from_function not callable": lambda: qlearn.FiniteMDP.from_function(2, 1, [ONE], initial=0),
+    "from_function returns None": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: None, initial=0
+    ),
+    "from_function returns empty": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: [], initial=0
+    ),
+    "from_function returns text": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: "1.0, 1, 0, True", initial=0
+    ),
+    "from_function 3-tuple": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: [(1.0, 1, 0.0)], initial=0
+    ),
+    "from_function next state range": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: [(1.0, 2, 0.0, True)], initial=0
+    ),
+    "from_function next state float": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: [(1.0, 1.0, 0.0, True)], initial=0
+    ),
+    "from_function probability text": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: [("all", 1, 0.0, True)], initial=0
+    ),
+    "from_function probability nan": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: [(float("nan"), 1, 0.0, True)], initial=0
+    ),
+    "from_function probability negative": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: [(1.5, 1, 0.0, True), (-0.5, 0, 0.0, False)], initial=0
+    ),
+    "from_function sum 0.5": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: [(0.5, 1, 0.0, True)], initial=0
+    ),
+    "from_function reward inf": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: [(1.0, 1, float("inf"), True)], initial=0
+    ),
+    "from_function terminated text": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: [(1.0, 1, 0.0, "yes")], initial=0
+    ),
+    "from_function terminated 2": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, lambda s, a: [(1.0, 1, 0.0, 2)], initial=0
+    ),
+    "from_function initial range": lambda: qlearn.FiniteMDP.from_function(2, 1, ONE, initial=5),
+    "from_function initial shape": lambda: qlearn.FiniteMDP.from_function(2, 1, ONE, initial=[1.0]),
+    "from_function initial sum": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, ONE, initial=[0.5, 0.2]
+    ),
+    "from_function allowed shape": lambda: qlearn.FiniteMDP.from_function(
+        2, 1, ONE, initial=0, allowed=[True]
+    ),
     "from_gymnasium fickle": lambda: qlearn.from_gymnasium("taxi", fickle_passenger=True),
     "from_gymnasium no P": lambda: qlearn.from_gymnasium("CartPole-v1"),
     "from_gymnasium keyword": lambda: qlearn.from_gymnasium("taxi", colour="red"),
@@ -309,4 +365,4 @@ def test_a_bad_call_raises_a_user_error(name, tmp_path, monkeypatch):
 
 
 def test_there_are_many_bad_calls():
-    assert len(CALLS) >= 76 + 16 + 22 + 40 + 18  # issue 9's, the mazes', Dyna's, 26's, 27's
+    assert len(CALLS) >= 76 + 16 + 22 + 40 + 18 + 21  # issue 9's, mazes', Dyna's, 26's, 27's, 28's
