@@ -6,6 +6,11 @@ site_description: Q-learning at native speed, checked against the exact optimum
 docs_dir: docs
 site_dir: site
 strict: true
+# The command line's reference is written from click's own help at build time.
+hooks:
+  - docs/hooks/cli_reference.py
+exclude_docs: |
+  hooks/
 theme:
   name: material
   font: false
@@ -33,14 +38,39 @@ markdown_extensions:
       permalink: true
   - pymdownx.superfences
   - pymdownx.highlight
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
 nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Tutorials:
-      - The factory robot: tutorials/factory-robot.md
-      - "Taxi: random against trained": tutorials/taxi.md
+      - "1. The factory robot": tutorials/factory-robot.md
+      - "2. Taxi: random against trained": tutorials/taxi.md
+      - "3. The partly random robot": tutorials/slip-grid.md
+      - "4. Your own problem": tutorials/your-problem.md
+      - "5. Tic-tac-toe and self-play": tutorials/tictactoe.md
+      - "6. Three applications": tutorials/applications.md
+      - "7. From the table to a network": tutorials/dqn.md
+      - "8. Sweeps, locally and on Ray": tutorials/sweeps.md
+      - "9. Dyna: a learned model": tutorials/dyna.md
+      - "10. Traces and tile coding": tutorials/mountain-car.md
   - How-to:
-      - Run a sweep on Ray: ray.md
+      - Choose hyperparameters: how-to/hyperparameters.md
+      - Read a learning curve: how-to/learning-curve.md
+      - Save and load: how-to/save-and-load.md
+      - Reproduce a run: how-to/reproduce.md
+      - Run on many cores: how-to/many-cores.md
+      - Run a sweep on Ray: how-to/ray.md
+      - Serve the page: how-to/serve.md
   - Reference:
       - The qlearn package: reference/api.md
+      - The applications: reference/apps.md
+      - The command line: reference/cli.md
+      - JSON output: reference/json.md
+      - File formats: reference/file-formats.md
+  - Explanation:
+      - Architecture: explanation/architecture.md
+      - The kernels: explanation/kernels.md
+      - The benchmarks: explanation/benchmarks.md
   - Gallery: gallery.md

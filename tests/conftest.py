@@ -50,6 +50,8 @@ def pytest_configure(config):
 # the others are done.
 COSTLY = (
     "tests/test_readme.py::",
+    "tests/docs/test_site.py::test_a_bash_block",
+    "tests/docs/test_json_keys.py::",
     "tests/agents/test_dqn.py::",
     "tests/agents/test_dqn_batched.py::test_alone_and_batched",
     "tests/apps/traffic/test_corridor.py::",
@@ -66,13 +68,16 @@ COSTLY = (
 def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist (--dist loadgroup): the costly tests first (COSTLY), and the
     tests that share a costly fixture on one worker, so it is made once: the Ray
-    cluster (session-wide), and each module's module-scoped fixtures (the browser, a
-    model built once per module)."""
+    cluster and the documentation site (session-wide), and each module's
+    module-scoped fixtures (the browser, a model built once per module)."""
     items.sort(key=lambda item: not item.nodeid.startswith(COSTLY))  # stable: order kept
     for item in items:
         fixtures = set(getattr(item, "fixturenames", ()))
         if "ray_cluster" in fixtures:
             item.add_marker(pytest.mark.xdist_group("ray"))
+            continue
+        if "docs_site" in fixtures:  # the built site (tests/docs/conftest.py)
+            item.add_marker(pytest.mark.xdist_group("docs"))
             continue
         module = getattr(item, "module", None)
         defs = getattr(getattr(item, "_fixtureinfo", None), "name2fixturedefs", {})
@@ -84,3 +89,21 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture(scope="session")
 def taxi():
     return qlearn.from_gymnasium("taxi")
+
+
+@pytest.fixture(scope="session")
+def ray_cluster():
+    """A real local Ray cluster, started once per test session (the sweep's tests and
+    the documentation's Ray blocks share it: they run on one worker, xdist_group "ray")."""
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    import ray
+
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        object_store_memory=200 * 1024 * 1024,
+        configure_logging=False,
+        log_to_driver=False,
+    )
+    yield ray
+    ray.shutdown()

@@ -1,70 +1,112 @@
 """The documentation site: `mkdocs build --strict` (a warning fails it), every public
-name of qlearn in the reference, search that finds "certificate", and every Python
-block of the pages run as written."""
+name of qlearn and of each application in the reference, the CLI reference from
+click's help, search that finds "certificate", and every code block of the pages run
+as written: Python blocks each in a namespace of its own, bash blocks paragraph by
+paragraph in a fresh folder, TOML sweep specs parsed."""
 
 from __future__ import annotations
 
+import importlib
 import json
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 import qlearn
+from blocks import bash_paragraphs, python_blocks
+from qlearn.sweep.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGES = sorted((ROOT / "docs").rglob("*.md"))
-BLOCKS = [
-    pytest.param(code, id=f"{page.relative_to(ROOT)}[{i}]")
-    for page in PAGES
-    for i, code in enumerate(re.findall(r"^```python\n(.*?)^```", page.read_text(), re.M | re.S))
-]
+APPS = ("factory", "slipgrid", "tictactoe", "traffic", "news", "webconfig")
 
+
+def _blocks(split):
+    return [(page, i, code) for page in PAGES for i, code in enumerate(split(page.read_text()))]
+
+
+def _params(blocks):
+    return [pytest.param(code, id=f"{page.relative_to(ROOT)}[{i}]") for page, i, code in blocks]
+
+
+PYTHON = _blocks(python_blocks)
+RAY = [b for b in PYTHON if 'backend="ray"' in b[2]]  # on the session's Ray cluster
+BASH = _blocks(bash_paragraphs)
+TOML = [
+    (page, i, code)
+    for page in PAGES
+    for i, code in enumerate(re.findall(r"^```toml\n(.*?)^```", page.read_text(), re.M | re.S))
+]
 
 # Names documented from their own modules (loaded lazily, or shadowed by a module).
 ELSEWHERE = {
-    "DQN": "qlearn.agents.dqn.agent.DQN",
-    "DQNConfig": "qlearn.agents.dqn.config.DQNConfig",
-    "evaluate": "qlearn.evaluate.evaluate",
+    "qlearn.DQN": "qlearn.agents.dqn.agent.DQN",
+    "qlearn.DQNConfig": "qlearn.agents.dqn.config.DQNConfig",
+    "qlearn.evaluate": "qlearn.evaluate.evaluate",
+    "qlearn.apps.tictactoe.game": "qlearn.apps.tictactoe.game.game",
+    "qlearn.apps.tictactoe.verify": "qlearn.apps.tictactoe.verify.verify",
 }
 
 
-@pytest.fixture(scope="module")
-def site(tmp_path_factory):
-    pytest.importorskip("mkdocs", reason="the docs extra is not installed: pip install '.[docs]'")
-    pytest.importorskip("material", reason="the docs extra (mkdocs-material) is not installed")
-    pytest.importorskip("mkdocstrings", reason="the docs extra (mkdocstrings) is not installed")
-    out = tmp_path_factory.mktemp("site")
-    built = subprocess.run(
-        [sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(out)],
-        cwd=ROOT, capture_output=True, text=True, env={**os.environ, "NO_MKDOCS_2_WARNING": "1"},
-    )  # fmt: skip
-    assert built.returncode == 0, built.stderr[-3000:]
-    assert "WARNING" not in built.stderr, built.stderr[-3000:]
-    return out
+def _ids(site, page):
+    return set(re.findall(r'id="(qlearn\.[\w.]+)"', (site / page / "index.html").read_text()))
 
 
-def test_the_site_builds_strictly_with_every_page(site):
-    for page in ("index.html", "getting-started/index.html", "ray/index.html",
-                 "reference/api/index.html", "gallery/index.html"):  # fmt: skip
-        assert (site / page).is_file(), page
+def test_the_site_builds_strictly_with_every_page(docs_site):
+    built = {p.relative_to(ROOT / "docs").with_suffix("") for p in PAGES}
+    for page in built:
+        where = docs_site / ("index.html" if page.name == "index" else page / "index.html")
+        assert where.is_file(), page
+    assert len(list((ROOT / "docs" / "tutorials").glob("*.md"))) == 10
 
 
-def test_the_reference_holds_every_public_name(site):
-    html = (site / "reference" / "api" / "index.html").read_text()
-    ids = set(re.findall(r'id="(qlearn\.[\w.]+)"', html))
-    home = {**{n: f"qlearn.{n}" for n in qlearn.__all__}, **ELSEWHERE}
-    missing = [n for n in qlearn.__all__ if not n.startswith("__") and home[n] not in ids]
+def test_the_reference_holds_every_public_name_of_qlearn(docs_site):
+    ids = _ids(docs_site, "reference/api")
+    names = [f"qlearn.{n}" for n in qlearn.__all__ if not n.startswith("__")]
+    missing = [n for n in names if ELSEWHERE.get(n, n) not in ids]
     assert not missing, missing
 
 
-def test_search_finds_the_certificate(site):
-    index = json.loads((site / "search" / "search_index.json").read_text())
-    hits = [doc["location"] for doc in index["docs"] if "certificate" in doc["text"].lower()]
+@pytest.mark.parametrize("app", APPS)
+def test_the_reference_holds_every_public_name_of_each_app(docs_site, app):
+    ids = _ids(docs_site, "reference/apps")
+    package = importlib.import_module(f"qlearn.apps.{app}")
+    names = [f"qlearn.apps.{app}.{n}" for n in package.__all__]
+    missing = [n for n in names if ELSEWHERE.get(n, n) not in ids]
+    assert not missing, missing
+
+
+def test_the_cli_reference_holds_every_command_and_option(docs_site):
+    from qlearn.cli import main
+
+    html = (docs_site / "reference" / "cli" / "index.html").read_text()
+
+    def walk(group, path):
+        for name, command in group.commands.items():
+            yield f"{path} {name}", command
+            if hasattr(command, "commands"):
+                yield from walk(command, f"{path} {name}")
+
+    commands = list(walk(main, "qlearn"))
+    assert len(commands) >= 25
+    for path, command in commands:
+        assert f"{path}" in html, path
+        for param in command.params:
+            for opt in getattr(param, "opts", []):
+                if opt.startswith("--"):
+                    assert opt in html, (path, opt)
+
+
+def test_search_finds_the_certificate(docs_site):
+    index = json.loads((docs_site / "search" / "search_index.json").read_text())
+    hits = [
+        doc["location"]
+        for doc in index["docs"]
+        if "certificate" in (doc["title"] + doc["text"]).lower()
+    ]
     assert any(h.startswith("getting-started/") for h in hits), hits
+    assert any(h.startswith("tutorials/taxi/") for h in hits), hits
 
 
 def test_the_gallery_page_shows_every_picture():
@@ -73,7 +115,30 @@ def test_the_gallery_page_shows_every_picture():
     assert shown == {p.name for p in (ROOT / "docs" / "gallery").glob("*.png")}
 
 
-@pytest.mark.parametrize("code", BLOCKS)
+@pytest.mark.parametrize("code", _params([b for b in PYTHON if b not in RAY]))
 def test_a_python_block_of_the_pages_runs(code, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "docs block", "exec"), {})
+
+
+@pytest.mark.parametrize("code", _params(RAY))
+def test_a_ray_block_of_the_pages_runs(code, ray_cluster, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "docs block", "exec"), {})
+
+
+@pytest.mark.parametrize("paragraph", _params(BASH))
+def test_a_bash_block_of_the_pages_runs(paragraph, tmp_path):
+    from blocks import run_paragraph
+
+    run_paragraph(paragraph, tmp_path)
+
+
+BASE_SPEC = 'env = "taxi"\nalgo = "q"\nepisodes = 1000\nseeds = 2\n'
+
+
+@pytest.mark.parametrize("code", _params(TOML))
+def test_a_sweep_spec_of_the_pages_parses(code, tmp_path):
+    text = code if re.search(r"^env = ", code, re.M) else BASE_SPEC + code
+    (tmp_path / "spec.toml").write_text(text)
+    assert load_spec(tmp_path / "spec.toml").trials()

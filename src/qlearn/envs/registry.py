@@ -151,6 +151,8 @@ def recommended_table() -> str:
     """The recommended hyperparameters as lines of text, for --help."""
     lines = []
     for family, hp in sorted(_RECOMMENDED.items()):
+        if not hp:  # an env registered without tabular settings (a DQN's)
+            continue
         shown = ", ".join(f"{k} {_spell(v)}" for k, v in hp.items())
         lines.append(f"{family}: {shown}")
     return "\n".join(lines)

@@ -19,10 +19,12 @@ from numpy.typing import NDArray
 from qlearn.errors import UserError
 
 LOCATIONS: tuple[str, ...] = tuple(f"L{i}" for i in range(1, 10))
+"""The seminar's nine locations, L1 to L9."""
 CORRIDORS: tuple[tuple[str, str], ...] = (
     ("L1", "L2"), ("L2", "L3"), ("L2", "L5"), ("L3", "L6"),
     ("L4", "L7"), ("L5", "L8"), ("L7", "L8"), ("L8", "L9"),
 )  # fmt: skip
+"""The corridors between them; the seminar's printed matrix lacks L2-L5, its route uses it."""
 
 
 def reward_matrix(

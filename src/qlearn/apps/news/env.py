@@ -19,6 +19,7 @@ from qlearn.errors import UserError
 from qlearn.scores import categorical
 
 ENV_ID = "qlearn/NewsBandit-v0"
+"""The bandit env's Gymnasium id (also known as ``news``)."""
 
 
 class NewsBanditEnv(gym.Env):
@@ -102,8 +103,8 @@ class NewsBanditEnv(gym.Env):
 
         Parameters
         ----------
-        action : int
-            An element of the action space.
+        a : int
+            The action: an element of the action space.
 
         Returns
         -------

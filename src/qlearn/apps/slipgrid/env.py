@@ -111,8 +111,8 @@ class SlipGridEnv(gym.Env):
 
         Parameters
         ----------
-        action : int
-            An element of the action space.
+        a : int
+            The action: an element of the action space.
 
         Returns
         -------

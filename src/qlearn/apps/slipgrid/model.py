@@ -15,7 +15,8 @@ LEFT, DOWN, RIGHT, UP = 0, 1, 2, 3
 MOVES = {LEFT: (0, -1), DOWN: (1, 0), RIGHT: (0, 1), UP: (-1, 0)}
 SIDES = {LEFT: (DOWN, UP), DOWN: (RIGHT, LEFT), RIGHT: (UP, DOWN), UP: (LEFT, RIGHT)}
 
-CLASSIC = ("...G", ".#.P", "S...")  # Russell and Norvig's 4x3 grid
+CLASSIC = ("...G", ".#.P", "S...")
+"""Russell and Norvig's 4x3 grid, row by row: S start, G goal, P pit, # wall."""
 
 
 def parse_layout(layout: Sequence[str]) -> NDArray[np.str_]:

@@ -20,6 +20,7 @@ from qlearn.errors import UserError
 
 MODELS = Path(__file__).resolve().parent / "models"
 SHIPPED = {"x": MODELS / "x.npz", "o": MODELS / "o.npz"}
+"""The shipped agents' files, by side (``TicTacToeTraining()``'s recipe)."""
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,9 @@ from qlearn.errors import UserError
 from qlearn.mdp import FiniteMDP
 
 ENV_ID = "qlearn/Traffic-v0"
+"""The intersection env's Gymnasium id (also known as ``traffic``)."""
 CORRIDOR_ID = "qlearn/TrafficCorridor-v0"
+"""The corridor env's Gymnasium id (a DQN's: no model, too many states)."""
 
 
 class TrafficSignalEnv(gym.Env):
@@ -147,8 +149,8 @@ class TrafficSignalEnv(gym.Env):
 
         Parameters
         ----------
-        action : int
-            An element of the action space.
+        a : int
+            The action: an element of the action space.
 
         Returns
         -------
