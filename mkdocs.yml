@@ -6,6 +6,13 @@ site_description: Q-learning at native speed, checked against the exact optimum
 docs_dir: docs
 site_dir: site
 strict: true
+# A link to a missing page or a missing heading on a page is a warning, so an error.
+validation:
+  links:
+    not_found: warn
+    anchors: warn
+    absolute_links: warn
+    unrecognized_links: warn
 # The command line's reference is written from click's own help at build time.
 hooks:
   - docs/hooks/cli_reference.py
@@ -19,6 +26,8 @@ theme:
     - navigation.top
     - search.highlight
     - content.code.copy
+extra_css:
+  - stylesheets/extra.css
 plugins:
   - search
   - mkdocstrings:
@@ -64,6 +73,7 @@ nav:
       - Run a sweep on Ray: how-to/ray.md
       - Serve the page: how-to/serve.md
   - Reference:
+      - The API at a glance: reference/overview.md
       - The qlearn package: reference/api.md
       - The applications: reference/apps.md
       - The command line: reference/cli.md
@@ -71,6 +81,12 @@ nav:
       - File formats: reference/file-formats.md
   - Explanation:
       - Architecture: explanation/architecture.md
+      - The seminar's examples: explanation/seminar.md
       - The kernels: explanation/kernels.md
+      - How the DQN is trained: explanation/dqn.md
+      - The applications in detail: explanation/applications.md
+      - Sweeps in detail: explanation/sweeps.md
+      - The web page in detail: explanation/web.md
       - The benchmarks: explanation/benchmarks.md
   - Gallery: gallery.md
+  - Develop qlearn: development.md

@@ -7,7 +7,7 @@ request may make run beside it.
         [--requests 20] [--seconds 20] [--heavy train,plan,stream] [--json]
 
 The heavy load is three sessions at once (``--heavy`` picks which), each at its
-bound (README, "The bound of one request's work"): training about 20 million steps
+bound (docs/explanation/web.md, "The bound of one request's work"): training about 20 million steps
 of the traffic problem, planning it at the largest gamma allowed (0.9962, a little
 less each time, so the plan cache never answers), and a stream of 27,777 episodes
 in pieces of 28 (30 s of work). The player meanwhile plays tic-tac-toe, a move

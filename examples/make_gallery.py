@@ -1,4 +1,4 @@
-"""Make README's gallery: every picture qlearn draws, from the commands' own functions.
+"""Make the gallery (docs/gallery.md): every picture qlearn draws, from the commands' own functions.
 
     python examples/make_gallery.py                 # writes docs/gallery/*.png
     python examples/make_gallery.py --out DIR --quick   # small runs, for a check

@@ -3,7 +3,8 @@
 
 A subprocess costs a Python start and qlearn's imports (about 1.5 s of a core) a
 call; in process a call costs only its work. The installed command itself, as a
-separate process, is still run by the README's commands (tests/test_readme.py) and
+separate process, is still run by the commands of the README and the documentation
+(tests/test_readme.py, tests/docs/test_site.py) and
 by the attacks on processes, signals and pipes (tests/attacks/test_processes.py).
 A bug's exception is raised here (the test fails with its traceback), as a
 subprocess would have printed one.

@@ -1,5 +1,5 @@
-"""README's gallery is made by one script: it runs, small, and writes every picture the
-README shows."""
+"""The gallery (docs/gallery.md, and README's picture) is made by one script: it runs,
+small, and writes every picture they show."""
 
 import re
 import subprocess
@@ -9,7 +9,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_the_gallery_script_makes_every_picture_the_readme_shows(tmp_path):
+def test_the_gallery_script_makes_every_picture_the_gallery_shows(tmp_path):
     r = subprocess.run(
         [
             sys.executable,
@@ -23,7 +23,8 @@ def test_the_gallery_script_makes_every_picture_the_readme_shows(tmp_path):
         timeout=600,
     )
     assert r.returncode == 0, r.stderr
-    shown = set(re.findall(r"docs/gallery/([\w.]+\.png)", (ROOT / "README.md").read_text()))
+    pages = (ROOT / "docs" / "gallery.md").read_text() + (ROOT / "README.md").read_text()
+    shown = set(re.findall(r"gallery/([\w.]+\.png)", pages))
     made = {p.name for p in tmp_path.glob("*.png")}
     assert shown and shown <= made
     assert all((ROOT / "docs" / "gallery" / name).exists() for name in shown)

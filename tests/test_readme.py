@@ -1,33 +1,43 @@
-"""Every code block of README.md runs as written: each Python block in a namespace of
-its own, and every command of the bash blocks (the Quickstart's make excepted): each
-paragraph (commands between blank lines) in a fresh folder, its commands in order."""
+"""README.md is the repository's front page: it starts with the Quickstart's two
+commands, every code block it keeps runs as written (each Python block in a namespace
+of its own; each paragraph of a bash block in a fresh folder, the Quickstart's make
+excepted), and each of its links to the documentation names a file that exists."""
 
 from __future__ import annotations
 
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-BLOCKS = re.findall(r"^```(\w+)\n(.*?)^```", README.read_text(), flags=re.M | re.S)
-PYTHON = [code for lang, code in BLOCKS if lang == "python"]
-BASH = [
-    paragraph
-    for lang, code in BLOCKS
-    if lang == "bash" and "make demo" not in code
-    for paragraph in re.split(r"\n\s*\n", code)
-    if paragraph.strip()
-]
+from blocks import FENCE, bash_paragraphs, commands, python_blocks, run_paragraph
+
+ROOT = Path(__file__).resolve().parents[1]
+TEXT = (ROOT / "README.md").read_text()
+PYTHON = python_blocks(TEXT)
+BASH = bash_paragraphs(TEXT)
 
 
-def test_the_readme_has_examples():
-    assert len(PYTHON) >= 4 and len(BASH) >= 7
-    commands = [line for p in BASH for line in p.splitlines() if line.startswith("qlearn ")]
-    assert len(commands) >= 20
+def test_the_readme_starts_with_the_two_commands():
+    lang, first = FENCE.findall(TEXT)[0]
+    assert TEXT.index("## Quickstart") < TEXT.index("```")
+    assert lang == "bash" and [c.split("#")[0].strip() for c in commands(first)] == [
+        "make demo",
+        "make test",
+    ]
+
+
+def test_the_readme_keeps_an_example_and_a_picture():
+    assert PYTHON and BASH
+    pictures = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", TEXT)
+    assert pictures and all((ROOT / p).is_file() for p in pictures)
+
+
+def test_every_link_of_the_readme_is_to_a_file_that_exists():
+    links = [x for x in re.findall(r"\]\(([^)#]+)", TEXT) if "://" not in x]
+    assert len(links) >= 25  # each part of the site
+    missing = [x for x in links if not (ROOT / x).exists()]
+    assert not missing, missing
 
 
 @pytest.mark.parametrize("index", range(len(PYTHON)))
@@ -38,17 +48,4 @@ def test_python_block_runs(index, tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("index", range(len(BASH)))
 def test_bash_block_runs(index, tmp_path):
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
-    for line in BASH[index].splitlines():
-        if not line.strip() or line.lstrip().startswith("#"):
-            continue
-        r = subprocess.run(
-            ["bash", "-c", line],
-            cwd=tmp_path,
-            env=env,
-            capture_output=True,
-            text=True,
-            stdin=subprocess.DEVNULL,
-            timeout=600,
-        )
-        assert r.returncode == 0, f"{line}\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}"
+    run_paragraph(BASH[index], tmp_path)

@@ -1,39 +1,24 @@
 """The page in a real browser: Playwright driving Debian's Chromium. Whole games clicked
 as X and as O (the agent never loses), a training run started, stepped and run (the
 heatmap and the curve change), a route picked, Taxi animated; each page's screenshot
-saved (QLEARN_SCREENSHOTS=DIR keeps them there; README shows docs/screenshots/)."""
+saved (QLEARN_SCREENSHOTS=DIR keeps them there; docs/how-to/serve.md shows
+docs/screenshots/)."""
 
-import os
-import shutil
 import socket
 import threading
 import time
-from pathlib import Path
 
 import pytest
 
-CHROMIUM = "/usr/bin/chromium"
-if not Path(CHROMIUM).exists():
-    if os.environ.get("CI") == "true":
-        raise RuntimeError(f"{CHROMIUM} is missing: .ci/run installs it with apt-get")
-    pytest.skip(
-        f"no {CHROMIUM} (apt-get install -y chromium chromium-driver)", allow_module_level=True
-    )
+from browser import CHROMIUM, FLAGS, need_chromium
+from browser import screenshot as keep_screenshot
+
+need_chromium()
 
 import uvicorn  # noqa: E402
 from playwright.sync_api import sync_playwright  # noqa: E402
 
 from qlearn.web.app import create_app  # noqa: E402
-
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 
 
 @pytest.fixture(scope="module")
@@ -72,12 +57,7 @@ def page(server, tmp_path_factory):
 
 
 def screenshot(page, name, tmp_path):
-    path = tmp_path / name
-    page.screenshot(path=str(path), full_page=True)
-    keep = os.environ.get("QLEARN_SCREENSHOTS")
-    if keep:
-        Path(keep).mkdir(parents=True, exist_ok=True)
-        shutil.copy(path, Path(keep) / name)
+    path = keep_screenshot(page, name, tmp_path)
     assert path.stat().st_size > 5_000
 
 
