@@ -60,10 +60,13 @@ def browser_page(docs_server, docs_site, tmp_path_factory):
         context.close()
 
 
-def visit(page, url):
+def visit(page, url, *, settle=True):
+    """Open ``url`` with the problems cleared; ``settle``: also wait until the network
+    is quiet (the search index, the pictures), half a second more a page."""
     page.problems.clear()
     page.goto(url, wait_until="load")
-    page.wait_for_load_state("networkidle")
+    if settle:
+        page.wait_for_load_state("networkidle")
     return page
 
 
@@ -129,7 +132,7 @@ def test_no_page_has_a_console_error_nor_a_broken_link(browser_page, docs_server
         if url in seen:
             continue
         seen.add(url)
-        page = visit(browser_page, url)
+        page = visit(browser_page, url, settle=False)
         problems += [f"{url}: {p}" for p in page.problems]
         for link in _own_links(page, docs_server) - seen:
             if link.endswith("/") or link.endswith(".html"):
