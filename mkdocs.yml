@@ -82,6 +82,7 @@ nav:
   - Explanation:
       - Architecture: explanation/architecture.md
       - The seminar's examples: explanation/seminar.md
+      - The book's learners: explanation/book.md
       - The kernels: explanation/kernels.md
       - How the DQN is trained: explanation/dqn.md
       - The applications in detail: explanation/applications.md
