@@ -595,25 +595,8 @@ class FiniteMDP:
         (4, 1, 1.0)
         """
         S, A = _positive_int("n_states", n_states), _positive_int("n_actions", n_actions)
-        if not callable(outcomes):
-            raise UserError(f"outcomes must be a function of (s, a), got {type(outcomes).__name__}")
-        allowed_ = np.ones((S, A), bool) if allowed is None else np.asarray(allowed, dtype=bool)
-        if allowed_.shape != (S, A):
-            raise UserError(f"allowed must have shape {(S, A)}, got {allowed_.shape}")
-        lists = {
-            (s, a): _outcome_list(outcomes(s, a), s, a, S)
-            for s in range(S)
-            for a in range(A)
-            if allowed_[s, a]
-        }
-        K = max((len(v) for v in lists.values()), default=1)
-        prob, rew = np.zeros((S, A, K)), np.zeros((S, A, K))
-        nxt, term = np.repeat(np.arange(S), A * K).reshape(S, A, K), np.zeros((S, A, K), bool)
-        prob[~allowed_, 0] = 1.0  # a disallowed action: one outcome, never taken
-        for (s, a), listed in lists.items():
-            for k, (p, s_next, r, done) in enumerate(listed):
-                prob[s, a, k], nxt[s, a, k], rew[s, a, k], term[s, a, k] = p, s_next, r, done
-            nxt[s, a, len(listed) :] = listed[0][1]
+        allowed_ = _mask_of(allowed, S, A)
+        prob, nxt, rew, term = _outcome_arrays(_listed_outcomes(outcomes, allowed_), allowed_)
         return cls(
             prob=prob,
             next_state=nxt,
@@ -642,9 +625,7 @@ def _dense_model(
         R_ = np.broadcast_to(R_[:, :, None], (S, A, S))
     elif R_.shape != (S, A, S):
         raise UserError(f"R must have shape {(S, A)} or {(S, A, S)}, got {R_.shape}")
-    allowed_ = np.ones((S, A), bool) if allowed is None else np.asarray(allowed, dtype=bool)
-    if allowed_.shape != (S, A):
-        raise UserError(f"allowed must have shape {(S, A)}, got {allowed_.shape}")
+    allowed_ = _mask_of(allowed, S, A)
     bad = np.argwhere(~(P_ >= 0).all(axis=2) & allowed_)
     if len(bad):
         s, a = bad[0]
@@ -714,6 +695,44 @@ def _positive_int(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise UserError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
+
+
+def _mask_of(allowed: ArrayLike | None, S: int, A: int) -> NDArray[np.bool_]:
+    """The action mask given (every action where None), its shape checked."""
+    mask = np.ones((S, A), bool) if allowed is None else np.asarray(allowed, dtype=bool)
+    if mask.shape != (S, A):
+        raise UserError(f"allowed must have shape {(S, A)}, got {mask.shape}")
+    return mask
+
+
+def _listed_outcomes(
+    outcomes: Any, allowed: NDArray[np.bool_]
+) -> dict[tuple[int, int], list[tuple[float, int, float, bool]]]:
+    """``outcomes(s, a)`` of every allowed pair, each answer checked."""
+    if not callable(outcomes):
+        raise UserError(f"outcomes must be a function of (s, a), got {type(outcomes).__name__}")
+    S = allowed.shape[0]
+    pairs = zip(*(i.tolist() for i in np.nonzero(allowed)), strict=True)  # row by row
+    return {(s, a): _outcome_list(outcomes(s, a), s, a, S) for s, a in pairs}
+
+
+def _outcome_arrays(
+    lists: dict[tuple[int, int], list[tuple[float, int, float, bool]]],
+    allowed: NDArray[np.bool_],
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
+    """(prob, next_state, reward, terminated) of shape (S, A, K) from the listed outcomes;
+    unused outcomes repeat the first next state, and a disallowed pair is one outcome
+    that stays put, never taken (as from_arrays makes it)."""
+    S, A = allowed.shape
+    K = max((len(v) for v in lists.values()), default=1)
+    prob, rew = np.zeros((S, A, K)), np.zeros((S, A, K))
+    nxt, term = np.repeat(np.arange(S), A * K).reshape(S, A, K), np.zeros((S, A, K), bool)
+    prob[~allowed, 0] = 1.0
+    for (s, a), listed in lists.items():
+        for k, (p, s_next, r, done) in enumerate(listed):
+            prob[s, a, k], nxt[s, a, k], rew[s, a, k], term[s, a, k] = p, s_next, r, done
+        nxt[s, a, len(listed) :] = listed[0][1]
+    return prob, nxt, rew, term
 
 
 def _outcome_list(listed: Any, s: int, a: int, S: int) -> list[tuple[float, int, float, bool]]:

@@ -244,33 +244,13 @@ def _table(env: Any, env_id: str | None, kwargs: dict[str, Any]) -> FiniteMDP:
         init = getattr(u, "isd", None)
     if init is None:
         raise UserError(f"{name} has no initial_state_distrib; its start distribution is unknown")
-    K = max(len(P[s][a]) for s in range(S) for a in range(A))
-    prob = np.zeros((S, A, K))
-    nxt = np.zeros((S, A, K), np.int64)
-    rew = np.zeros((S, A, K))
-    term = np.zeros((S, A, K), bool)
-    for s in range(S):
-        for a in range(A):
-            outcomes = P[s][a]
-            if not outcomes:
-                raise UserError(f"{name}: P[{s}][{a}] lists no outcome")
-            for k, (p, s_next, r, terminated) in enumerate(outcomes):
-                prob[s, a, k] = p
-                nxt[s, a, k] = s_next
-                rew[s, a, k] = r
-                term[s, a, k] = terminated
-            nxt[s, a, len(outcomes) :] = nxt[s, a, 0]
-    # An env whose legal actions depend on the state may list them (ours do).
+    # An env whose legal actions depend on the state may list them, (S, A).
     mask = getattr(u, "action_mask_table", None)
-    allowed = np.ones((S, A), bool) if mask is None else np.asarray(mask, dtype=bool)
-    return FiniteMDP(
-        prob=prob,
-        next_state=nxt,
-        reward=rew,
-        terminated=term,
-        allowed=allowed,
-        initial=np.asarray(init, dtype=np.float64),
-        max_steps=max_steps,
-        env_id=env_id,
-        env_kwargs=dict(kwargs),
-    )
+    try:
+        mdp = FiniteMDP.from_function(
+            S, A, lambda s, a: P[s][a], initial=np.asarray(init, dtype=np.float64),
+            allowed=mask, max_steps=max_steps,
+        )  # fmt: skip
+    except UserError as e:  # outcomes(s, a) is P[s][a] here
+        raise UserError(f"{name}'s P table (P[s][a] read as outcomes(s, a)): {e}") from None
+    return dataclasses.replace(mdp, env_id=env_id, env_kwargs=dict(kwargs))
