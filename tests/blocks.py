@@ -13,17 +13,22 @@ from pathlib import Path
 FENCE = re.compile(r"^```(\w+)\n(.*?)^```", re.M | re.S)
 
 
+def fenced(text: str, lang: str) -> list[str]:
+    """The page's ```LANG blocks, in order."""
+    return [code for found, code in FENCE.findall(text) if found == lang]
+
+
 def python_blocks(text: str) -> list[str]:
     """The page's ```python blocks, in order."""
-    return [code for lang, code in FENCE.findall(text) if lang == "python"]
+    return fenced(text, "python")
 
 
 def bash_paragraphs(text: str) -> list[str]:
     """The page's ```bash blocks cut at blank lines; the Quickstart's make left out."""
     return [
         paragraph
-        for lang, code in FENCE.findall(text)
-        if lang == "bash" and "make demo" not in code
+        for code in fenced(text, "bash")
+        if "make demo" not in code
         for paragraph in re.split(r"\n\s*\n", code)
         if paragraph.strip()
     ]

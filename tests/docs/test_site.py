@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 import qlearn
-from blocks import bash_paragraphs, python_blocks
+from blocks import bash_paragraphs, fenced, python_blocks
 from qlearn.sweep.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -33,11 +33,7 @@ def _params(blocks):
 PYTHON = _blocks(python_blocks)
 RAY = [b for b in PYTHON if 'backend="ray"' in b[2]]  # on the session's Ray cluster
 BASH = _blocks(bash_paragraphs)
-TOML = [
-    (page, i, code)
-    for page in PAGES
-    for i, code in enumerate(re.findall(r"^```toml\n(.*?)^```", page.read_text(), re.M | re.S))
-]
+TOML = _blocks(lambda text: fenced(text, "toml"))
 
 # Names documented from their own modules (loaded lazily, or shadowed by a module).
 ELSEWHERE = {
