@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 RUN_STAMP := $(VENV)/.installed-run
 DEV_STAMP := $(VENV)/.installed-dev
 
-.PHONY: demo test lint docs docs-serve bench bench-dqn bench-planning bench-scale bench-serve bench-serve-attack clean
+.PHONY: demo test lint release docs docs-serve bench bench-dqn bench-planning bench-scale bench-serve bench-serve-attack clean
 
 # The demo needs the package and its runtime extras; the tests also the dev tools.
 # uv installs them under the constraints file (in under half of pip's time: 44 s
@@ -63,6 +63,17 @@ lint: $(DEV_STAMP)
 # shown.
 test: lint
 	$(BIN)/pytest -q -n auto --dist loadgroup --durations=15
+
+# What would go to PyPI: the sdist and the wheel built in an isolated environment (as
+# a user's pip builds the sdist), their metadata checked, each file with its size and
+# hash printed. No upload: run `twine upload dist/*` where the network allows. The
+# suite checks the same archives (tests/test_wheel.py).
+release: $(DEV_STAMP)
+	rm -rf dist
+	$(BIN)/python -m build --outdir dist
+	$(BIN)/twine check --strict dist/*
+	@echo "Would upload to PyPI (twine upload dist/*):"
+	@cd dist && for f in *; do echo "  $$f  $$(wc -c < $$f) bytes  sha256 $$(sha256sum $$f | cut -d' ' -f1)"; done
 
 # The documentation site (mkdocs.yml): built strictly (a warning fails it) into site/,
 # or served on localhost while you edit.

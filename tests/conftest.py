@@ -49,6 +49,7 @@ def pytest_configure(config):
 # biggest models): started first, so that no worker is left with one of them while
 # the others are done.
 COSTLY = (
+    "tests/test_wheel.py::",
     "tests/test_readme.py::",
     "tests/docs/test_site.py::test_a_bash_block",
     "tests/docs/test_json_keys.py::",
