@@ -10,6 +10,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import typing
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -19,6 +20,7 @@ import click
 
 from qlearn.errors import UserError, shown
 from qlearn.evaluate import EvalReport
+from qlearn.io import check_writable, replacing_models
 from qlearn.schedules import Schedule
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -120,10 +122,13 @@ def option(*names: str, section: str = "Options", **kwargs: Any) -> Callable[[F]
     return click.option(*names, cls=SectionOption, section=section, **kwargs)
 
 
-def seed_option(default: int | None = 0, section: str = "Run") -> Callable[[F], F]:
+def seed_option(
+    default: int | None = 0, section: str = "Run", maximum: int | None = None
+) -> Callable[[F], F]:
+    """--seed: 0 or more (at most ``maximum`` where the seeded code has a bound)."""
     return option(
         "--seed",
-        type=click.IntRange(min=0),
+        type=click.IntRange(min=0, max=maximum),
         default=default,
         section=section,
         show_default=default is not None,
@@ -183,10 +188,15 @@ def positive_int_option(
 _PACKAGE = Path(__file__).resolve().parent  # the installed qlearn
 
 
-def writable_file(path: str | None, what: str) -> None:
-    """A UserError now, before any work, if ``path`` cannot be written later: its
-    folder must exist and be writable, it must not be a folder itself, nor lie inside
-    the installed package.
+def writable_file(
+    path: str | None, what: str, *, model: str | None = None, stdout: bool = False
+) -> None:
+    """A UserError now, before any work, if ``path`` cannot be written later: the one
+    rule of every output (``qlearn.io.check_writable``: not a folder, a device, a FIFO
+    or a socket; a symlink is written through; a qlearn model file is replaced only by
+    a model of its kind, or with ``--force``; its folder must exist and take a file),
+    and never inside the installed package. ``-`` is standard output where the
+    command offers it (``stdout``), refused elsewhere.
 
     Example:
         >>> writable_file("no/such/x.png", "--plot")
@@ -196,14 +206,31 @@ def writable_file(path: str | None, what: str) -> None:
     """
     if path is None:
         return
-    p = Path(path)
-    if p.is_dir():
-        raise UserError(f"{what} {path} is a folder; give a file name")
-    if not p.parent.is_dir():
-        raise UserError(f"{what} {path}: the folder {p.parent} does not exist")
-    if not os.access(p.parent, os.W_OK):
-        raise UserError(f"{what} {path}: the folder {p.parent} is not writable")
-    _outside_the_package(p, what)
+    if path == "-":
+        if stdout:
+            return
+        raise UserError(f"{what} -: this output cannot go to standard output; give a file name")
+    check_writable(path, model=model, what=what)
+    _outside_the_package(Path(path), what)
+
+
+def force_option(section: str = "Output") -> Callable[[F], F]:
+    """--force: the command may replace a qlearn model file named as one of its outputs
+    of another kind (``qlearn.io.replacing_models`` for the rest of the command)."""
+
+    def enter(ctx: click.Context, param: click.Parameter, value: bool) -> None:
+        if value:
+            ctx.with_resource(replacing_models())
+
+    return option(
+        "--force",
+        is_flag=True,
+        expose_value=False,
+        callback=enter,
+        section=section,
+        help="replace a qlearn model file named as an output of another kind (a plot, "
+        "ONNX, JSON, a model of another kind); without it such a file is kept",
+    )
 
 
 def writable_folder(path: str | os.PathLike[str], what: str) -> None:
@@ -222,7 +249,7 @@ def writable_folder(path: str | os.PathLike[str], what: str) -> None:
 
 
 def _outside_the_package(p: Path, what: str) -> None:
-    if p.resolve().is_relative_to(_PACKAGE):
+    if Path(os.path.realpath(p)).is_relative_to(_PACKAGE):  # (a loop of links: as given)
         raise UserError(f"{what} {p}: inside the installed qlearn package; write elsewhere")
 
 
@@ -240,7 +267,7 @@ def distinct_outputs(outputs: dict[str, str | None]) -> None:
     for what, path in outputs.items():
         if path is None:
             continue
-        key = Path(path).resolve()
+        key = Path(os.path.realpath(path))
         if key in seen:
             raise UserError(f"{seen[key]} and {what} are the same file ({path}); give each its own")
         seen[key] = what
@@ -252,7 +279,11 @@ def success_text(rate: float | None) -> str:
 
 
 def plot_option(help: str = "write the learning curve to this PNG") -> Callable[[F], F]:
-    return option("--plot", type=click.Path(dir_okay=False), section="Output", help=help)
+    """--plot FILE, and --force (``force_option``): a command that draws may be told to
+    replace a model file with its picture."""
+    plot = option("--plot", type=click.Path(dir_okay=False), section="Output", help=help)
+    force = force_option()
+    return lambda f: plot(force(f))
 
 
 def report_fields(report: EvalReport) -> dict[str, Any]:
@@ -300,6 +331,9 @@ class SizesType(click.ParamType):
             self.fail(f"{shown(value)}: give {self.example}", param, ctx)
 
 
+_ASCII_DIGITS = re.compile(r"[0-9]+")  # str.isdigit takes '²', which int() refuses
+
+
 class SeedsType(click.ParamType):
     """Distinct seeds written as ranges and single seeds: 0-19, or 0,3,7, or 0-4,10."""
 
@@ -312,7 +346,7 @@ class SeedsType(click.ParamType):
         seeds: list[int] = []
         for piece in str(value).split(","):
             lo, _, hi = piece.strip().partition("-")
-            if not (lo.isdigit() and (hi.isdigit() or not _)):
+            if not (_ASCII_DIGITS.fullmatch(lo) and (_ASCII_DIGITS.fullmatch(hi) or not _)):
                 self.fail(f"{shown(value)}: give seeds like 0-19, 0,3,7 or 0-4,10", param, ctx)
             first, last = int(lo), int(hi) if _ else int(lo)
             if last < first:

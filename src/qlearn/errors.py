@@ -12,6 +12,7 @@ import os
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 
 class UserError(ValueError):
@@ -90,6 +91,50 @@ def whole_number(name: str, value: Any, *, minimum: int = 1) -> int:
         kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
         raise UserError(f"{name} must be {kind}, got {value!r}")
     return int(value)
+
+
+def integer_in(name: str, value: Any, low: int, high: int) -> int:
+    """``value`` as an int in [low, high] (not a bool), else a UserError naming the range.
+
+    Example:
+        >>> integer_in("seed", 2**32, 0, 2**32 - 1)
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: seed must be an integer in [0, 4294967295], got 4294967296
+    """
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, np.integer))
+        or not (low <= value <= high)
+    ):
+        raise UserError(f"{name} must be an integer in [{low}, {high}], got {shown(value)}")
+    return int(value)
+
+
+def action_mask(value: Any, n: int) -> NDArray[np.bool_]:
+    """An ``act`` call's ``action_mask`` as n booleans allowing at least one action
+    (Gymnasium's int8 masks of 0 and 1 taken too), else a UserError.
+
+    Example:
+        >>> action_mask([True, False], 2)
+        array([ True, False])
+        >>> action_mask([False, False], 2)
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: action_mask must be 2 booleans allowing at least one ...
+    """
+    mask = np.asarray(value)
+    flags = mask.dtype == np.bool_ or (
+        np.issubdtype(mask.dtype, np.integer) and bool(np.isin(mask, (0, 1)).all())
+    )
+    if not flags or mask.shape != (n,) or not mask.any():
+        raise UserError(
+            f"action_mask must be {n} booleans allowing at least one action, got {shown(value)}"
+        )
+    return mask.astype(bool)
+
+
+RANDOM_STATE_SEEDS = 2**32 - 1  # numpy's RandomState (the book's companion code) takes no more
 
 
 def available_memory() -> int | None:

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import contextlib
+import contextvars
+import errno
 import fcntl
 import io
 import json
 import os
 import re
+import stat
 import tempfile
 import zipfile
 import zlib
@@ -79,32 +82,195 @@ def file_path(path: Any) -> Path:
     return Path(path)
 
 
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write to a temporary file in the same folder, then rename over ``path``.
+_REPLACING_MODELS: contextvars.ContextVar[bool] = contextvars.ContextVar(
+    "qlearn_replacing_models", default=False
+)
 
-    A crash leaves either the old file or the new one, never half of one; the
-    temporary a killed writer leaves is removed by the next save or load there.
-    An OSError names ``path``, never the temporary.
+
+@contextlib.contextmanager
+def replacing_models() -> Iterator[None]:
+    """Within this block a write may replace a qlearn model file with another kind of
+    output (a plot, ONNX, JSON, a model of another kind): what ``--force`` does at the
+    command line. Outside it such a write is refused (``output_target``).
+
+    Example:
+        >>> import numpy as np, tempfile, os
+        >>> p = os.path.join(tempfile.mkdtemp(), "m.npz")
+        >>> save_npz(p, {"q": np.zeros(1)}, {"kind": "tabular"})
+        >>> atomic_write_bytes(p, b"a plot")
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: ...m.npz holds a qlearn tabular model; write within ...
+        >>> with replacing_models():
+        ...     atomic_write_bytes(p, b"a plot")
+    """
+    token = _REPLACING_MODELS.set(True)
+    try:
+        yield
+    finally:
+        _REPLACING_MODELS.reset(token)
+
+
+_NOT_REGULAR = (
+    (stat.S_ISDIR, "a folder"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def output_target(path: Any, *, model: str | None = None, what: str = "") -> Path:
+    """The regular file a write to ``path`` makes or replaces, or a one-line UserError:
+    the one rule of every output qlearn writes.
+
+    - An existing path that is not a regular file (a folder, a device, a FIFO, a
+      socket) is refused: a write never replaces what it did not make.
+    - A symlink is written through: the target is the file it points to, written
+      atomically beside it (a loop of links is refused).
+    - An existing qlearn model file is replaced only by a model of its own kind
+      (``model``, the kind being written; None for a plot, ONNX, JSON, CSV), or within
+      ``replacing_models()`` (``--force``).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Where the output goes.
+    model : str, optional
+        The kind of qlearn model being written (``"tabular"``, ``"dqn"``, ...).
+    what : str, optional
+        How the caller names the path in a message (``"--plot"``).
+
+    Returns
+    -------
+    Path
+        The file that will be written.
+
+    Raises
+    ------
+    UserError
+        A path of another kind than a regular file, a loop of links, a model file
+        that this write would replace.
+
+    Examples
+    --------
+    >>> output_target("/dev/null", what="--plot")
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: --plot /dev/null is a character device, not a regular file; ...
+    >>> output_target("figure.png").name
+    'figure.png'
+    """
+    p = file_path(path)
+    named = f"{what} {p}" if what else str(p)
+    target = Path(os.path.realpath(p))
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        return target  # nothing there (or a dangling link: its target is made)
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            raise UserError(f"{named} is a loop of symbolic links; give a file name") from None
+        raise type(e)(e.errno, e.strerror, str(p)) from None
+    for test, kind in _NOT_REGULAR:
+        if test(st.st_mode):
+            raise UserError(f"{named} is {kind}, not a regular file; give a file name")
+    held = model_kind(target)
+    if held is not None and held != model and not _REPLACING_MODELS.get():
+        instead = f"a {model} model" if model else "this output"
+        how = "pass --force" if what else "write within qlearn.io.replacing_models()"
+        raise UserError(f"{named} holds a qlearn {held} model; {how} to replace it with {instead}")
+    return target
+
+
+def model_kind(path: str | os.PathLike[str]) -> str | None:
+    """The kind of qlearn model the file at ``path`` holds (``"tabular"``, ``"dqn"``,
+    ...), or None where it is no qlearn model file. Reads the metadata only; never
+    unpickles.
+
+    Example:
+        >>> model_kind("no-such-file.npz") is None
+        True
+    """
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8)
+            if head[:4] == b"PK\x03\x04":
+                f.seek(0)
+                with zipfile.ZipFile(f) as z, z.open(_META_KEY + ".npy") as member:
+                    raw = np.lib.format.read_array(member, allow_pickle=False)
+                meta = json.loads(raw.tobytes().decode())
+            else:
+                n = int.from_bytes(head, "little")
+                if not 0 < n <= 100_000_000:
+                    return None
+                header = json.loads(f.read(n).decode())
+                meta = json.loads(header["__metadata__"][_SAFETENSORS_KEY])
+    except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, zlib.error):
+        return None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        return None
+    kind = meta.get("kind")
+    return kind if isinstance(kind, str) else "unknown"
+
+
+def atomic_write_bytes(
+    path: str | os.PathLike[str], data: bytes, *, model: str | None = None
+) -> None:
+    """Write to a temporary file beside the target, then rename it over the target.
+
+    The target is ``output_target(path, model=model)``: a device, FIFO, socket or
+    folder is refused, a symlink written through, a qlearn model of another kind
+    kept. A crash leaves either the old file or the new one, never half of one; the
+    temporary a killed writer leaves is removed by the next save or load there. An
+    OSError names ``path``, never the temporary.
     """
     path = file_path(path)
-    _remove_stale_temporaries(path.parent)
+    target = output_target(path, model=model)
+    _remove_stale_temporaries(target.parent)
     tmp: str | None = None
     try:
         fd, tmp = tempfile.mkstemp(
-            prefix=f".{path.name}.qlearn-{os.getpid()}.", suffix=".tmp", dir=path.parent
+            prefix=f".{target.name}.qlearn-{os.getpid()}.", suffix=".tmp", dir=target.parent
         )
         os.fchmod(fd, 0o666 & ~_UMASK)  # as open() would make it, not mkstemp's 0600
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     except BaseException as e:
         if tmp is not None:
             Path(tmp).unlink(missing_ok=True)
         if isinstance(e, OSError) and e.errno is not None:  # name the caller's file
             raise type(e)(e.errno, e.strerror, str(path)) from None
         raise
+
+
+def check_writable(path: Any, *, model: str | None = None, what: str = "") -> Path:
+    """``output_target``, and then a real try: a temporary file made and removed in the
+    target's folder, so that a place qlearn cannot write (a missing or read-only
+    folder, /proc, a full disk's inode table) is refused before any work, not after.
+
+    Example:
+        >>> check_writable("/proc/x.png", what="--plot")
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: --plot /proc/x.png: cannot write in /proc (...)
+    """
+    target = output_target(path, model=model, what=what)
+    named = f"{what} {path}" if what else str(path)
+    folder = target.parent
+    if not folder.is_dir():  # named as given, unless a link led elsewhere
+        given = Path(path).parent if not os.path.islink(path) else folder
+        raise UserError(f"{named}: the folder {given} does not exist")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".qlearn-probe-", suffix=".tmp", dir=folder)
+    except OSError as e:
+        raise UserError(f"{named}: cannot write in {folder} ({e.strerror})") from None
+    os.close(fd)
+    os.unlink(probe)
+    return target
 
 
 def save_npz(
@@ -128,7 +294,7 @@ def save_npz(
     payload[_META_KEY] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     buf = io.BytesIO()
     np.savez_compressed(buf, **payload)  # type: ignore[arg-type]
-    atomic_write_bytes(path, buf.getvalue())
+    atomic_write_bytes(path, buf.getvalue(), model=str(meta.get("kind")))
 
 
 def load_npz(
@@ -138,7 +304,7 @@ def load_npz(
     p = file_path(path)
     _remove_stale_temporaries(p.parent)
     if not p.is_file():
-        raise ModelFileError(f"{p}: no such file")
+        raise ModelFileError(f"{p}: {_not_a_file(p)}")
     if not zipfile.is_zipfile(p):
         raise ModelFileError(f"{p}: not a qlearn model file ({_what_it_is(p)})")
     try:
@@ -164,6 +330,18 @@ def load_npz(
     except (UnicodeDecodeError, json.JSONDecodeError):
         raise ModelFileError(f"{p}: corrupt qlearn model file (metadata is not JSON)") from None
     return arrays, _checked(p, meta, kind)
+
+
+def _not_a_file(p: Path) -> str:
+    """Why ``p`` cannot be read as a file, in a few words."""
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        return "no such file"
+    except OSError as e:
+        return "a loop of symbolic links" if e.errno == errno.ELOOP else str(e.strerror)
+    kinds = [kind for test, kind in _NOT_REGULAR if test(st.st_mode)]
+    return f"{kinds[0] if kinds else 'not a regular file'}, not a model file"
 
 
 def _what_it_is(p: Path) -> str:
@@ -223,11 +401,11 @@ def save_safetensors(
         (np.float32(4.0), 1)
     """
     payload = {k: np.ascontiguousarray(v) for k, v in arrays.items()}
+    meta = _with_format(metadata)
     atomic_write_bytes(
         path,
-        save_safetensors_bytes(
-            payload, metadata={_SAFETENSORS_KEY: json.dumps(_with_format(metadata))}
-        ),
+        save_safetensors_bytes(payload, metadata={_SAFETENSORS_KEY: json.dumps(meta)}),
+        model=str(meta.get("kind")),
     )
 
 
@@ -238,7 +416,7 @@ def load_safetensors(
     p = file_path(path)
     _remove_stale_temporaries(p.parent)
     if not p.is_file():
-        raise ModelFileError(f"{p}: no such file")
+        raise ModelFileError(f"{p}: {_not_a_file(p)}")
     if zipfile.is_zipfile(p):
         raise ModelFileError(
             f"{p}: not a DQN model file (an .npz archive: a tabular model, read with "

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from qlearn.errors import ModelFileError, UserError, affordable, positive_int, shown
+from qlearn.errors import ModelFileError, UserError, affordable, integer_in, positive_int, shown
 from qlearn.kernels.tiles import (
     IndexHashTable,
     TileSpec,
@@ -29,6 +29,10 @@ from qlearn.kernels.tiles import (
 )
 
 MAX_INTS = 8  # integers a ``tiles`` call may add to the coordinates (tiles3's ints)
+# A point's coordinate in a tiling is floor(x * tiles_per_dim * tilings): with these
+# bounds it stays below 2**47, exact in float64 and int64 (tiles3 uses 8 to 64 tilings).
+MOST_TILINGS = 2**16
+MOST_TILES_PER_DIM = 2**31
 
 
 class TileCoder:
@@ -70,7 +74,7 @@ class TileCoder:
     ) -> None:
         self.low, self.high = _box(low, high)
         D = len(self.low)
-        self.tilings = positive_int("tilings", tilings)
+        self.tilings = integer_in("tilings", tilings, 1, MOST_TILINGS)
         self.tiles_per_dim = _per_dim(tiles_per_dim, D)
         if hashed_size is not None:
             hashed_size = positive_int("hashed_size", hashed_size)
@@ -266,7 +270,9 @@ def _per_dim(tiles_per_dim: Any, D: int) -> NDArray[np.int64]:
     values = [tiles_per_dim] * D if not isinstance(tiles_per_dim, Sequence) else tiles_per_dim
     if len(values) != D:
         raise UserError(f"tiles_per_dim must give {D} numbers, got {shown(tiles_per_dim)}")
-    return np.array([positive_int("tiles_per_dim", v) for v in values], dtype=np.int64)
+    return np.array(
+        [integer_in("tiles_per_dim", v, 1, MOST_TILES_PER_DIM) for v in values], dtype=np.int64
+    )
 
 
 def _refill(coder: TileCoder, arrays: dict[str, NDArray[Any]], path: str) -> None:

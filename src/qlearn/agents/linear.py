@@ -25,7 +25,15 @@ from numpy.typing import NDArray
 from qlearn.agents.config import RateConfig, TrainResult, document_fields, make_config
 from qlearn.agents.tabular import check_fit_args, timed_kernel_run
 from qlearn.envs.adapters import as_problem, origin
-from qlearn.errors import ModelFileError, UserError, affordable, positive_int, unit_interval
+from qlearn.errors import (
+    ModelFileError,
+    UserError,
+    affordable,
+    integer_in,
+    positive_int,
+    unit_interval,
+)
+from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import load_npz, save_npz
 from qlearn.kernels.codes import Trace
@@ -46,7 +54,7 @@ from qlearn.mdp import FiniteMDP
 from qlearn.progress import run_in_chunks
 from qlearn.schedules import Schedule, as_schedule
 from qlearn.seeding import Streams, streams
-from qlearn.tiles import TileCoder
+from qlearn.tiles import MOST_TILES_PER_DIM, MOST_TILINGS, TileCoder
 
 L = TypeVar("L", bound="LinearAgent")
 TRACES = tuple(t.name.lower() for t in Trace)
@@ -116,8 +124,8 @@ class LinearConfig(RateConfig):
         unit_interval("lam", lam)
         if self.trace not in TRACES:
             raise UserError(f"trace must be one of {', '.join(TRACES)}, got {self.trace!r}")
-        positive_int("tilings", self.tilings)
-        positive_int("tiles_per_dim", self.tiles_per_dim)
+        integer_in("tilings", self.tilings, 1, MOST_TILINGS)
+        integer_in("tiles_per_dim", self.tiles_per_dim, 1, MOST_TILES_PER_DIM)
         if self.hashed_size is not None:
             positive_int("hashed_size", self.hashed_size)
 
@@ -229,7 +237,7 @@ class LinearAgent:
         """
         q = self.q_values(obs)
         if action_mask is not None:
-            q = np.where(np.asarray(action_mask, bool), q, -np.inf)
+            q = np.where(action_mask_of(action_mask, q.size), q, -np.inf)
         return int(np.argmax(q))
 
     def cost_to_go(
@@ -290,9 +298,23 @@ class LinearAgent:
         >>> agent.evaluate("MountainCar-v0", episodes=5).episodes
         5
         """
+        weights, coder = self._trained()
+        problem = as_problem(env)
+        if isinstance(problem, FiniteMDP):
+            raise UserError(
+                f"{self.algorithm} plays Box observations; {problem.env_id or 'this model'} "
+                "has finitely many states"
+            )
+        A, D = self._spaces(problem)
+        if (A, D) != (self.n_actions, coder.dims):
+            raise UserError(
+                f"the agent has {coder.dims} variables x {self.n_actions} actions, "
+                f"{getattr(problem.spec, 'id', None) or 'the env'} {D} x {A}"
+            )
         return evaluate(
-            self, env, episodes=episodes, seed=seed, penalty_threshold=self.config.penalty_threshold
-        )
+            self, problem, episodes=episodes, seed=seed,
+            penalty_threshold=self.config.penalty_threshold,
+        )  # fmt: skip
 
     def _trained(self) -> tuple[NDArray[np.float64], TileCoder]:
         if self.weights is None or self.features is None:
@@ -363,14 +385,20 @@ class LinearAgent:
         self.seed = rs.seed
         return result
 
-    def _setup(self, env: Any, warm_start: bool) -> int:
-        """The coder and the weights for ``env``'s spaces; returns A."""
+    def _spaces(self, env: Any) -> tuple[int, int]:
+        """(A, D) of ``env``: its Discrete actions from 0 and its flat Box observation,
+        or a UserError naming the space it has instead."""
         obs, act = env.observation_space, env.action_space
         if not (isinstance(obs, gym.spaces.Box) and len(obs.shape) == 1):
             raise UserError(f"{self.algorithm} needs a flat Box observation space, got {obs}")
         if not (isinstance(act, gym.spaces.Discrete) and int(act.start) == 0):
             raise UserError(f"{self.algorithm} needs Discrete actions from 0, got {act}")
-        A, D = int(act.n), int(obs.shape[0])
+        return int(act.n), int(obs.shape[0])
+
+    def _setup(self, env: Any, warm_start: bool) -> int:
+        """The coder and the weights for ``env``'s spaces; returns A."""
+        obs = env.observation_space
+        A, D = self._spaces(env)
         if warm_start and self.weights is not None and self.features is not None:
             if self.features.dims != D or self.n_actions != A:
                 raise UserError(

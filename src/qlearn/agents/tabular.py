@@ -22,6 +22,7 @@ from qlearn.agents.loop import StepLearner, fit_env
 from qlearn.envs.adapters import as_problem, origin, spaces_of
 from qlearn.envs.mazes import moving_walls
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
+from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import Q_TABLE_FORMAT, atomic_write_bytes, load_npz, save_npz
 from qlearn.kernels.codes import Rule
@@ -107,7 +108,9 @@ class TabularAgent:
         assert self.allowed is not None  # set together with the tables
         allowed = self.allowed[index]
         if mask is not None:
-            allowed = allowed & np.asarray(mask, bool)
+            allowed = allowed & action_mask_of(mask, allowed.shape[-1])
+            if not allowed.any():
+                raise UserError("action_mask allows none of the actions the model allows here")
         return np.argmax(np.where(allowed, q, -np.inf), axis=-1).astype(np.int64)
 
     def policy(self) -> NDArray[np.int64]:

@@ -23,6 +23,7 @@ import numpy as np
 
 from qlearn.agents.dyna import DynaAgent, DynaQ, PrioritizedSweeping
 from qlearn.envs.mazes import DYNA_MAZE, maze_mdp
+from qlearn.errors import RANDOM_STATE_SEEDS, integer_in
 
 ACTIONS = [0, 1, 2, 3]  # up, down, left, right
 
@@ -254,6 +255,7 @@ def run_dyna_benchmark(
             True, 5, lambda: PrioritizedSweeping(planning_steps=5, alpha=0.5, gamma=0.95),
         ),
     }  # fmt: skip
+    seed = integer_in("seed", seed, 0, RANDOM_STATE_SEEDS)  # the book side's RandomState
     out: dict[str, Any] = {"episodes": episodes, "seed": seed, "repeats": repeats}
     for name, (sweeping, n, make) in cases.items():
         book, ours = [], []

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from qlearn.book.chapter10 import book_agent, book_car
+from qlearn.errors import RANDOM_STATE_SEEDS, integer_in
 
 POSITION_MIN, POSITION_MAX = -1.2, 0.5
 VELOCITY_MIN, VELOCITY_MAX = -0.07, 0.07
@@ -182,6 +183,7 @@ def run_traces_benchmark(
     >>> d["sarsa_lambda"]["ratio"] > 1
     True
     """
+    seed = integer_in("seed", seed, 0, RANDOM_STATE_SEEDS)  # the book side's RandomState
     out: dict[str, Any] = {"episodes": episodes, "seed": seed, "repeats": repeats}
     for name, lam in (("semi_gradient_sarsa", None), ("sarsa_lambda", 0.9)):
         book, ours = [], []

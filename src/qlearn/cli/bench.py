@@ -26,7 +26,7 @@ from qlearn.console import (
     seed_option,
     tol_option,
 )
-from qlearn.errors import shown
+from qlearn.errors import RANDOM_STATE_SEEDS, shown
 
 
 def _check_sizes(sizes: list[int]) -> None:
@@ -249,7 +249,7 @@ def side_by_side_options(episodes: int, most: int) -> Any:
                 positive_int_option("--repeats", section="Options", default=3, maximum=100,
                                     help="runs of each side, taken in turn; each side's "
                                     "fastest is kept"),
-                seed_option(section="Options"),
+                seed_option(section="Options", maximum=RANDOM_STATE_SEEDS),
                 json_option(section="Options"),
             )
         ):  # fmt: skip

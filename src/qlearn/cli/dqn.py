@@ -26,6 +26,7 @@ from qlearn.console import (
     config_from,
     config_options,
     distinct_outputs,
+    force_option,
     json_option,
     option,
     plot_option,
@@ -112,7 +113,7 @@ def train(
         _refuse_with_seeds(resume=resume, out=out, plot=plot, tensorboard=tensorboard)
         _train_batch(env, config, seeds, steps, eval_episodes, run_dir, as_json)
         return
-    writable_file(out, "--out")
+    writable_file(out, "--out", model="dqn")
     writable_file(plot, "--plot")
     distinct_outputs({"--out": out, "--plot": plot})
     gym_env, env_id = make(env)
@@ -158,6 +159,7 @@ def train(
     required=True,
     help="write the greedy network here as ONNX",
 )
+@force_option()
 def export(model: str, onnx: str) -> None:
     """Export a trained DQN (MODEL, a .safetensors file) as ONNX: input observation,
     outputs q_values and action (the export extra: onnx)."""

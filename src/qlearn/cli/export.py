@@ -10,7 +10,7 @@ import click
 
 from qlearn.agents.tabular import TabularAgent
 from qlearn.cli.evaluate import load_agent
-from qlearn.console import distinct_outputs, option, writable_file
+from qlearn.console import distinct_outputs, force_option, option, writable_file
 from qlearn.errors import UserError
 
 
@@ -25,8 +25,9 @@ from qlearn.errors import UserError
 @option(
     "--out",
     type=click.Path(dir_okay=False),
-    help="with --json: write the JSON here (atomic) [default: print it]",
+    help="with --json: write the JSON here (atomic; - or none: print it)",
 )
+@force_option()
 def export(model: str, as_json: bool, onnx: str | None, out: str | None) -> None:
     """Export MODEL: a tabular agent's Q-table as JSON (--json; io.load_q_table reads
     it back equal), a DQN's greedy network as ONNX (--onnx FILE; inputs and outputs
@@ -35,9 +36,9 @@ def export(model: str, as_json: bool, onnx: str | None, out: str | None) -> None
         raise click.UsageError("give one of --json and --onnx")
     if out is not None and not as_json:
         raise click.UsageError("--out is where --json writes; --onnx names its own file")
-    writable_file(out, "--out")
+    writable_file(out, "--out", stdout=True)
     writable_file(onnx, "--onnx")
-    distinct_outputs({"MODEL": model, "--out": out, "--onnx": onnx})
+    distinct_outputs({"MODEL": model, "--out": None if out == "-" else out, "--onnx": onnx})
     agent = load_agent(model)
     if onnx is not None:
         export_onnx(agent, model, onnx)
@@ -45,7 +46,7 @@ def export(model: str, as_json: bool, onnx: str | None, out: str | None) -> None
     if not isinstance(agent, TabularAgent):
         hint = "use --onnx" if agent.algorithm == "dqn" else "it has no table to export"
         raise UserError(f"{model} holds a {agent.algorithm} agent, not a Q-table: {hint}")
-    if out is None:
+    if out is None or out == "-":
         click.echo(json.dumps(agent.to_json(), allow_nan=False))
         return
     agent.export_json(out)

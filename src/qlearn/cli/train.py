@@ -145,8 +145,9 @@ def train(
     alpha and epsilon take a number or a schedule: linear:START:END:EPISODES,
     exponential:START:END:DECAY. For a Deep Q-Network see `qlearn dqn train`."""
     outputs = {"--out": out, "--plot": plot, "--plot-policy": plot_policy}
+    saved = "linear" if algo in LINEAR_AGENTS else "tabular"
     for flag, path in outputs.items():
-        writable_file(path, flag)
+        writable_file(path, flag, model=saved if flag == "--out" else None)
     distinct_outputs(outputs)
     problem = as_problem(env)
     agent = _agent(algo, problem, hyperparameters)

@@ -20,6 +20,7 @@ from qlearn.agents.dqn.network import QNetwork
 from qlearn.agents.dqn.training import DQNResult, Training
 from qlearn.envs.registry import make, resolve
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
+from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import atomic_write_bytes, load_safetensors, save_safetensors
 from qlearn.protocol import TableAgent
@@ -275,7 +276,7 @@ class DQN:
             self._q1, self._q1_net = self._fast_q(), self.online
         q = self._q1(obs) if self._q1 is not None else self.q_values(obs)
         if action_mask is not None and self.config.use_action_mask:
-            q = np.where(np.asarray(action_mask, bool), q, -np.inf)
+            q = np.where(action_mask_of(action_mask, q.size), q, -np.inf)
         return int(np.argmax(q))
 
     @property
