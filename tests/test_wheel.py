@@ -188,10 +188,33 @@ def test_tictactoe_verify_a_book_figure_and_a_dqn_run(installed, empty):
     assert (empty / "pole.safetensors").stat().st_size > 0
 
 
+# Playwright's sync API in a process of its own: in a pytest-xdist worker it would
+# leave its event loop to the browser tests that run there next.
+PAGE_CHECK = """
+import json, sys
+from playwright.sync_api import sync_playwright
+url, chromium, flags = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
+with sync_playwright() as p:
+    browser = p.chromium.launch(executable_path=chromium, args=flags, headless=True)
+    page = browser.new_page()
+    errors, failed = [], []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("console", lambda m: m.type == "error" and errors.append(f"{m.text} {m.location}"))
+    page.on("response", lambda r: r.status >= 400 and failed.append(r.url))
+    page.goto(url)
+    # app.js ran: it filled the list of models from /api/models
+    page.wait_for_function("document.querySelector('#model').options.length > 0")
+    styled = page.evaluate(
+        "[...document.styleSheets].some(s => (s.href || '').endsWith('style.css')"
+        " && s.cssRules.length > 0)"
+    )
+    browser.close()
+print(json.dumps({"errors": errors, "failed": failed, "styled": styled}))
+"""
+
+
 def test_qlearn_serve_from_the_wheel_loads_in_chromium(installed, empty):
     need_chromium()
-    from playwright.sync_api import sync_playwright
-
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
@@ -200,7 +223,6 @@ def test_qlearn_serve_from_the_wheel_loads_in_chromium(installed, empty):
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
-        url = f"http://127.0.0.1:{port}/"
         for _ in range(400):
             try:
                 socket.create_connection(("127.0.0.1", port), timeout=1).close()
@@ -208,27 +230,11 @@ def test_qlearn_serve_from_the_wheel_loads_in_chromium(installed, empty):
             except OSError:
                 assert server.poll() is None, server.communicate()[1][-3000:]
                 time.sleep(0.05)
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS, headless=True)
-            page = browser.new_page()
-            errors: list[str] = []
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.on(
-                "console",
-                lambda m: m.type == "error" and errors.append(f"{m.text} {m.location}"),
-            )
-            failed: list[str] = []
-            page.on("response", lambda r: r.status >= 400 and failed.append(r.url))
-            page.goto(url)
-            # app.js ran: it filled the list of models from /api/models
-            page.wait_for_function("document.querySelector('#model').options.length > 0")
-            styled = page.evaluate(
-                "[...document.styleSheets].some(s => (s.href || '').endsWith('style.css')"
-                " && s.cssRules.length > 0)"
-            )
-            browser.close()
-        assert not errors and not failed, (errors, failed)
-        assert styled  # style.css was served and read
+        url = f"http://127.0.0.1:{port}/"
+        args = [sys.executable, "-c", PAGE_CHECK, url, CHROMIUM, json.dumps(FLAGS)]
+        seen = json.loads(run(args, empty, timeout=120).stdout)
+        assert not seen["errors"] and not seen["failed"], seen
+        assert seen["styled"]  # style.css was served and read
     finally:
         server.terminate()
         server.communicate(timeout=20)

@@ -134,6 +134,25 @@ def action_mask(value: Any, n: int) -> NDArray[np.bool_]:
     return mask.astype(bool)
 
 
+def discrete_action(a: Any, n: int, meaning: str = "") -> int:
+    """An env's ``step`` argument as an int of its Discrete(n) space, else a UserError:
+    a float, a string, a bool or an integer out of range is refused, never cast (a -1
+    would otherwise index the last action and 1.5 play action 1).
+
+    Example:
+        >>> discrete_action(-1, 4, " (0 up, 1 down, 2 left, 3 right)")
+        Traceback (most recent call last):
+        ...
+        qlearn.errors.UserError: action -1 is not in the action space: an integer 0..3 (0 up, ...
+    """
+    integral = isinstance(a, (int, np.integer)) and not isinstance(a, (bool, np.bool_))
+    if not integral or not 0 <= a < n:
+        raise UserError(
+            f"action {shown(a)} is not in the action space: an integer 0..{n - 1}{meaning}"
+        )
+    return int(a)
+
+
 RANDOM_STATE_SEEDS = 2**32 - 1  # numpy's RandomState (the book's companion code) takes no more
 
 

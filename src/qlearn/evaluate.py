@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
@@ -434,8 +435,11 @@ def evaluate_live(
     rs = streams(seed)
     if not time_limit:
         env = env.unwrapped
+    if not isinstance(env.action_space, gym.spaces.Discrete):
+        raise UserError(f"qlearn plays Discrete actions; this env's are {env.action_space}")
     log = episode_log(episodes)
     n_actions = int(env.action_space.n)
+    cut = live_loop_limit(env)
     for i in range(episodes):
         s, info = env.reset(seed=rs.env_seed if i == 0 else None)
         G, t, n_pen = 0.0, 0, 0
@@ -449,11 +453,47 @@ def evaluate_live(
             s, r, terminated, truncated, info = env.step(a)
             G, t = G + float(r), t + 1
             n_pen += float(r) <= penalty_threshold
+            truncated = truncated or (cut is not None and t >= cut and not terminated)
             if terminated or truncated:
                 log.endings[i] = Ending.TERMINATED if terminated else Ending.TRUNCATED
                 break
         log.returns[i], log.lengths[i], log.penalties[i] = G, t, n_pen
     return _summary(log, success_known=False)
+
+
+def live_loop_limit(env: Any) -> int | None:
+    """The steps a live episode is played to where ``env`` has no time limit of its own
+    (no TimeLimit wrapper, as qlearn's mazes are registered): a greedy policy may walk
+    in circles forever there, so its episodes are cut and counted as truncated. As
+    ``loop_limit``: 100 a state of a Discrete observation space, at least 1,000; a
+    million steps for any other space. None where the env is time-limited.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> live_loop_limit(gym.make("CartPole-v1")) is None
+        True
+        >>> live_loop_limit(gym.make("qlearn/DynaMaze-v0"))
+        5400
+    """
+    layer = env
+    while isinstance(layer, gym.Wrapper):
+        if isinstance(layer, gym.wrappers.TimeLimit):
+            return None
+        layer = layer.env
+    return space_loop_limit(env.observation_space)
+
+
+def space_loop_limit(space: Any) -> int:
+    """``live_loop_limit`` of an env with no time limit whose observations are ``space``.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> space_loop_limit(gym.spaces.Discrete(16)), space_loop_limit(gym.spaces.Box(0, 1))
+        (1600, 1000000)
+    """
+    if isinstance(space, gym.spaces.Discrete):
+        return max(1_000, 100 * int(space.n))
+    return 1_000_000
 
 
 def optimality(

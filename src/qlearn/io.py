@@ -211,7 +211,7 @@ def model_kind(path: str | os.PathLike[str]) -> str | None:
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         return None
     kind = meta.get("kind")
-    return kind if isinstance(kind, str) else "unknown"
+    return kind if isinstance(kind, str) else None  # (no kind: no model qlearn reads)
 
 
 def atomic_write_bytes(
@@ -294,7 +294,7 @@ def save_npz(
     payload[_META_KEY] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     buf = io.BytesIO()
     np.savez_compressed(buf, **payload)  # type: ignore[arg-type]
-    atomic_write_bytes(path, buf.getvalue(), model=str(meta.get("kind")))
+    atomic_write_bytes(path, buf.getvalue(), model=_kind_of(meta))
 
 
 def load_npz(
@@ -356,6 +356,11 @@ def _what_it_is(p: Path) -> str:
     return "not an .npz archive"
 
 
+def _kind_of(meta: dict[str, Any]) -> str | None:
+    kind = meta.get("kind")
+    return kind if isinstance(kind, str) else None
+
+
 def _with_format(metadata: dict[str, Any]) -> dict[str, Any]:
     meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "qlearn_version": __version__}
     meta.update(metadata)
@@ -405,7 +410,7 @@ def save_safetensors(
     atomic_write_bytes(
         path,
         save_safetensors_bytes(payload, metadata={_SAFETENSORS_KEY: json.dumps(meta)}),
-        model=str(meta.get("kind")),
+        model=_kind_of(meta),
     )
 
 
@@ -445,13 +450,13 @@ def load_safetensors(
 @contextlib.contextmanager
 def folder_lock(folder: str | os.PathLike[str], what: str = "run folder") -> Iterator[None]:
     """Make ``folder`` if needed and hold it for one writer: a second holder gets a
-    UserError naming it. A folder this call made is removed again if the work
-    fails before putting anything in it.
+    UserError naming it. A folder this call made (with those above it that it made) is
+    removed again if the work fails before putting anything in it.
 
     The lock is the operating system's (``flock`` on ``folder/.lock``), so it goes
     with the process that held it, however that process ends.
     """
-    made = not Path(folder).exists()
+    made = [p for p in (Path(folder), *Path(folder).parents) if not p.exists()]
     Path(folder).mkdir(parents=True, exist_ok=True)
     try:
         with _flock(Path(folder), what):
@@ -459,7 +464,9 @@ def folder_lock(folder: str | os.PathLike[str], what: str = "run folder") -> Ite
     except BaseException:
         if made and [p.name for p in Path(folder).iterdir()] == [".lock"]:
             (Path(folder) / ".lock").unlink()
-            Path(folder).rmdir()
+            for p in made:  # the folder and each above it this call made (runs/...)
+                with contextlib.suppress(OSError):
+                    p.rmdir()
         raise
 
 

@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from qlearn.errors import UserError
+from qlearn.errors import UserError, affordable
 from qlearn.kernels.model import (
     OUTCOME,
     OUTCOME_FIELDS,
@@ -339,8 +339,9 @@ class FiniteMDP:
             raise UserError(f"allowed must have shape {(S, A)}, got {self.allowed.shape}")
         if self.initial.shape != (S,):
             raise UserError(f"initial must have shape {(S,)}, got {self.initial.shape}")
-        if self.max_steps is not None and (
-            not isinstance(self.max_steps, (int, np.integer)) or self.max_steps <= 0
+        m = self.max_steps
+        if m is not None and (
+            isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m <= 0
         ):
             raise UserError(f"max_steps must be a positive integer or None, got {self.max_steps}")
         for names, n, what in ((self.state_names, S, "state"), (self.action_names, A, "action")):
@@ -413,6 +414,31 @@ class FiniteMDP:
         S = self.n_states
         nxt, edges = self.next_state.reshape(S, -1), live.reshape(S, -1)
         return steps_to(self.initial > 0, nxt, edges, backward=False) < np.inf
+
+    def endless_states(self) -> NDArray[np.int64]:
+        """The states an episode can reach from its start and never end from: no
+        allowed path of any length leads from them to an ending outcome. Without a time
+        limit an episode that gets there runs forever, whatever the agent does.
+
+        Returns
+        -------
+        ndarray of int64
+            Those states, in order (empty where every episode can end).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> P = np.zeros((3, 2, 3)); P[0, 0, 1] = P[0, 1, 2] = P[1, :, 1] = P[2, :, 2] = 1
+        >>> mdp = FiniteMDP.from_arrays(P, np.zeros((3, 2)), terminal=[2], initial=[1, 0, 0])
+        >>> mdp.endless_states().tolist()       # state 1 loops forever
+        [1]
+        """
+        usable = self.allowed[:, :, None] & (self.prob > 0)
+        S = self.n_states
+        ends = (usable & self.terminated).any(axis=(1, 2))
+        live = (usable & ~self.terminated).reshape(S, -1)
+        can_end = steps_to(ends, self.next_state.reshape(S, -1), live) < np.inf
+        return np.flatnonzero(self.reachable() & ~can_end).astype(np.int64)
 
     def rows_of(self, policy: NDArray[np.int64]) -> PolicyRows:
         """The outcomes of the action ``policy`` takes in each state.
@@ -595,6 +621,8 @@ class FiniteMDP:
         (4, 1, 1.0)
         """
         S, A = _positive_int("n_states", n_states), _positive_int("n_actions", n_actions)
+        # (per outcome: probability, next state, reward, terminated; per pair a mask bit)
+        affordable(26.0 * S * A, f"a model of {S:,} states x {A:,} actions")
         allowed_ = _mask_of(allowed, S, A)
         prob, nxt, rew, term = _outcome_arrays(_listed_outcomes(outcomes, allowed_), allowed_)
         return cls(
@@ -756,12 +784,12 @@ def _outcome_list(listed: Any, s: int, a: int, S: int) -> list[tuple[float, int,
             raise UserError(f"{where}: next_state must be an integer, got {_short(s_next)}")
         if not 0 <= s_next < S:
             raise UserError(f"{where}: next_state {s_next} is out of range 0..{S - 1}")
-        try:
-            p_, r_ = float(p), float(r)
-        except (TypeError, ValueError):
-            raise UserError(
+        numbers = (int, float, np.integer, np.floating)
+        if not all(isinstance(v, numbers) and not isinstance(v, (bool, np.bool_)) for v in (p, r)):
+            raise UserError(  # (not text that reads as one, nor a bool)
                 f"{where}: probability and reward must be numbers, got {_short(p)} and {_short(r)}"
-            ) from None
+            )
+        p_, r_ = float(p), float(r)
         if not (np.isfinite(p_) and p_ >= 0):
             raise UserError(f"{where}: probability must be finite and >= 0, got {p_}")
         if not np.isfinite(r_):

@@ -8,10 +8,23 @@ from collections.abc import Callable
 from types import TracebackType
 from typing import Any
 
+from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
 # Work estimated to take longer than this gets a bar.
 BAR_AFTER_SECONDS = 2.0
+
+
+def bar_console() -> Console:
+    """Where every bar is drawn: standard error, so that what a command prints on
+    standard output (its report, its --json) stays the same however long it took
+    (rich's own default is standard output, where a finished bar leaves a blank line).
+
+    Example:
+        >>> bar_console().stderr
+        True
+    """
+    return Console(stderr=True)
 
 
 def run_in_chunks(
@@ -40,7 +53,7 @@ def run_in_chunks(
         return
     chunk = max(1, int(0.2 / max(per_item, 1e-12)))
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn())
-    with Progress(*columns, TimeRemainingColumn(), transient=True) as bar:
+    with Progress(*columns, TimeRemainingColumn(), transient=True, console=bar_console()) as bar:
         task = bar.add_task(label, total=total, completed=first)
         lo = first
         while lo < total:
@@ -75,7 +88,7 @@ class TrialBar:
 
     def _start(self) -> None:
         columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn())
-        self._bar = Progress(*columns, TimeRemainingColumn(), transient=True)
+        self._bar = Progress(*columns, TimeRemainingColumn(), transient=True, console=bar_console())
         self._bar.start()
         self._task = self._bar.add_task(self.label, total=self.total, completed=self.done)
 
@@ -138,7 +151,9 @@ class ConvergenceBar:
         late = time.perf_counter() - self._start > BAR_AFTER_SECONDS
         if self._bar is None and (self.enabled or (self.enabled is None and late)):
             columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn())
-            self._bar = Progress(*columns, TimeRemainingColumn(), transient=True)
+            self._bar = Progress(
+                *columns, TimeRemainingColumn(), transient=True, console=bar_console()
+            )
             self._bar.start()
             self._task = self._bar.add_task(self.label, total=self.estimated_total)
         if self._bar is not None:

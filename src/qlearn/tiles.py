@@ -76,6 +76,7 @@ class TileCoder:
         D = len(self.low)
         self.tilings = integer_in("tilings", tilings, 1, MOST_TILINGS)
         self.tiles_per_dim = _per_dim(tiles_per_dim, D)
+        _exact_coordinates(self.low, self.high, self.tilings, self.tiles_per_dim)
         if hashed_size is not None:
             hashed_size = positive_int("hashed_size", hashed_size)
             affordable(8.0 * (D + 4) * hashed_size, f"a hash table of {hashed_size:,} tiles")
@@ -136,7 +137,7 @@ class TileCoder:
         [0, 1, 2, 8, 4, 5, 6, 7]
         """
         point = self.point(x)
-        extra = np.asarray(list(ints), dtype=np.int64).reshape(-1)
+        extra = _ints(ints)
         if len(extra) and self.hashed_size is None:
             raise UserError("ints go into hashed tiles only: give the coder a hashed_size")
         if len(extra) > MAX_INTS:
@@ -264,6 +265,35 @@ def _box(low: ArrayLike, high: ArrayLike) -> tuple[NDArray[np.float64], NDArray[
             f"each low must be finite and below its high, got low={lo.tolist()}, high={hi.tolist()}"
         )
     return lo, hi
+
+
+def _ints(ints: Any) -> NDArray[np.int64]:
+    """tiles3's ``ints`` as int64: integers (not bools) within int64, else a UserError."""
+    values = list(ints) if isinstance(ints, (list, tuple, np.ndarray)) else None
+    if values is None or not all(
+        isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+        and -(2**63) <= v < 2**63
+        for v in values
+    ):  # fmt: skip
+        raise UserError(f"ints must be a list of integers within int64, got {shown(ints)}")
+    return np.array(values, dtype=np.int64).reshape(-1)
+
+
+def _exact_coordinates(
+    low: NDArray[np.float64], high: NDArray[np.float64], tilings: int, per_dim: NDArray[np.int64]
+) -> None:
+    """A UserError where a point of the box would have a tile coordinate,
+    floor(x * tiles_per_dim / (high - low) * tilings), past 2**53: float64 no longer
+    holds it exactly (or the width high - low is no finite number)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        width = high - low
+        reach = np.maximum(np.abs(low), np.abs(high)) / width * per_dim * float(tilings)
+    if not (np.isfinite(width).all() and np.isfinite(reach).all() and (reach < 2.0**53).all()):
+        raise UserError(
+            f"the box low={low.tolist()}, high={high.tolist()} with {tilings} tilings of "
+            f"{per_dim.tolist()} tiles puts tile coordinates past 2**53: give a narrower "
+            "box, nearer 0, or fewer tiles"
+        )
 
 
 def _per_dim(tiles_per_dim: Any, D: int) -> NDArray[np.int64]:

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 import qlearn
 from qlearn import ModelFileError, UserError
 from qlearn.apps.tictactoe import SHIPPED, load_model
-from qlearn.io import load_npz, load_safetensors, save_npz, save_safetensors
+from qlearn.io import load_npz, load_safetensors, save_safetensors
 
 MARKER = "pwned"
 
@@ -255,8 +255,7 @@ def test_any_bytes_load_as_a_model_or_are_refused(data, tmp_path):
     )
 )
 def test_any_metadata_loads_or_is_refused(meta, tmp_path):
-    path = tmp_path / "m.npz"
-    save_npz(path, _tables(), {})
+    path = tmp_path / "m.npz"  # (hypothesis reuses tmp_path: each example writes it anew)
     path.write_bytes(_npz_bytes(_tables(), {"format": "qlearn", "format_version": 1, **meta}))
     try:
         qlearn.TabularAgent.load(path)

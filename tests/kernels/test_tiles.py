@@ -114,7 +114,7 @@ def test_offsets_are_the_book_s():
         ({"low": [0, 1], "high": [1]}, "two lists of one length"),
         ({"low": [1.0], "high": [0.0]}, "below its high"),
         ({"low": [0.0], "high": [float("inf")]}, "finite"),
-        ({"low": [0.0], "high": [1.0], "tilings": 0}, "tilings must be a positive integer"),
+        ({"low": [0.0], "high": [1.0], "tilings": 0}, r"tilings must be an integer in \[1,"),
         ({"low": [0.0], "high": [1.0], "tiles_per_dim": [2, 2]}, "must give 1 numbers"),
         ({"low": [0.0], "high": [1.0], "hashed_size": -5}, "hashed_size"),
         ({"low": [0.0] * 8, "high": [1.0] * 8, "tiles_per_dim": 1000}, "give hashed_size"),

@@ -111,12 +111,17 @@ class DynaConfig(TabularConfig):
             )
         for name in ("kappa", "theta"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.number)):
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
                 raise UserError(f"{name} must be a number >= 0, got {v!r}")
             if not (math.isfinite(v) and v >= 0):
                 raise UserError(f"{name} must be a finite number >= 0, got {v!r}")
         if self.model not in MODELS:
             raise UserError(f"model must be one of {', '.join(MODELS)}, got {self.model!r}")
+
+
+# The fields only one Dyna learner reads (the others refuse a value other than the default).
+OWN_FIELDS = {"kappa": "dyna-q-plus", "theta": "prioritized-sweeping"}
+DEFAULTS = {f.name: f.default for f in dataclasses.fields(DynaConfig)}
 
 
 class DynaAgent(TabularAgent):
@@ -149,6 +154,11 @@ class DynaAgent(TabularAgent):
 
     def __init__(self, config: DynaConfig | None = None, **hyperparameters: Any) -> None:
         super().__init__(config, **hyperparameters)
+        for name, owner in OWN_FIELDS.items():  # a field another learner reads is refused
+            if owner != self.algorithm and getattr(self.config, name) != DEFAULTS[name]:
+                raise UserError(
+                    f"{name} is for {owner} only; {type(self).__name__} has no use for it"
+                )
         self.learned: LearnedModel | None = None
         self.max_steps: int | None = None
 

@@ -12,7 +12,7 @@ from typing import Any
 
 from qlearn.agents import dqn as dqn_extra
 from qlearn.agents import tabular
-from qlearn.errors import UserError
+from qlearn.errors import UserError, positive_int, shown
 
 
 def fit_many(
@@ -72,6 +72,9 @@ def fit_many(
     >>> [r.steps for r in fit_many(nets, "CartPole-v1", steps=300, seeds=[0, 1])]
     [300, 300]
     """
+    agents = _distinct_agents(agents)
+    if workers is not None:
+        workers = positive_int("workers", workers)
     kinds = {"dqn" if getattr(a, "algorithm", None) == "dqn" else "table" for a in agents}
     if len(kinds) > 1:
         raise UserError("fit_many trains tabular agents or DQN agents, not both at once")
@@ -84,6 +87,20 @@ def fit_many(
     if episodes is not None or steps is None:
         raise UserError("DQN agents train for steps: give steps (each run's at most)")
     return _fit_dqn_batches(agents, env, seeds, steps, progress)
+
+
+def _distinct_agents(agents: Any) -> list[Any]:
+    """``agents`` as a list of distinct agent objects, else a UserError: one object
+    twice would be trained by two runs at once, each overwriting the other's table."""
+    if isinstance(agents, (str, bytes)) or not isinstance(agents, Sequence):
+        raise UserError(f"agents must be a list of agents, got {shown(agents)}")
+    listed = list(agents)
+    strays = [a for a in listed if not callable(getattr(a, "fit", None))]
+    if strays:
+        raise UserError(f"agents must be qlearn agents, got {shown(strays[0])}")
+    if len({id(a) for a in listed}) != len(listed):
+        raise UserError("one agent object is given twice: make one agent for each run")
+    return listed
 
 
 def _fit_dqn_batches(

@@ -731,8 +731,16 @@ def check_trainable(mdp: FiniteMDP, gamma: float) -> None:
     >>> from qlearn.envs.mazes import maze_mdp
     >>> check_trainable(maze_mdp(), 0.95)
     """
-    if mdp.max_steps is None and not mdp.episodes_end():
-        raise UserError("episodes of this MDP never end: give it max_steps")
+    if mdp.max_steps is None:
+        if not mdp.episodes_end():
+            raise UserError("episodes of this MDP never end: give it max_steps")
+        endless = mdp.endless_states()
+        if len(endless):
+            raise UserError(
+                f"an episode can reach state {mdp.state_name(int(endless[0]))} and never end "
+                f"from there ({len(endless):,} such states, no time limit): make an end "
+                "reachable from every state, or give the model max_steps"
+            )
     r_max = mdp.live_reward_bound
     horizon = 1.0 / (1.0 - gamma) if gamma < 1.0 else float(mdp.max_steps or 1)
     with np.errstate(over="ignore"):

@@ -163,8 +163,8 @@ def train(
 def export(model: str, onnx: str) -> None:
     """Export a trained DQN (MODEL, a .safetensors file) as ONNX: input observation,
     outputs q_values and action (the export extra: onnx)."""
-    writable_file(onnx, "--onnx")
     distinct_outputs({"MODEL": model, "--onnx": onnx})
+    writable_file(onnx, "--onnx")
     export_onnx(dqn_extra.DQN.load(model), model, onnx)
 
 

@@ -36,9 +36,9 @@ def export(model: str, as_json: bool, onnx: str | None, out: str | None) -> None
         raise click.UsageError("give one of --json and --onnx")
     if out is not None and not as_json:
         raise click.UsageError("--out is where --json writes; --onnx names its own file")
+    distinct_outputs({"MODEL": model, "--out": None if out == "-" else out, "--onnx": onnx})
     writable_file(out, "--out", stdout=True)
     writable_file(onnx, "--onnx")
-    distinct_outputs({"MODEL": model, "--out": None if out == "-" else out, "--onnx": onnx})
     agent = load_agent(model)
     if onnx is not None:
         export_onnx(agent, model, onnx)

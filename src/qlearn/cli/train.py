@@ -8,7 +8,7 @@ from typing import Any
 import click
 
 from qlearn.agents.config import TabularConfig, TrainResult
-from qlearn.agents.dyna import DYNA_AGENTS, DynaAgent, DynaConfig
+from qlearn.agents.dyna import DYNA_AGENTS, OWN_FIELDS, DynaAgent, DynaConfig
 from qlearn.agents.linear import LINEAR_AGENTS, LinearAgent, LinearConfig
 from qlearn.agents.multistep import MultistepConfig
 from qlearn.agents.tabular import AGENTS, TabularAgent, fit_many
@@ -49,6 +49,7 @@ LAMBDA_ALGOS = ("sarsa-lambda", "watkins-q-lambda", *LINEAR_AGENTS)
 # Which algorithms take each option past the TD rules' (the rest refuse it, naming them).
 OPTION_ALGOS: dict[str, tuple[str, ...]] = {
     **{name: tuple(DYNA_AGENTS) for name in DYNA_FIELDS},
+    **{name: (owner,) for name, owner in OWN_FIELDS.items()},  # kappa, theta: one learner's
     "n": ("n-step-sarsa", "tree-backup"),
     "target_epsilon": ("tree-backup",),
     "lam": LAMBDA_ALGOS,
@@ -204,7 +205,7 @@ def _agent(algo: str, problem: Any, hyperparameters: dict[str, Any]) -> Any:
     for name, algos in OPTION_ALGOS.items():
         if hyperparameters[name] is not None and algo not in algos:
             flag = "--" + name.replace("_", "-")
-            whose = "the Dyna agents " if name in DYNA_FIELDS else ""
+            whose = "the Dyna agents " if name in DYNA_FIELDS and len(algos) > 1 else ""
             raise UserError(f"{flag} is for {whose}{', '.join(algos)}, not {algo}")
     cls = ALGOS[algo].config_class
     fallback = {f.name: f.default for f in dataclasses.fields(cls)}

@@ -20,7 +20,7 @@ from gymnasium import spaces
 from qlearn.envs.grids import Grid, register_grid
 from qlearn.envs.registry import register
 from qlearn.envs.toytext import PTable, check_render_mode, grid_frame, p_table
-from qlearn.errors import UserError
+from qlearn.errors import UserError, discrete_action
 from qlearn.mdp import FiniteMDP
 
 # The book's action order (chapter08/maze.py): up, down, left, right.
@@ -47,6 +47,11 @@ MAZES: dict[str, tuple[tuple[str, ...], tuple[str, ...] | None, int | None]] = {
     "blocking": (_OPEN_RIGHT, _OPEN_LEFT, 1_000),
     "shortcut": (_OPEN_LEFT, _OPEN_BOTH, 3_000),
 }
+
+
+# The most cells a maze may have: its model is built cell by cell in Python (a
+# million in about ten seconds), and the book's largest maze has 3,456.
+MOST_CELLS = 1_000_000
 
 
 def scaled(layout: Sequence[str], scale: int) -> tuple[str, ...]:
@@ -79,6 +84,12 @@ def scaled(layout: Sequence[str], scale: int) -> tuple[str, ...]:
     """
     if isinstance(scale, bool) or not isinstance(scale, (int, np.integer)) or scale < 1:
         raise UserError(f"scale must be a whole number of at least 1, got {scale!r}")
+    cells = len(layout) * max((len(r) for r in layout), default=0) * int(scale) ** 2
+    if cells > MOST_CELLS:
+        raise UserError(
+            f"scale {scale} makes a maze of {cells:,} cells; at most {MOST_CELLS:,} "
+            "(Example 8.4's largest has 3,456)"
+        )
 
     def fill(c: str) -> str:
         return "#" if c == "#" else "."
@@ -298,7 +309,8 @@ class MazeEnv(gym.Env):
         >>> env.step(3)[:3]
         (19, 0.0, False)
         """
-        m, s, a = self.model, self.s, int(a)
+        m, s = self.model, self.s
+        a = discrete_action(a, m.n_actions, " (0 up, 1 down, 2 left, 3 right)")
         self.s, self.lastaction = int(m.next_state[s, a, 0]), a
         reward, terminated = float(m.reward[s, a, 0]), bool(m.terminated[s, a, 0])
         self.steps_taken += 1

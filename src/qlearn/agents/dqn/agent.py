@@ -93,6 +93,33 @@ def finite_observation(obs: Any) -> NDArray[Any]:
     return x
 
 
+def weights_like(
+    expected: dict[str, torch.Tensor], found: dict[str, torch.Tensor]
+) -> dict[str, torch.Tensor]:
+    """``found`` if it holds exactly ``expected``'s tensors, each of its shape and dtype,
+    else a one-line ValueError naming the first that differs (``load`` names the file;
+    torch would cast a relabelled dtype silently, and print a size mismatch over lines).
+
+    Example:
+        >>> w = {"w": torch.zeros(2, 3)}
+        >>> weights_like(w, {"w": torch.zeros(3, 2)})
+        Traceback (most recent call last):
+        ...
+        ValueError: weight w is float32 (3, 2), the network's is float32 (2, 3)
+    """
+    if set(found) != set(expected):
+        odd = sorted(set(found) ^ set(expected))
+        raise ValueError(f"weights missing or extra: {odd[:3]}")
+    for name, want in expected.items():
+        got = found[name]
+        if got.dtype != want.dtype or got.shape != want.shape:
+            raise ValueError(
+                f"weight {name} is {str(got.dtype)[6:]} {tuple(got.shape)}, the network's is "
+                f"{str(want.dtype)[6:]} {tuple(want.shape)}"
+            )
+    return found
+
+
 class DQN:
     """Deep Q-Network (Mnih et al. 2015), Double DQN by default, n-step returns.
 
@@ -646,7 +673,7 @@ class DQN:
                 for k, v in arrays.items()
                 if k.startswith("online.")
             }
-            net.load_state_dict(state)
+            net.load_state_dict(weights_like(net.state_dict(), state))
         except (KeyError, TypeError, ValueError, RuntimeError) as e:
             raise ModelFileError(f"{path}: corrupt qlearn DQN file ({e})") from None
         if not all(bool(torch.isfinite(v).all()) for v in net.state_dict().values()):

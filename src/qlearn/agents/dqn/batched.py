@@ -60,7 +60,8 @@ def seed_list(seeds: Any) -> tuple[int, ...]:
     Raises
     ------
     UserError
-        Empty, not integers, negative, or a seed given twice.
+        Empty, not integers, negative, a seed given twice, or more than
+        ``MOST_SEEDS`` (4,096).
 
     Examples
     --------
@@ -76,6 +77,12 @@ def seed_list(seeds: Any) -> tuple[int, ...]:
     out = tuple(seeds)
     if not out:
         raise UserError("seeds is empty: give at least one seed, such as range(20)")
+    if len(out) > MOST_SEEDS:
+        raise UserError(
+            f"{len(out):,} seeds in one batch: at most {MOST_SEEDS:,} (each seed is an env "
+            "copy and a network stacked with the others' and set up one by one); train "
+            "more seeds as several batches"
+        )
     seen: set[int] = set()
     for s in out:
         if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
@@ -84,6 +91,12 @@ def seed_list(seeds: Any) -> tuple[int, ...]:
             raise UserError(f"seeds must be distinct: {int(s)} is given twice")
         seen.add(int(s))
     return tuple(int(s) for s in out)
+
+
+# The most seeds one batch trains: 4,096 small CartPole seeds set up in about 12 s and
+# 200 MB here; 100,000 took minutes before the first step.
+MOST_SEEDS = 4_096
+PER_SEED_BYTES = 64 * 1024  # a seed's env copy, streams and logs (about 49 KB on CartPole)
 
 
 class BatchedTraining:
@@ -150,9 +163,10 @@ class BatchedTraining:
         per_transition = 2 * obs_bytes + 16 + A
         sizes = (int(spec["n_inputs"]), *c.hidden, int(A))
         params = sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
-        # window and buffer per seed; weights, gradients, Adam's two moments, the target
-        total = self.n * (c.buffer_size * per_transition + 5 * 4 * params)
-        affordable(total, f"{self.n} seeds of {c.buffer_size:,}-transition buffers")
+        # window and buffer per seed; weights, gradients, Adam's two moments, the target;
+        # and what each seed costs besides (its env copy, streams, logs: 49 KB measured)
+        total = self.n * (c.buffer_size * per_transition + 5 * 4 * params + PER_SEED_BYTES)
+        affordable(total, f"{self.n:,} seeds of {c.buffer_size:,}-transition buffers")
 
     def _first_network(self, i: int) -> QNetwork:
         """Seed ``i``'s first weights, drawn as its ``DQN.fit`` draws them."""

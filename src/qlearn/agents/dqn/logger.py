@@ -12,6 +12,7 @@ from typing import Any
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 from qlearn.errors import UserError
+from qlearn.progress import bar_console
 
 
 def tensorboard_installed() -> bool:
@@ -72,6 +73,7 @@ class RunLog:
                 TextColumn("return {task.fields[ret]}"),
                 TimeRemainingColumn(),
                 transient=True,
+                console=bar_console(),
             )
             self._bar.start()
             self._task = self._bar.add_task(

@@ -18,6 +18,7 @@ from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 from qlearn.errors import UserError
+from qlearn.evaluate import space_loop_limit
 
 
 def vector_env(env_id: str, env_kwargs: dict[str, Any], n: int, mode: str | None = None) -> Any:
@@ -187,6 +188,8 @@ def play_greedy(
     done = ~playing.reshape(-1)
     G, T = np.zeros(n), np.zeros(n, np.int64)
     actions = np.zeros(n, np.int64)
+    limited = venv.spec is not None and venv.spec.max_episode_steps is not None
+    cut = None if limited else space_loop_limit(venv.single_observation_space)
     while not done.all():
         mask = action_mask(info, n, n_actions)
         x = obs.reshape(groups, per, *obs.shape[1:])[active]
@@ -197,4 +200,6 @@ def play_greedy(
         G[going] += r[going]
         T[going] += 1
         done |= terminated | truncated
+        if cut is not None:  # no time limit (the mazes): a greedy loop is cut, not endless
+            done |= T >= cut
     return G.reshape(groups, per)[active], T.reshape(groups, per)[active]

@@ -15,7 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from qlearn.apps.news.model import NewsProblem
-from qlearn.errors import UserError
+from qlearn.errors import discrete_action
 from qlearn.scores import categorical
 
 ENV_ID = "qlearn/NewsBandit-v0"
@@ -118,9 +118,7 @@ class NewsBanditEnv(gym.Env):
         >>> len(env.step(0))
         5
         """
-        a = int(a)
-        if not 0 <= a < self.problem.n_articles:
-            raise UserError(f"article {a} is out of range 0..{self.problem.n_articles - 1}")
+        a = discrete_action(a, self.problem.n_articles, " (an article)")
         self.served.append((self.segment, a))
         clicked = self.np_random.random() < self._ctr[self.segment, a]
         return self.segment, float(clicked), True, False, {}

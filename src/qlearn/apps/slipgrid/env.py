@@ -11,6 +11,7 @@ from gymnasium import spaces
 
 from qlearn.apps.slipgrid.model import CLASSIC, parse_layout, slipgrid_mdp
 from qlearn.envs.toytext import PTable, check_render_mode, grid_frame, p_table, sample_outcome
+from qlearn.errors import discrete_action
 from qlearn.mdp import FiniteMDP
 from qlearn.scores import categorical
 
@@ -126,7 +127,8 @@ class SlipGridEnv(gym.Env):
         >>> len(env.step(0))
         5
         """
-        m, s, a = self.model, self.s, int(a)
+        m, s = self.model, self.s
+        a = discrete_action(a, m.n_actions, " (0 left, 1 down, 2 right, 3 up)")
         k = sample_outcome(m, s, a, self.np_random)
         self.s, self.lastaction = int(m.next_state[s, a, k]), a
         reward, terminated = float(m.reward[s, a, k]), bool(m.terminated[s, a, k])

@@ -13,7 +13,7 @@ from gymnasium import spaces
 from qlearn.apps.tictactoe.game import game, render
 from qlearn.apps.tictactoe.model import ENV_ID, parse_side, tictactoe_mdp
 from qlearn.envs.toytext import PTable, check_render_mode, p_table, sample_outcome
-from qlearn.errors import UserError
+from qlearn.errors import discrete_action
 from qlearn.mdp import FiniteMDP
 from qlearn.scores import categorical
 
@@ -166,9 +166,7 @@ class TicTacToeEnv(gym.Env):
         >>> len(env.step(0))
         5
         """
-        a = int(action)
-        if not 0 <= a < 9:
-            raise UserError(f"action {action!r} is not a cell 0..8")
+        a = discrete_action(action, 9, " (a cell)")
         m = self.model
         k = sample_outcome(m, self.s, a, self.np_random)
         r = float(m.reward[self.s, a, k])

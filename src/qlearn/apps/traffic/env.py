@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from qlearn.apps.traffic.model import EAST_WEST, PHASES, Intersection
 from qlearn.envs.toytext import PTable, check_render_mode, p_table, sample_outcome
-from qlearn.errors import UserError
+from qlearn.errors import UserError, discrete_action
 from qlearn.mdp import FiniteMDP
 
 ENV_ID = "qlearn/Traffic-v0"
@@ -164,9 +164,7 @@ class TrafficSignalEnv(gym.Env):
         >>> len(env.step(0))
         5
         """
-        if not self.action_space.contains(a):
-            raise UserError(f"action {a!r} is not in the action space (0 keep, 1 switch)")
-        a = int(a)
+        a = discrete_action(a, 2, " (0 keep, 1 switch)")
         overridden = not self.intersection.allowed[self.s, a]
         m = self._model  # (its rows of a disallowed action are the other action's)
         k = sample_outcome(m, self.s, a, self.np_random)  # as toy text does
@@ -388,9 +386,7 @@ class TrafficCorridorEnv(gym.Env):
         >>> len(env.step(0))
         5
         """
-        a = int(action)
-        if not 0 <= a < 2**self.n:
-            raise UserError(f"action {action!r} is out of range 0..{2**self.n - 1}")
+        a = discrete_action(action, 2**self.n, " (bit i: switch signal i)")
         x, rng, cap = self.signal, self.np_random, self.signal.queue_cap
         asked = ((a >> np.arange(self.n)) & 1).astype(bool)
         keep_ok, switch_ok = self.allowed_bits()
