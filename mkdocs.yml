@@ -40,6 +40,11 @@ plugins:
             show_root_heading: true
             members_order: source
             merge_init_into_class: true
+            # The hooks a learner family overrides are on reference/extending.md, not
+            # among the verbs a user calls.
+            filters:
+              - "!^_[^_]"
+              - "!^(setup_live|setup_tables|step_learner|learn_model|reserve_model|load_more|arrays_to_save|provenance)$"
 markdown_extensions:
   - admonition
   - tables
@@ -75,6 +80,7 @@ nav:
   - Reference:
       - The API at a glance: reference/overview.md
       - The qlearn package: reference/api.md
+      - Extending qlearn (the hooks): reference/extending.md
       - The applications: reference/apps.md
       - The command line: reference/cli.md
       - JSON output: reference/json.md

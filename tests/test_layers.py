@@ -71,7 +71,11 @@ LAZY = {
     "qlearn.plots": {"matplotlib", "matplotlib.pyplot"},
     "qlearn.apps.tictactoe.pettingzoo_env": {"pettingzoo", "pettingzoo.classic"},
     "qlearn.bench.planning": {"quantecon.markov"},
-    "qlearn.cli.serve": {"uvicorn", "qlearn.web.app"},  # the web extra, on `qlearn serve`
+    "qlearn.cli.serve": {  # the web extra, on `qlearn serve`
+        "uvicorn",
+        "uvicorn.protocols.http.h11_impl",
+        "qlearn.web.app",
+    },
     "qlearn.sweep.run": {
         "qlearn.sweep.ray_backend",
         "qlearn.sweep.search",

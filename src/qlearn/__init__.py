@@ -1,12 +1,13 @@
 """qlearn: Q-learning at native speed, checked against the exact optimum.
 
-Example:
-    >>> import qlearn
-    >>> agent = qlearn.QLearning(alpha=0.1, gamma=0.6, epsilon=0.1)
-    >>> result = agent.fit("taxi", episodes=20_000, seed=0)
-    >>> report = qlearn.evaluate(agent, "taxi", episodes=100, seed=1)
-    >>> report.mean_penalties
-    0.0
+Examples
+--------
+>>> import qlearn
+>>> agent = qlearn.QLearning(alpha=0.1, gamma=0.6, epsilon=0.1)
+>>> result = agent.fit("taxi", episodes=20_000, seed=0)
+>>> report = qlearn.evaluate(agent, "taxi", episodes=100, seed=1)
+>>> report.mean_penalties
+0.0
 """
 
 from __future__ import annotations

@@ -63,15 +63,16 @@ def run_report(
     work, ``make`` the report (solve, score), ``draw`` its figure to ``plot``, then
     print it as JSON (naming the plot) or as ``lines`` of text (and the plot's path).
 
-    Example:
-        >>> class Half:
-        ...     def to_json(self): return {"value": 0.5}
-        >>> _ = run_report(Half, lambda r: ["value 0.5"], as_json=False)
-        value 0.5
-        >>> _ = run_report(Half, lambda r: [], as_json=True)
-        {
-          "value": 0.5
-        }
+    Examples
+    --------
+    >>> class Half:
+    ...     def to_json(self): return {"value": 0.5}
+    >>> _ = run_report(Half, lambda r: ["value 0.5"], as_json=False)
+    value 0.5
+    >>> _ = run_report(Half, lambda r: [], as_json=True)
+    {
+      "value": 0.5
+    }
     """
     writable_file(plot, "--plot")
     report = make()
@@ -198,11 +199,12 @@ def writable_file(
     and never inside the installed package. ``-`` is standard output where the
     command offers it (``stdout``), refused elsewhere.
 
-    Example:
-        >>> writable_file("no/such/x.png", "--plot")
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: --plot no/such/x.png: the folder no/such does not exist
+    Examples
+    --------
+    >>> writable_file("no/such/x.png", "--plot")
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: --plot no/such/x.png: the folder no/such does not exist
     """
     if path is None:
         return
@@ -257,11 +259,12 @@ def distinct_outputs(outputs: dict[str, str | None]) -> None:
     """A UserError if two of a command's outputs (option -> path) are one file: one
     would overwrite the other.
 
-    Example:
-        >>> distinct_outputs({"--out": "a.npz", "--plot": "./a.npz"})
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: --out and --plot are the same file (./a.npz); give each its own
+    Examples
+    --------
+    >>> distinct_outputs({"--out": "a.npz", "--plot": "./a.npz"})
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: --out and --plot are the same file (./a.npz); give each its own
     """
     seen: dict[Path, str] = {}
     for what, path in outputs.items():

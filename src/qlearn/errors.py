@@ -53,9 +53,10 @@ def shown(value: Any, most: int = 80) -> str:
     """``repr(value)`` for a message, cut to ``most`` characters: an error names the
     bad value, never echoes megabytes of it.
 
-    Example:
-        >>> shown("x" * 1000, most=12)
-        "'xxxxxxxx..."
+    Examples
+    --------
+    >>> shown("x" * 1000, most=12)
+    "'xxxxxxxx..."
     """
     text = repr(value)
     return text if len(text) <= most else text[: most - 3] + "..."
@@ -64,9 +65,10 @@ def shown(value: Any, most: int = 80) -> str:
 def unit_interval(name: str, value: Any, *, open_low: bool = False) -> float:
     """``value`` as a float in [0, 1] (or (0, 1] with ``open_low``), else a UserError.
 
-    Example:
-        >>> unit_interval("gamma", 0.9)
-        0.9
+    Examples
+    --------
+    >>> unit_interval("gamma", 0.9)
+    0.9
     """
     # a number, not text that reads as one ("0.6" from a TOML file) nor a bool
     real = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
@@ -83,9 +85,10 @@ def unit_interval(name: str, value: Any, *, open_low: bool = False) -> float:
 def whole_number(name: str, value: Any, *, minimum: int = 1) -> int:
     """``value`` as an int if it is a whole number (not a bool) of at least ``minimum``.
 
-    Example:
-        >>> whole_number("learning_starts", 0, minimum=0)
-        0
+    Examples
+    --------
+    >>> whole_number("learning_starts", 0, minimum=0)
+    0
     """
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
@@ -96,11 +99,12 @@ def whole_number(name: str, value: Any, *, minimum: int = 1) -> int:
 def integer_in(name: str, value: Any, low: int, high: int) -> int:
     """``value`` as an int in [low, high] (not a bool), else a UserError naming the range.
 
-    Example:
-        >>> integer_in("seed", 2**32, 0, 2**32 - 1)
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: seed must be an integer in [0, 4294967295], got 4294967296
+    Examples
+    --------
+    >>> integer_in("seed", 2**32, 0, 2**32 - 1)
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: seed must be an integer in [0, 4294967295], got 4294967296
     """
     if (
         isinstance(value, bool)
@@ -115,13 +119,14 @@ def action_mask(value: Any, n: int) -> NDArray[np.bool_]:
     """An ``act`` call's ``action_mask`` as n booleans allowing at least one action
     (Gymnasium's int8 masks of 0 and 1 taken too), else a UserError.
 
-    Example:
-        >>> action_mask([True, False], 2)
-        array([ True, False])
-        >>> action_mask([False, False], 2)
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: action_mask must be 2 booleans allowing at least one ...
+    Examples
+    --------
+    >>> action_mask([True, False], 2)
+    array([ True, False])
+    >>> action_mask([False, False], 2)
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: action_mask must be 2 booleans allowing at least one ...
     """
     mask = np.asarray(value)
     flags = mask.dtype == np.bool_ or (
@@ -139,11 +144,12 @@ def discrete_action(a: Any, n: int, meaning: str = "") -> int:
     a float, a string, a bool or an integer out of range is refused, never cast (a -1
     would otherwise index the last action and 1.5 play action 1).
 
-    Example:
-        >>> discrete_action(-1, 4, " (0 up, 1 down, 2 left, 3 right)")
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: action -1 is not in the action space: an integer 0..3 (0 up, ...
+    Examples
+    --------
+    >>> discrete_action(-1, 4, " (0 up, 1 down, 2 left, 3 right)")
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: action -1 is not in the action space: an integer 0..3 (0 up, ...
     """
     integral = isinstance(a, (int, np.integer)) and not isinstance(a, (bool, np.bool_))
     if not integral or not 0 <= a < n:
@@ -168,12 +174,13 @@ def affordable(nbytes: float, what: str) -> None:
     """A UserError, before anything is allocated, when ``what`` needs more memory
     than the machine has free.
 
-    Example:
-        >>> affordable(1e3, "a small table")
-        >>> affordable(1e20, "a huge table")
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: a huge table needs 9.31e+10 GiB of memory; this machine has ...
+    Examples
+    --------
+    >>> affordable(1e3, "a small table")
+    >>> affordable(1e20, "a huge table")
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: a huge table needs 9.31e+10 GiB of memory; this machine has ...
     """
     free = available_memory()
     if free is not None and nbytes > free:

@@ -468,12 +468,13 @@ def live_loop_limit(env: Any) -> int | None:
     ``loop_limit``: 100 a state of a Discrete observation space, at least 1,000; a
     million steps for any other space. None where the env is time-limited.
 
-    Example:
-        >>> import gymnasium as gym
-        >>> live_loop_limit(gym.make("CartPole-v1")) is None
-        True
-        >>> live_loop_limit(gym.make("qlearn/DynaMaze-v0"))
-        5400
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> live_loop_limit(gym.make("CartPole-v1")) is None
+    True
+    >>> live_loop_limit(gym.make("qlearn/DynaMaze-v0"))
+    5400
     """
     layer = env
     while isinstance(layer, gym.Wrapper):
@@ -486,10 +487,11 @@ def live_loop_limit(env: Any) -> int | None:
 def space_loop_limit(space: Any) -> int:
     """``live_loop_limit`` of an env with no time limit whose observations are ``space``.
 
-    Example:
-        >>> import gymnasium as gym
-        >>> space_loop_limit(gym.spaces.Discrete(16)), space_loop_limit(gym.spaces.Box(0, 1))
-        (1600, 1000000)
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> space_loop_limit(gym.spaces.Discrete(16)), space_loop_limit(gym.spaces.Box(0, 1))
+    (1600, 1000000)
     """
     if isinstance(space, gym.spaces.Discrete):
         return max(1_000, 100 * int(space.n))
@@ -558,10 +560,11 @@ def score_gamma(mdp: FiniteMDP, gamma: float) -> float:
     """The discount a certificate scores returns with: episodes that end (or are cut)
     are scored undiscounted, as they are played; a continuing task with ``gamma``.
 
-    Example:
-        >>> import qlearn
-        >>> score_gamma(qlearn.from_gymnasium("taxi"), 0.6)
-        1.0
+    Examples
+    --------
+    >>> import qlearn
+    >>> score_gamma(qlearn.from_gymnasium("taxi"), 0.6)
+    1.0
     """
     return 1.0 if mdp.max_steps is not None or mdp.episodes_end() else gamma
 
@@ -571,12 +574,13 @@ def agreement(mdp: FiniteMDP, policy: Any, plan: PlanResult) -> float:
     only ever entered by terminating outcomes) where ``policy`` takes an action
     ``plan`` finds optimal: the certificate's agreement, for a plan already made.
 
-    Example:
-        >>> import qlearn
-        >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
-        >>> plan = qlearn.value_iteration(mdp, 0.9)
-        >>> agreement(mdp, plan.policy, plan)
-        1.0
+    Examples
+    --------
+    >>> import qlearn
+    >>> mdp = qlearn.from_gymnasium("FrozenLake-v1")
+    >>> plan = qlearn.value_iteration(mdp, 0.9)
+    >>> agreement(mdp, plan.policy, plan)
+    1.0
     """
     pi = _check_policy_shape(np.asarray(policy, dtype=np.int64), mdp)
     live = mdp.reachable()

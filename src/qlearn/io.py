@@ -67,13 +67,14 @@ def file_path(path: Any) -> Path:
     """``path`` as a Path, or a UserError naming what it is: the one check of every
     save and load.
 
-    Example:
-        >>> file_path("q.npz").name
-        'q.npz'
-        >>> file_path(None)
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: a file path must be a str or os.PathLike, got NoneType
+    Examples
+    --------
+    >>> file_path("q.npz").name
+    'q.npz'
+    >>> file_path(None)
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: a file path must be a str or os.PathLike, got NoneType
     """
     if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
         raise UserError(f"a file path must be a str or os.PathLike, got {type(path).__name__}")
@@ -93,16 +94,17 @@ def replacing_models() -> Iterator[None]:
     output (a plot, ONNX, JSON, a model of another kind): what ``--force`` does at the
     command line. Outside it such a write is refused (``output_target``).
 
-    Example:
-        >>> import numpy as np, tempfile, os
-        >>> p = os.path.join(tempfile.mkdtemp(), "m.npz")
-        >>> save_npz(p, {"q": np.zeros(1)}, {"kind": "tabular"})
-        >>> atomic_write_bytes(p, b"a plot")
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: ...m.npz holds a qlearn tabular model; write within ...
-        >>> with replacing_models():
-        ...     atomic_write_bytes(p, b"a plot")
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "m.npz")
+    >>> save_npz(p, {"q": np.zeros(1)}, {"kind": "tabular"})
+    >>> atomic_write_bytes(p, b"a plot")
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: ...m.npz holds a qlearn tabular model; write within ...
+    >>> with replacing_models():
+    ...     atomic_write_bytes(p, b"a plot")
     """
     token = _REPLACING_MODELS.set(True)
     try:
@@ -188,9 +190,10 @@ def model_kind(path: str | os.PathLike[str]) -> str | None:
     ...), or None where it is no qlearn model file. Reads the metadata only; never
     unpickles.
 
-    Example:
-        >>> model_kind("no-such-file.npz") is None
-        True
+    Examples
+    --------
+    >>> model_kind("no-such-file.npz") is None
+    True
     """
     try:
         with open(path, "rb") as f:
@@ -252,11 +255,12 @@ def check_writable(path: Any, *, model: str | None = None, what: str = "") -> Pa
     target's folder, so that a place qlearn cannot write (a missing or read-only
     folder, /proc, a full disk's inode table) is refused before any work, not after.
 
-    Example:
-        >>> check_writable("/proc/x.png", what="--plot")
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: --plot /proc/x.png: cannot write in /proc (...)
+    Examples
+    --------
+    >>> check_writable("/proc/x.png", what="--plot")
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: --plot /proc/x.png: cannot write in /proc (...)
     """
     target = output_target(path, model=model, what=what)
     named = f"{what} {path}" if what else str(path)
@@ -278,13 +282,14 @@ def save_npz(
 ) -> None:
     """Save arrays and JSON metadata as one .npz, atomically.
 
-    Example:
-        >>> import numpy as np, tempfile, os
-        >>> p = os.path.join(tempfile.mkdtemp(), "m.npz")
-        >>> save_npz(p, {"q": np.zeros((2, 2))}, {"kind": "demo"})
-        >>> arrays, meta = load_npz(p, kind="demo")
-        >>> arrays["q"].shape, meta["format_version"]
-        ((2, 2), 1)
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "m.npz")
+    >>> save_npz(p, {"q": np.zeros((2, 2))}, {"kind": "demo"})
+    >>> arrays, meta = load_npz(p, kind="demo")
+    >>> arrays["q"].shape, meta["format_version"]
+    ((2, 2), 1)
     """
     meta = _with_format(metadata)
     payload = {k: np.asarray(v) for k, v in arrays.items()}
@@ -397,13 +402,14 @@ def save_safetensors(
 ) -> None:
     """Save arrays as safetensors with qlearn's JSON metadata in its header, atomically.
 
-    Example:
-        >>> import numpy as np, tempfile, os
-        >>> p = os.path.join(tempfile.mkdtemp(), "w.safetensors")
-        >>> save_safetensors(p, {"w": np.ones((2, 2), np.float32)}, {"kind": "demo"})
-        >>> arrays, meta = load_safetensors(p, kind="demo")
-        >>> arrays["w"].sum(), meta["format_version"]
-        (np.float32(4.0), 1)
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "w.safetensors")
+    >>> save_safetensors(p, {"w": np.ones((2, 2), np.float32)}, {"kind": "demo"})
+    >>> arrays, meta = load_safetensors(p, kind="demo")
+    >>> arrays["w"].sum(), meta["format_version"]
+    (np.float32(4.0), 1)
     """
     payload = {k: np.ascontiguousarray(v) for k, v in arrays.items()}
     meta = _with_format(metadata)

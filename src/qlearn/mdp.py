@@ -46,11 +46,12 @@ def transition_matrix(weight: NDArray[np.float64], next_state: NDArray[Any]) -> 
     ``weight[s, k]`` over the k with ``next_state[s, k] == s'`` (a policy's P_pi from
     its probabilities; planning passes gamma p (1 - terminated)).
 
-    Example:
-        >>> w, nxt = np.array([[0.5, 0.5], [1.0, 0.0]]), np.array([[1, 1], [0, 0]])
-        >>> transition_matrix(w, nxt).toarray()
-        array([[0., 1.],
-               [1., 0.]])
+    Examples
+    --------
+    >>> w, nxt = np.array([[0.5, 0.5], [1.0, 0.0]]), np.array([[1, 1], [0, 0]])
+    >>> transition_matrix(w, nxt).toarray()
+    array([[0., 1.],
+           [1., 0.]])
     """
     S, K = weight.shape
     P = sparse.csr_matrix(
@@ -73,12 +74,13 @@ def steps_to(
     breadth-first search in C (scipy's csgraph) on every question of reachability:
     where an episode can be, which states can end it, which policy ends it.
 
-    Example:
-        >>> nxt = np.array([[1], [2], [2]]); live = np.ones((3, 1), bool)
-        >>> steps_to(np.array([False, False, True]), nxt, live).tolist()
-        [2.0, 1.0, 0.0]
-        >>> steps_to(np.array([True, False, False]), nxt, live, backward=False).tolist()
-        [0.0, 1.0, 2.0]
+    Examples
+    --------
+    >>> nxt = np.array([[1], [2], [2]]); live = np.ones((3, 1), bool)
+    >>> steps_to(np.array([False, False, True]), nxt, live).tolist()
+    [2.0, 1.0, 0.0]
+    >>> steps_to(np.array([True, False, False]), nxt, live, backward=False).tolist()
+    [0.0, 1.0, 2.0]
     """
     targets = np.asarray(targets, dtype=bool)
     S = len(targets)
@@ -300,10 +302,11 @@ class FiniteMDP:
         """max |reward| over the outcomes that can happen (allowed, probability > 0), or 0;
         found once, without a copy of the rewards.
 
-        Example:
-            >>> P = np.array([[[0.0, 1.0]], [[0.0, 1.0]]])
-            >>> FiniteMDP.from_arrays(P, np.array([[-3.0], [2.0]]), terminal=[1]).live_reward_bound
-            3.0
+        Examples
+        --------
+        >>> P = np.array([[[0.0, 1.0]], [[0.0, 1.0]]])
+        >>> FiniteMDP.from_arrays(P, np.array([[-3.0], [2.0]]), terminal=[1]).live_reward_bound
+        3.0
         """
         live = self.allowed[:, :, None] & (self.prob > 0)
         if not live.any():
@@ -339,11 +342,7 @@ class FiniteMDP:
             raise UserError(f"allowed must have shape {(S, A)}, got {self.allowed.shape}")
         if self.initial.shape != (S,):
             raise UserError(f"initial must have shape {(S,)}, got {self.initial.shape}")
-        m = self.max_steps
-        if m is not None and (
-            isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m <= 0
-        ):
-            raise UserError(f"max_steps must be a positive integer or None, got {self.max_steps}")
+        _check_max_steps(self.max_steps)
         for names, n, what in ((self.state_names, S, "state"), (self.action_names, A, "action")):
             if names is not None and len(names) != n:
                 raise UserError(f"{what}_names has {len(names)} names for {n} {what}s")
@@ -723,6 +722,12 @@ def _positive_int(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise UserError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
+
+
+def _check_max_steps(m: Any) -> None:
+    """A UserError unless ``m`` is None or a positive integer (not a bool)."""
+    if m is not None and (isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m <= 0):
+        raise UserError(f"max_steps must be a positive integer or None, got {m}")
 
 
 def _mask_of(allowed: ArrayLike | None, S: int, A: int) -> NDArray[np.bool_]:

@@ -20,9 +20,10 @@ def bar_console() -> Console:
     standard output (its report, its --json) stays the same however long it took
     (rich's own default is standard output, where a finished bar leaves a blank line).
 
-    Example:
-        >>> bar_console().stderr
-        True
+    Examples
+    --------
+    >>> bar_console().stderr
+    True
     """
     return Console(stderr=True)
 
@@ -35,11 +36,12 @@ def run_in_chunks(
     Chunking never changes results: the kernels carry their state across calls.
     With ``progress=None`` the bar appears when the work is estimated past ~2 s.
 
-    Example:
-        >>> done = []
-        >>> run_in_chunks(lambda lo, hi: done.append((lo, hi)), 10, False, "demo")
-        >>> done
-        [(0, 1), (1, 10)]
+    Examples
+    --------
+    >>> done = []
+    >>> run_in_chunks(lambda lo, hi: done.append((lo, hi)), 10, False, "demo")
+    >>> done
+    [(0, 1), (1, 10)]
     """
     first = min(total, max(1, total // 100), 2_000)
     t0 = time.perf_counter()
@@ -68,11 +70,12 @@ class TrialBar:
     shown once the work so far says the rest will take past ~2 s (or always, or never,
     with ``enabled`` True or False).
 
-    Example:
-        >>> with TrialBar(3, False, "demo") as bar:
-        ...     bar.advance(3)
-        >>> bar.done
-        3
+    Examples
+    --------
+    >>> with TrialBar(3, False, "demo") as bar:
+    ...     bar.advance(3)
+    >>> bar.done
+    3
     """
 
     def __init__(self, total: int, enabled: bool | None, label: str) -> None:
@@ -116,12 +119,13 @@ class ConvergenceBar:
     work has run past ~2 s (``enabled=None``), always (True) or never (False), its
     length estimated from how fast the residual has fallen so far.
 
-    Example:
-        >>> with ConvergenceBar("value iteration", enabled=False) as bar:
-        ...     for sweep, residual in enumerate([1.0, 0.1, 0.01], start=1):
-        ...         bar.update(sweep, residual, target=1e-3)
-        >>> bar.estimated_total
-        4
+    Examples
+    --------
+    >>> with ConvergenceBar("value iteration", enabled=False) as bar:
+    ...     for sweep, residual in enumerate([1.0, 0.1, 0.01], start=1):
+    ...         bar.update(sweep, residual, target=1e-3)
+    >>> bar.estimated_total
+    4
     """
 
     def __init__(self, label: str, *, enabled: bool | None = None) -> None:

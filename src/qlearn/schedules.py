@@ -233,9 +233,10 @@ def exponential(start: float, end: float, *, decay: float) -> Schedule:
 def as_schedule(value: float | str | Schedule | dict[str, Any]) -> Schedule:
     """A number, a Schedule, its text (``Schedule.parse``) or its JSON dict, as a Schedule.
 
-    Example:
-        >>> as_schedule("linear:1:0.1:100").at(50)
-        0.55
+    Examples
+    --------
+    >>> as_schedule("linear:1:0.1:100").at(50)
+    0.55
     """
     if isinstance(value, Schedule):
         return value

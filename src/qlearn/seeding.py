@@ -30,10 +30,11 @@ class Streams:
 def streams(seed: int | None) -> Streams:
     """Derive the streams of a run; ``seed=None`` draws fresh entropy (and records it).
 
-    Example:
-        >>> a, b = streams(7), streams(7)
-        >>> a.agent_rng.random() == b.agent_rng.random(), a.env_seed == b.env_seed
-        (True, True)
+    Examples
+    --------
+    >>> a, b = streams(7), streams(7)
+    >>> a.agent_rng.random() == b.agent_rng.random(), a.env_seed == b.env_seed
+    (True, True)
     """
     if seed is not None and (
         isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
@@ -53,8 +54,9 @@ def uniform_pick(candidates: Sequence[Any] | np.ndarray, u: float) -> int:
     The kernels choose the same way, so a Python loop that draws ``u`` from the
     same stream makes the same choice.
 
-    Example:
-        >>> uniform_pick([4, 7, 9], 0.5)
-        7
+    Examples
+    --------
+    >>> uniform_pick([4, 7, 9], 0.5)
+    7
     """
     return int(candidates[int(u * len(candidates))])

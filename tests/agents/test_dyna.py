@@ -49,7 +49,9 @@ def test_the_python_loop_on_a_live_env_equals_the_kernel(klass):
 def test_a_moving_wall_runs_in_the_kernel_as_in_the_live_maze(klass):
     """The blocking maze changes after 1,000 steps: the kernel switches models at
     that step, the live env moves its wall; the same numbers either way."""
-    settings = dict(planning_steps=10, alpha=1.0, gamma=0.95, kappa=1e-4, model="last")
+    settings = dict(planning_steps=10, alpha=1.0, gamma=0.95, model="last")
+    if klass is qlearn.DynaQPlus:  # (kappa is Dyna-Q+'s alone: the others refuse it)
+        settings["kappa"] = 1e-4
     fast = klass(**settings)
     a = fast.fit("blockingmaze", steps=3_000, seed=2)
     live = NoTable(gym.make("qlearn/BlockingMaze-v0"))

@@ -257,3 +257,83 @@ def test_cookie_less_requests_leave_at_most_the_store_s_bound():
             cookies.add(r.cookies["qlearn_session"])
     assert len(cookies) == 500  # each one a session of its own
     assert len(app.state.store) == 100
+
+
+def test_a_failed_request_without_a_cookie_leaves_no_session():
+    """A 404 (an unknown game or run) or a 400 for a cookie-less request: its cookie
+    goes with no answer anyone keeps, so the session it made is dropped again."""
+    app = create_app()
+    with TestClient(app) as c:
+        for i in range(200):
+            c.cookies.clear()
+            assert c.get(f"/api/games/unknown-{i}").status_code == 404
+            c.cookies.clear()
+            assert c.get(f"/api/runs/unknown-{i}/stream").status_code == 404
+            c.cookies.clear()
+            bad = c.post("/api/runs", json={"problem": "taxi", "gamma": 0.99999})
+            assert bad.status_code == 400
+        assert len(app.state.store) == 0
+        c.cookies.clear()
+        assert c.post("/api/games", json={"side": "x"}).status_code == 200
+        assert len(app.state.store) == 1  # a request that works keeps its session
+
+
+def test_a_stream_sends_whole_states_at_a_bounded_cadence():
+    """A traffic run's whole state costs about 1.6 s (its certificate): between whole
+    states a stream's events carry the counts and the curve, so its work stays its
+    training's; the first and the last event are whole states."""
+    client = TestClient(create_app(limits=Limits(stream_seconds=60.0, full_state_seconds=3600)))
+    run = client.post("/api/runs", json={"problem": "traffic"}).json()["id"]
+    with client.stream("GET", f"/api/runs/{run}/stream?episodes=40&piece=2") as r:
+        events = [json.loads(x[5:]) for x in r.iter_lines() if x.startswith('data: {"id"')]
+    assert [e["episodes"] for e in events] == list(range(2, 41, 2))
+    whole = [i for i, e in enumerate(events) if not e.get("partial")]
+    assert whole == [0, len(events) - 1]
+    assert all(set(events[i]) == {"id", "partial", "episodes", "steps", "curve", "midway"}
+               for i in range(1, len(events) - 1))  # fmt: skip
+    assert events[-1]["agreement"] is not None and len(events[-1]["curve"]) == 20
+
+
+SERVE_OPTIONS = [
+    ["--timeout-keep-alive", "0"],
+    ["--timeout-keep-alive", "1.5"],
+    ["--header-timeout", "nan"],
+    ["--header-timeout", "-1"],
+    ["--header-timeout", "1e9"],
+    ["--limit-concurrency", "0"],
+    ["--limit-concurrency", "x"],
+]
+
+
+@pytest.mark.parametrize("options", SERVE_OPTIONS)
+def test_a_bad_serve_limit_is_one_line(options):
+    r = subprocess.run(
+        [sys.executable, "-m", "qlearn", "serve", "--port", str(_free_port()), *options],
+        capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL,
+    )  # fmt: skip
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_half_sent_requests_are_let_go_at_the_header_timeout():
+    """150 connections (under --limit-concurrency's 200) that send half a request head
+    each: the server closes every one after --header-timeout, and a whole request is
+    answered throughout."""
+    with _serving("--header-timeout", "1") as (url, _):
+        port = int(url.rsplit(":", 1)[1])
+        held = []
+        for _ in range(150):
+            s = socket.create_connection(("127.0.0.1", port), timeout=5)
+            s.sendall(b"GET /api/problems HTTP/1.1\r\nHost: localhost\r\n")  # no blank line
+            held.append(s)
+        assert httpx.get(f"{url}/api/models", timeout=10).status_code == 200
+        deadline = time.monotonic() + 15
+        closed = 0
+        for s in held:
+            s.settimeout(max(0.1, deadline - time.monotonic()))
+            try:
+                closed += s.recv(64) == b""
+            except OSError:
+                pass
+            s.close()
+        assert closed == 150
+        assert httpx.get(f"{url}/api/models", timeout=10).status_code == 200

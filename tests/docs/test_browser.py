@@ -39,9 +39,11 @@ def docs_server(docs_site):
     httpd.shutdown()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser_page(docs_server, docs_site, tmp_path_factory):
-    """One Chromium tab; every console error, page error and failed request it meets."""
+    """One Chromium tab; every console error, page error and failed request it meets.
+    Module-scoped: Playwright's sync API holds an event loop while it is open, and the
+    page's browser tests may run next on the same pytest-xdist worker."""
     profile = tmp_path_factory.mktemp("chromium-docs")
     with sync_playwright() as p:
         context = p.chromium.launch_persistent_context(

@@ -64,6 +64,34 @@ def test_the_reference_holds_every_public_name_of_qlearn(docs_site):
     assert not missing, missing
 
 
+HOOKS = ("setup_live", "setup_tables", "step_learner", "learn_model", "reserve_model",
+         "load_more", "arrays_to_save", "provenance")  # fmt: skip
+
+
+def test_the_reference_opens_with_what_a_user_calls(docs_site):
+    """The agents and their verbs first; the hooks a learner family overrides only on
+    the page for extenders."""
+    ids = re.findall(r'id="(qlearn\.[\w.]+)"', (docs_site / "reference/api/index.html").read_text())
+    assert ids[:5] == ["qlearn.QLearning", "qlearn.Sarsa", "qlearn.ExpectedSarsa",
+                       "qlearn.DoubleQLearning", "qlearn.TabularAgent"]  # fmt: skip
+    assert {"qlearn.TabularAgent.fit", "qlearn.TabularAgent.evaluate"} <= set(ids)
+    assert not [i for i in ids if i.rsplit(".", 1)[-1] in HOOKS]
+    extending = _ids(docs_site, "reference/extending")
+    assert {f"qlearn.TabularAgent.{h}" for h in HOOKS} <= extending
+
+
+def test_every_example_of_the_site_renders_as_code(docs_site):
+    """A docstring's example is a code block on every page, never a paragraph of
+    ``>>>`` lines (the numpydoc parser reads only an Examples section as code)."""
+    as_text = [
+        (page.relative_to(docs_site), p[:80])
+        for page in docs_site.rglob("*.html")
+        for p in re.findall(r"<p>(.*?)</p>", page.read_text(), re.S)
+        if "&gt;&gt;&gt;" in p
+    ]
+    assert not as_text, as_text
+
+
 @pytest.mark.parametrize("app", APPS)
 def test_the_reference_holds_every_public_name_of_each_app(docs_site, app):
     ids = _ids(docs_site, "reference/apps")

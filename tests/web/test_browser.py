@@ -100,6 +100,28 @@ SET_SPEED = (
 )
 
 
+@pytest.mark.parametrize("button", ["run", "train-step", "train-episode"])
+def test_the_first_click_on_the_learning_tab_answers(page, server, button):
+    """A new visitor's first click, with no "New run" before it: Run, One update and
+    One episode each make a run of the settings shown and train it."""
+    tab = page.context.new_page()
+    try:
+        tab.goto(server)
+        tab.click("[data-tab=learn]")
+        tab.wait_for_function("document.querySelector('#problem').options.length > 0")
+        blank = tab.evaluate(PICTURE, "heatmap")
+        tab.click(f"[data-action={button}]")
+        tab.wait_for_function("document.getElementById('learn').dataset.run")
+        if button == "train-step":
+            tab.wait_for_function("document.getElementById('last-update').textContent !== ''")
+        else:
+            tab.wait_for_function(f"{EPISODES} >= 1", timeout=60_000)
+        assert tab.evaluate(PICTURE, "heatmap") != blank
+        assert tab.text_content("#learn-error") == ""
+    finally:
+        tab.close()
+
+
 def test_watch_q_learning_learn(page, tmp_path):
     page.click("[data-tab=learn]")
     page.select_option("#problem", "frozenlake")

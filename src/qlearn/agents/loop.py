@@ -31,14 +31,15 @@ class StepLearner:
     from the same draws. ``Q`` (tables, S, A) is updated in place; the agent's stream
     lives in an array while the learner works and goes back with ``close``.
 
-    Example:
-        >>> Q, allowed = np.zeros((1, 2, 2)), np.ones((2, 2), bool)
-        >>> rng = np.random.default_rng(0)
-        >>> learner = StepLearner(Q, allowed, Rule.Q_LEARNING, rng)
-        >>> a = learner.act(0, 0.1)
-        >>> _ = learner.learn(0, a, 1.0, 1, True, gamma=0.9, alpha=0.5, epsilon=0.1)
-        >>> learner.close(); float(Q[0, 0, a])
-        0.5
+    Examples
+    --------
+    >>> Q, allowed = np.zeros((1, 2, 2)), np.ones((2, 2), bool)
+    >>> rng = np.random.default_rng(0)
+    >>> learner = StepLearner(Q, allowed, Rule.Q_LEARNING, rng)
+    >>> a = learner.act(0, 0.1)
+    >>> _ = learner.learn(0, a, 1.0, 1, True, gamma=0.9, alpha=0.5, epsilon=0.1)
+    >>> learner.close(); float(Q[0, 0, a])
+    0.5
     """
 
     def __init__(

@@ -53,11 +53,12 @@ def quantecon_model(mdp: FiniteMDP, gamma: float) -> Any:
     """The same problem as QuantEcon's DiscreteDP in its state-action-pair form, with
     one absorbing state of value 0 added where the FiniteMDP has terminating outcomes.
 
-    Example:
-        >>> from qlearn.envs.generated import random_mdp
-        >>> ddp = quantecon_model(random_mdp(50, 2, 2, seed=0), 0.9)
-        >>> ddp.num_states, ddp.num_sa_pairs
-        (50, 100)
+    Examples
+    --------
+    >>> from qlearn.envs.generated import random_mdp
+    >>> ddp = quantecon_model(random_mdp(50, 2, 2, seed=0), 0.9)
+    >>> ddp.num_states, ddp.num_sa_pairs
+    (50, 100)
     """
     try:
         from quantecon.markov import DiscreteDP
@@ -142,10 +143,11 @@ def run_planning_benchmark(
 ) -> list[dict[str, Any]]:
     """Every case, one after another in this process; ``report`` sees each as it ends.
 
-    Example:
-        >>> rows = run_planning_benchmark(sizes=[200], frozen_lake_size=8)
-        >>> [r["max_relative_difference"] < 1e-8 for r in rows]
-        [True, True]
+    Examples
+    --------
+    >>> rows = run_planning_benchmark(sizes=[200], frozen_lake_size=8)
+    >>> [r["max_relative_difference"] < 1e-8 for r in rows]
+    [True, True]
     """
     cases: list[tuple[str, Callable[[], FiniteMDP], float]] = []
     outcomes = [0]  # of each case's model, for the memory check

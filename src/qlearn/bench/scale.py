@@ -54,12 +54,13 @@ def scale_mdp(n_states: int, *, outcomes: int = OUTCOMES, seed: int = 0) -> Fini
     """The benchmark's random MDP of ``n_states`` states (float32 rewards where each
     action has one outcome).
 
-    Example:
-        >>> mdp = scale_mdp(1000)
-        >>> mdp.prob.shape, mdp.max_steps
-        ((1000, 4, 2), 1000)
-        >>> len(step_table(scale_mdp(1000, outcomes=1).flat))  # one record per (s, a)
-        4000
+    Examples
+    --------
+    >>> mdp = scale_mdp(1000)
+    >>> mdp.prob.shape, mdp.max_steps
+    ((1000, 4, 2), 1000)
+    >>> len(step_table(scale_mdp(1000, outcomes=1).flat))  # one record per (s, a)
+    4000
     """
     mdp = random_mdp(
         n_states,
@@ -102,10 +103,11 @@ def compare(
     """One row: ns per step on each layout, the ratio, and what the packed side reads
     (its step table, or the outcomes) with that table's bytes.
 
-    Example:
-        >>> row = compare(scale_mdp(500), "q", episodes=50, seed=0, repeats=1, name="500")
-        >>> row["steps"] > 0 and row["identical"]
-        True
+    Examples
+    --------
+    >>> row = compare(scale_mdp(500), "q", episodes=50, seed=0, repeats=1, name="500")
+    >>> row["steps"] > 0 and row["identical"]
+    True
     """
     separate = _separate(mdp)
     records = step_table(mdp.flat)
@@ -138,9 +140,10 @@ def floor_ns_per_step(mdp: FiniteMDP, *, steps: int, seed: int, repeats: int) ->
     action and an outcome, follows s' and reads and writes s''s Q row, learning
     nothing (``kernels.rollout.floor_walk``), the fastest of its runs.
 
-    Example:
-        >>> floor_ns_per_step(scale_mdp(500), steps=1000, seed=0, repeats=1) > 0
-        True
+    Examples
+    --------
+    >>> floor_ns_per_step(scale_mdp(500), steps=1000, seed=0, repeats=1) > 0
+    True
     """
     q = np.zeros(mdp.n_states * mdp.n_actions)
     floor_walk(mdp.flat, q, 1, pcg_state(streams(seed).env_rng))  # compiled, loaded
@@ -191,11 +194,12 @@ def run_scale_benchmark(
 ) -> list[dict[str, Any]]:
     """Every (size, rule) row, plus Taxi under Q-learning; ``report`` sees each row.
 
-    Example:
-        >>> rows = run_scale_benchmark(sizes=[300], rules=["q"], episodes=20, repeats=1,
-        ...                            taxi=False, progress=False)
-        >>> [(r["case"], r["rule"], r["identical"]) for r in rows]
-        [('300', 'q', True)]
+    Examples
+    --------
+    >>> rows = run_scale_benchmark(sizes=[300], rules=["q"], episodes=20, repeats=1,
+    ...                            taxi=False, progress=False)
+    >>> [(r["case"], r["rule"], r["identical"]) for r in rows]
+    [('300', 'q', True)]
     """
     unknown = [r for r in rules if r not in ALGORITHMS]
     if unknown:

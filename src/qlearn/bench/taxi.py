@@ -28,10 +28,11 @@ def seminar_python_loop(
     unwrapped env, so early episodes are not cut at 200 steps.
     Returns (steps, seconds).
 
-    Example:
-        >>> steps, seconds = seminar_python_loop(10)
-        >>> steps > 0
-        True
+    Examples
+    --------
+    >>> steps, seconds = seminar_python_loop(10)
+    >>> steps > 0
+    True
     """
     env = make("taxi")[0].unwrapped  # the tutorial's gym.make(...).env: no time limit
     rng = random.Random(seed)
@@ -76,10 +77,11 @@ def run_taxi_benchmark(
     runs are the machine's noise, and a 20 ms kernel run can lose a quarter to one
     interruption); every run's speed-up is in ``speedups``.
 
-    Example:
-        >>> data = run_taxi_benchmark(episodes=1000, python_episodes=5, seeds=2, repeats=2)
-        >>> data["speedup"] > 1 and len(data["speedups"]) == 2
-        True
+    Examples
+    --------
+    >>> data = run_taxi_benchmark(episodes=1000, python_episodes=5, seeds=2, repeats=2)
+    >>> data["speedup"] > 1 and len(data["speedups"]) == 2
+    True
     """
     mdp = from_gymnasium("taxi")
     QLearning().fit(mdp, episodes=10, seed=seed)  # load the compiled kernel before timing
@@ -117,10 +119,11 @@ def run_taxi_benchmark(
 def many_seeds(mdp: Any, *, episodes: int, seeds: int, seed: int) -> dict[str, Any]:
     """``seeds`` runs one after another, then on every core (``fit_many``).
 
-    Example:
-        >>> d = many_seeds(from_gymnasium("taxi"), episodes=200, seeds=2, seed=0)
-        >>> d["runs"], d["parallel_seconds"] > 0
-        (2, True)
+    Examples
+    --------
+    >>> d = many_seeds(from_gymnasium("taxi"), episodes=200, seeds=2, seed=0)
+    >>> d["runs"], d["parallel_seconds"] > 0
+    (2, True)
     """
     workers = os.cpu_count() or 1
     agents = [QLearning() for _ in range(seeds)]

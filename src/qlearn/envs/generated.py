@@ -34,10 +34,11 @@ def random_mdp(
     as a map's few round rewards are: with one outcome an action, the TD kernels then
     read the model's 8-byte step table (``kernels.model.step_table``).
 
-    Example:
-        >>> mdp = random_mdp(1000, 4, 3, seed=0)
-        >>> mdp.prob.shape, bool(abs(mdp.prob.sum(axis=2) - 1).max() < 1e-12)
-        ((1000, 4, 3), True)
+    Examples
+    --------
+    >>> mdp = random_mdp(1000, 4, 3, seed=0)
+    >>> mdp.prob.shape, bool(abs(mdp.prob.sum(axis=2) - 1).max() < 1e-12)
+    ((1000, 4, 3), True)
     """
     S, A, K = (
         positive_int(n, v)
@@ -120,10 +121,11 @@ def frozen_lake(
     (a slip goes to the left or the right of the intended move, in Gymnasium's order).
     ``reward_schedule`` pays entering G, H and F.
 
-    Example:
-        >>> mdp = frozen_lake(["SF", "HG"], is_slippery=False)
-        >>> int(mdp.next_state[0, RIGHT, 0]), bool(mdp.terminated[1, DOWN, 0])
-        (1, True)
+    Examples
+    --------
+    >>> mdp = frozen_lake(["SF", "HG"], is_slippery=False)
+    >>> int(mdp.next_state[0, RIGHT, 0]), bool(mdp.terminated[1, DOWN, 0])
+    (1, True)
     """
     if not 0.0 <= success_rate <= 1.0:
         raise UserError(f"success_rate must be in [0, 1], got {success_rate!r}")

@@ -75,11 +75,12 @@ def register_grid(env_id: str, grid: Callable[[dict[str, Any]], Grid | None]) ->
 def grid_of(env_id: str | None, env_kwargs: dict[str, Any] | None = None) -> Grid | None:
     """The layout of a grid environment, or None where it is not a grid qlearn knows.
 
-    Example:
-        >>> grid_of("FrozenLake-v1").shape, grid_of("FrozenLake-v1").letter(5)
-        ((4, 4), 'H')
-        >>> grid_of("Taxi-v3") is None
-        True
+    Examples
+    --------
+    >>> grid_of("FrozenLake-v1").shape, grid_of("FrozenLake-v1").letter(5)
+    ((4, 4), 'H')
+    >>> grid_of("Taxi-v3") is None
+    True
     """
     if env_id is None:
         return None

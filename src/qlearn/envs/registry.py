@@ -56,9 +56,10 @@ def register(
 def family(env_id: str) -> str:
     """An id without its version: the name its versions share.
 
-    Example:
-        >>> family("Taxi-v3"), family("qlearn/SlipGrid-v0"), family("custom")
-        ('Taxi', 'qlearn/SlipGrid', 'custom')
+    Examples
+    --------
+    >>> family("Taxi-v3"), family("qlearn/SlipGrid-v0"), family("custom")
+    ('Taxi', 'qlearn/SlipGrid', 'custom')
     """
     m = _VERSIONED.match(env_id)
     return m["family"] if m else env_id
@@ -88,9 +89,10 @@ def resolve(name: str) -> str:
     ``taxi`` and old ids such as ``Taxi-v3`` map to the installed Taxi (Taxi-v4
     on Gymnasium 1.3 and later); a bare name finds qlearn's own ``qlearn/Name-vN``.
 
-    Example:
-        >>> resolve("frozenlake")
-        'FrozenLake-v1'
+    Examples
+    --------
+    >>> resolve("frozenlake")
+    'FrozenLake-v1'
     """
     target = ALIASES.get(name.lower(), name)
     if target in gym.registry:
@@ -110,10 +112,11 @@ def resolve(name: str) -> str:
 def make(name: str, **kwargs: Any) -> tuple[Any, str]:
     """``gymnasium.make`` on a resolved id; returns the env and the id used.
 
-    Example:
-        >>> env, env_id = make("taxi")
-        >>> env_id.startswith("Taxi-v")
-        True
+    Examples
+    --------
+    >>> env, env_id = make("taxi")
+    >>> env_id.startswith("Taxi-v")
+    True
     """
     env_id = resolve(name)
     try:
@@ -129,9 +132,10 @@ def make(name: str, **kwargs: Any) -> tuple[Any, str]:
 def recommended(env_id: str | None) -> dict[str, Any]:
     """The tabular hyperparameters recommended for ``env_id`` (empty if qlearn knows none).
 
-    Example:
-        >>> recommended("Taxi-v3")
-        {'alpha': 0.1, 'gamma': 0.6, 'epsilon': 0.1}
+    Examples
+    --------
+    >>> recommended("Taxi-v3")
+    {'alpha': 0.1, 'gamma': 0.6, 'epsilon': 0.1}
     """
     return dict(_RECOMMENDED.get(family(env_id), {})) if env_id else {}
 
@@ -139,9 +143,10 @@ def recommended(env_id: str | None) -> dict[str, Any]:
 def recommended_gamma(env_id: str | None) -> float | None:
     """The discount ``env_id``'s problem is usually posed with, if qlearn knows one.
 
-    Example:
-        >>> recommended_gamma("Taxi-v3"), recommended_gamma("CartPole-v1")
-        (0.6, None)
+    Examples
+    --------
+    >>> recommended_gamma("Taxi-v3"), recommended_gamma("CartPole-v1")
+    (0.6, None)
     """
     gamma = recommended(env_id).get("gamma")
     return None if gamma is None else float(gamma)

@@ -26,13 +26,14 @@ def check_render_mode(render_mode: str | None, metadata: Mapping[str, Any]) -> s
     """``render_mode`` if the env's ``metadata["render_modes"]`` lists it (or it is
     None), else a UserError naming the valid ones.
 
-    Example:
-        >>> check_render_mode("ansi", {"render_modes": ["ansi"]})
-        'ansi'
-        >>> check_render_mode("rgb_array", {"render_modes": ["ansi"]})
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: unknown render_mode 'rgb_array'; valid: ansi, None
+    Examples
+    --------
+    >>> check_render_mode("ansi", {"render_modes": ["ansi"]})
+    'ansi'
+    >>> check_render_mode("rgb_array", {"render_modes": ["ansi"]})
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: unknown render_mode 'rgb_array'; valid: ansi, None
     """
     modes: Sequence[str] = metadata.get("render_modes", [])
     if render_mode is not None and render_mode not in modes:
@@ -45,11 +46,12 @@ def p_table(mdp: FiniteMDP) -> PTable:
     """Gymnasium's ``P[s][a]``: the (probability, next state, reward, terminated) of
     each outcome that can happen (probability > 0), in the model's order.
 
-    Example:
-        >>> P = np.array([[[0.25, 0.75]], [[0.0, 1.0]]])      # (S=2, A=1, S'=2)
-        >>> mdp = FiniteMDP.from_arrays(P, np.array([[1.0], [0.0]]), terminal=[1])
-        >>> p_table(mdp)[0][0]
-        [(0.25, 0, 1.0, False), (0.75, 1, 1.0, True)]
+    Examples
+    --------
+    >>> P = np.array([[[0.25, 0.75]], [[0.0, 1.0]]])      # (S=2, A=1, S'=2)
+    >>> mdp = FiniteMDP.from_arrays(P, np.array([[1.0], [0.0]]), terminal=[1])
+    >>> p_table(mdp)[0][0]
+    [(0.25, 0, 1.0, False), (0.75, 1, 1.0, True)]
     """
     prob = mdp.prob.tolist()
     nxt, rew, term = mdp.next_state.tolist(), mdp.reward.tolist(), mdp.terminated.tolist()
@@ -68,10 +70,11 @@ def sample_outcome(mdp: FiniteMDP, s: int, a: int, rng: np.random.Generator) -> 
     envs draw it (``categorical_sample``: the first whose cumulative probability
     exceeds the draw; ``scores.categorical``).
 
-    Example:
-        >>> mdp = FiniteMDP.from_arrays(np.array([[[0.5, 0.5]], [[0.0, 1.0]]]), np.zeros((2, 1)))
-        >>> sample_outcome(mdp, 0, 0, np.random.default_rng(0)) in (0, 1)
-        True
+    Examples
+    --------
+    >>> mdp = FiniteMDP.from_arrays(np.array([[[0.5, 0.5]], [[0.0, 1.0]]]), np.zeros((2, 1)))
+    >>> sample_outcome(mdp, 0, 0, np.random.default_rng(0)) in (0, 1)
+    True
     """
     return int(categorical(np.cumsum(mdp.prob[s, a]), rng.random()))
 
@@ -83,10 +86,11 @@ def grid_frame(
     (``row * cols + col``); without a render mode, None and Gymnasium's warning, as
     its toy-text envs do.
 
-    Example:
-        >>> print(grid_frame("ansi", ["S.", ".G"], 1, "R"), end="")
-        SR
-        .G
+    Examples
+    --------
+    >>> print(grid_frame("ansi", ["S.", ".G"], 1, "R"), end="")
+    SR
+    .G
     """
     if render_mode is None:
         gym.logger.warn("render() called without a render_mode; use render_mode='ansi'")

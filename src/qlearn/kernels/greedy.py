@@ -44,9 +44,10 @@ SMALL_A = 8
 def greedy_cache(n_states: int, n_actions: int = 1) -> np.ndarray:
     """Scratch space for the cache of ``n_states`` states (the kernel fills it).
 
-    Example:
-        >>> greedy_cache(3, 4).dtype.itemsize, greedy_cache(3, 70_000).dtype.itemsize
-        (16, 32)
+    Examples
+    --------
+    >>> greedy_cache(3, 4).dtype.itemsize, greedy_cache(3, 70_000).dtype.itemsize
+    (16, 32)
     """
     wide = n_actions > np.iinfo(np.uint16).max
     return np.empty(n_states, WIDE_GREEDY_CACHE if wide else GREEDY_CACHE)

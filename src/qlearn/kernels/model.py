@@ -59,12 +59,13 @@ def flat_mdp(
 ) -> FlatMDP:
     """Views of (S, A, K) arrays with one row per (s, a), and the start's cumulative sum.
 
-    Example:
-        >>> p = np.ones((2, 3, 1))
-        >>> m = flat_mdp(p, np.zeros(p.shape, np.int64), p, p > 0, np.ones((2, 3), bool),
-        ...              np.array([0.5, 0.5]), None)
-        >>> m.prob.shape, m.allowed.shape, m.n_actions, m.max_steps
-        ((6, 1), (6,), 3, 0)
+    Examples
+    --------
+    >>> p = np.ones((2, 3, 1))
+    >>> m = flat_mdp(p, np.zeros(p.shape, np.int64), p, p > 0, np.ones((2, 3), bool),
+    ...              np.array([0.5, 0.5]), None)
+    >>> m.prob.shape, m.allowed.shape, m.n_actions, m.max_steps
+    ((6, 1), (6,), 3, 0)
     """
     S, A = prob.shape[:2]
 
@@ -93,9 +94,10 @@ def cdf_guide(cdf: NDArray[np.float64]) -> NDArray[np.int32]:
     entry j of m (a power of two, the first at or past len(cdf), at most 2^20) is the
     first index whose cdf exceeds j / m, the last index where none does.
 
-    Example:
-        >>> cdf_guide(np.cumsum([0.5, 0.25, 0.25])).tolist()
-        [0, 0, 1, 2]
+    Examples
+    --------
+    >>> cdf_guide(np.cumsum([0.5, 0.25, 0.25])).tolist()
+    [0, 0, 1, 2]
     """
     m = min(1 << max(0, int(len(cdf) - 1).bit_length()), GUIDE_AT_MOST)
     first = np.searchsorted(cdf, np.arange(m) / m, side="right")  # j / m: exact
@@ -118,15 +120,16 @@ def step_table(model: FlatMDP) -> NDArray[np.void]:
     action has two outcomes, a reward is not exact in float32 (its float64 value
     would change) or a state index needs more than 31 bits.
 
-    Example:
-        >>> p = np.ones((2, 1, 1))
-        >>> m = flat_mdp(p, np.array([[[1]], [[0]]]), np.array([[[-1.0]], [[20.0]]]),
-        ...              np.array([[[False]], [[True]]]), np.ones((2, 1), bool), p[:, 0, 0], None)
-        >>> t = step_table(m)
-        >>> (t["next_state"] & ~TERMINATES).ravel().tolist(), t["reward"].ravel().tolist()
-        ([1, 0], [-1.0, 20.0])
-        >>> step_table(m._replace(reward=m.reward + 0.1)).shape  # 19.9 is not a float32
-        (0, 1)
+    Examples
+    --------
+    >>> p = np.ones((2, 1, 1))
+    >>> m = flat_mdp(p, np.array([[[1]], [[0]]]), np.array([[[-1.0]], [[20.0]]]),
+    ...              np.array([[[False]], [[True]]]), np.ones((2, 1), bool), p[:, 0, 0], None)
+    >>> t = step_table(m)
+    >>> (t["next_state"] & ~TERMINATES).ravel().tolist(), t["reward"].ravel().tolist()
+    ([1, 0], [-1.0, 20.0])
+    >>> step_table(m._replace(reward=m.reward + 0.1)).shape  # 19.9 is not a float32
+    (0, 1)
     """
     n_rows, K = model.prob.shape
     if K != 1 or n_rows // model.n_actions > int(TERMINATES):
@@ -156,9 +159,10 @@ def episode_log(n: int) -> EpisodeLog:
     np.zeros would leave its pages to be faulted in by the kernel, inside the time a
     fit reports as training.
 
-    Example:
-        >>> episode_log(3).lengths.tolist()
-        [0, 0, 0]
+    Examples
+    --------
+    >>> episode_log(3).lengths.tolist()
+    [0, 0, 0]
     """
     log = EpisodeLog(np.empty(n), *(np.empty(n, np.int64) for _ in range(3)))
     for a in log:
@@ -249,9 +253,10 @@ UNROLLED_UP_TO = 8
 def unroll_token(K: int) -> tuple[int, ...]:
     """``BackupModel.unroll`` for K outcomes an action.
 
-    Example:
-        >>> unroll_token(3), unroll_token(9)
-        ((0, 0, 0), ())
+    Examples
+    --------
+    >>> unroll_token(3), unroll_token(9)
+    ((0, 0, 0), ())
     """
     return (0,) * K if K <= UNROLLED_UP_TO else ()
 
@@ -259,13 +264,14 @@ def unroll_token(K: int) -> tuple[int, ...]:
 def backup_model(model: FlatMDP) -> BackupModel:
     """The backup form of a flat model, filled in one pass (no (S*A, K) temporaries).
 
-    Example:
-        >>> p = np.array([[[0.5, 0.5]]])                 # one state, one action
-        >>> m = flat_mdp(p, np.zeros((1, 1, 2), np.int64), np.array([[[2.0, 4.0]]]),
-        ...              np.array([[[False, True]]]), np.ones((1, 1), bool), np.ones(1), None)
-        >>> b = backup_model(m)
-        >>> b.expected_reward.tolist(), b.weight.tolist(), b.next_state.dtype.name
-        ([3.0], [[0.5, 0.0]], 'int32')
+    Examples
+    --------
+    >>> p = np.array([[[0.5, 0.5]]])                 # one state, one action
+    >>> m = flat_mdp(p, np.zeros((1, 1, 2), np.int64), np.array([[[2.0, 4.0]]]),
+    ...              np.array([[[False, True]]]), np.ones((1, 1), bool), np.ones(1), None)
+    >>> b = backup_model(m)
+    >>> b.expected_reward.tolist(), b.weight.tolist(), b.next_state.dtype.name
+    ([3.0], [[0.5, 0.0]], 'int32')
     """
     n_rows, K = model.prob.shape
     S = n_rows // model.n_actions

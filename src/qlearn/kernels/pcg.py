@@ -152,10 +152,11 @@ def skip(hi, lo, inc_hi, inc_lo, n):  # type: ignore[no-untyped-def]
 def pcg_state(rng: np.random.Generator) -> NDArray[np.uint64]:
     """The state of a PCG64-backed Generator as the kernels' uint64 array.
 
-    Example:
-        >>> rng = np.random.default_rng(0)
-        >>> pcg_state(rng).dtype, pcg_state(rng).shape
-        (dtype('uint64'), (4,))
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> pcg_state(rng).dtype, pcg_state(rng).shape
+    (dtype('uint64'), (4,))
     """
     state = rng.bit_generator.state
     if state.get("bit_generator") != "PCG64":
@@ -167,13 +168,14 @@ def pcg_state(rng: np.random.Generator) -> NDArray[np.uint64]:
 def set_pcg_state(rng: np.random.Generator, st: NDArray[np.uint64]) -> None:
     """Write a kernel's uint64 state back into the Generator it came from.
 
-    Example:
-        >>> rng = np.random.default_rng(0)
-        >>> st = pcg_state(rng)
-        >>> first = rng.random()
-        >>> set_pcg_state(rng, st)
-        >>> rng.random() == first
-        True
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> st = pcg_state(rng)
+    >>> first = rng.random()
+    >>> set_pcg_state(rng, st)
+    >>> rng.random() == first
+    True
     """
     state = dict(rng.bit_generator.state)
     state["state"] = {

@@ -26,9 +26,10 @@ PREFETCH_FROM_BYTES = 1 << 20
 def worth_prefetching(model_bytes: int) -> bool:
     """Whether a model of this many bytes of outcomes is big enough for the hints.
 
-    Example:
-        >>> worth_prefetching(75_000), worth_prefetching(20_000_000)
-        (False, True)
+    Examples
+    --------
+    >>> worth_prefetching(75_000), worth_prefetching(20_000_000)
+    (False, True)
     """
     return model_bytes >= PREFETCH_FROM_BYTES
 

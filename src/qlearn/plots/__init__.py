@@ -64,9 +64,10 @@ def learning_curve(
 def moving_average(x: Any, window: int) -> NDArray[np.float64]:
     """Means of ``window`` consecutive values along the last axis ("valid" part only).
 
-    Example:
-        >>> moving_average([1.0, 2.0, 3.0, 4.0], 2).tolist()
-        [1.5, 2.5, 3.5]
+    Examples
+    --------
+    >>> moving_average([1.0, 2.0, 3.0, 4.0], 2).tolist()
+    [1.5, 2.5, 3.5]
     """
     a = np.asarray(x, dtype=np.float64)
     c = np.cumsum(a, axis=-1)

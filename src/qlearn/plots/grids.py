@@ -22,12 +22,13 @@ def disagreements(
     """(S,): the cells where the agent acts and ``policy`` takes an action that is not
     among the optimal ones (``PlanResult.optimal_actions()``).
 
-    Example:
-        >>> from qlearn.envs.grids import grid_of
-        >>> g = grid_of("FrozenLake-v1")
-        >>> ok = np.ones((16, 4), bool); ok[0, 0] = False
-        >>> int(disagreements(g, ok, np.zeros(16, np.int64)).sum())
-        1
+    Examples
+    --------
+    >>> from qlearn.envs.grids import grid_of
+    >>> g = grid_of("FrozenLake-v1")
+    >>> ok = np.ones((16, 4), bool); ok[0, 0] = False
+    >>> int(disagreements(g, ok, np.zeros(16, np.int64)).sum())
+    1
     """
     S = len(policy)
     acted = np.array([grid.acted(s) for s in range(S)])

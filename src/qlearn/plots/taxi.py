@@ -22,9 +22,10 @@ def decode(s: int) -> tuple[int, int, int, int]:
     """Taxi's state number as (taxi row, taxi column, passenger, destination), as
     Gymnasium encodes it; passenger 4 is in the taxi.
 
-    Example:
-        >>> decode(328)   # Gymnasium's own example: row 3, column 1, at Y, to R
-        (3, 1, 2, 0)
+    Examples
+    --------
+    >>> decode(328)   # Gymnasium's own example: row 3, column 1, at Y, to R
+    (3, 1, 2, 0)
     """
     s, destination = divmod(int(s), 4)
     s, passenger = divmod(s, 5)
@@ -38,12 +39,13 @@ def greedy_episode(
     """(state, action taken there) along one episode of ``policy`` from a start drawn
     with ``seed``; the last state has no action.
 
-    Example:
-        >>> import qlearn
-        >>> mdp = qlearn.from_gymnasium("taxi")
-        >>> steps = greedy_episode(mdp, qlearn.value_iteration(mdp, 0.6).policy, seed=1)
-        >>> steps[-1][1] is None, steps[-2][1] == 5          # ends with a dropoff
-        (True, True)
+    Examples
+    --------
+    >>> import qlearn
+    >>> mdp = qlearn.from_gymnasium("taxi")
+    >>> steps = greedy_episode(mdp, qlearn.value_iteration(mdp, 0.6).policy, seed=1)
+    >>> steps[-1][1] is None, steps[-2][1] == 5          # ends with a dropoff
+    (True, True)
     """
     rng = np.random.default_rng(seed)
     s = int(rng.choice(mdp.n_states, p=mdp.initial))

@@ -221,13 +221,14 @@ def sweep(
     this machine's cores, "ray" on a Ray cluster (``address``, or a local one started
     for the sweep). The same spec and seeds give the same numbers on both.
 
-    Example:
-        >>> from qlearn.sweep.spec import parse_spec
-        >>> spec = parse_spec({"env": "taxi", "algo": "q", "episodes": 2000, "seeds": 2,
-        ...                    "grid": {"alpha": [0.1, 0.5]}})
-        >>> result = sweep(spec)
-        >>> len(result.rows), result.ran, [s["alpha"] for s in result.summary()]
-        (4, 4, [0.1, 0.5])
+    Examples
+    --------
+    >>> from qlearn.sweep.spec import parse_spec
+    >>> spec = parse_spec({"env": "taxi", "algo": "q", "episodes": 2000, "seeds": 2,
+    ...                    "grid": {"alpha": [0.1, 0.5]}})
+    >>> result = sweep(spec)
+    >>> len(result.rows), result.ran, [s["alpha"] for s in result.summary()]
+    (4, 4, [0.1, 0.5])
     """
     if not isinstance(spec, SweepSpec):
         spec = load_spec(Path(spec))
@@ -258,11 +259,12 @@ def check_address(address: str) -> None:
     in front for Ray Client) where something answers: Ray itself retries a closed
     port for minutes, and names other addresses in its log while it does.
 
-    Example:
-        >>> check_address("banana")
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: --address must be HOST:PORT of a Ray head ...; got 'banana'
+    Examples
+    --------
+    >>> check_address("banana")
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: --address must be HOST:PORT of a Ray head ...; got 'banana'
     """
     if address == "auto":
         return
@@ -381,10 +383,11 @@ def bootstrap(
 ) -> tuple[float, float]:
     """A 95% interval for the mean of ``values`` by the percentile bootstrap.
 
-    Example:
-        >>> low, high = bootstrap([1.0, 2.0, 3.0, 4.0])
-        >>> 1.0 <= low < 2.5 < high <= 4.0
-        True
+    Examples
+    --------
+    >>> low, high = bootstrap([1.0, 2.0, 3.0, 4.0])
+    >>> 1.0 <= low < 2.5 < high <= 4.0
+    True
     """
     x = np.asarray([v for v in values if v is not None], dtype=np.float64)
     if len(x) == 0:

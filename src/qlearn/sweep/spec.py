@@ -163,11 +163,12 @@ def _whole(key: str, v: Any, low: int = 1) -> int:
 def parse_spec(data: dict[str, Any]) -> SweepSpec:
     """A SweepSpec from a parsed TOML table, every key checked.
 
-    Example:
-        >>> spec = parse_spec({"env": "taxi", "algo": "q", "episodes": 1000, "seeds": 2,
-        ...                    "grid": {"alpha": [0.1, 0.2]}, "fixed": {"gamma": 0.6}})
-        >>> len(spec.trials()), spec.trials()[1].settings, spec.trials()[1].seed
-        (4, {'gamma': 0.6, 'alpha': 0.1}, 1)
+    Examples
+    --------
+    >>> spec = parse_spec({"env": "taxi", "algo": "q", "episodes": 1000, "seeds": 2,
+    ...                    "grid": {"alpha": [0.1, 0.2]}, "fixed": {"gamma": 0.6}})
+    >>> len(spec.trials()), spec.trials()[1].settings, spec.trials()[1].seed
+    (4, {'gamma': 0.6, 'alpha': 0.1}, 1)
     """
     unknown = set(data) - KEYS
     if unknown:

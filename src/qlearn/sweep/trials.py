@@ -100,12 +100,13 @@ def run_tabular(
 ) -> list[dict[str, Any]]:
     """Train and measure a batch of tabular trials at once (threads over the kernel).
 
-    Example:
-        >>> from qlearn.sweep.spec import parse_spec
-        >>> spec = parse_spec({"env": "taxi", "algo": "q", "episodes": 2000, "seeds": 2})
-        >>> rows = run_tabular(spec, spec.trials())
-        >>> len(rows), sorted(rows[0])[:3]
-        (2, ['curve', 'episodes_to_agreement', 'eval_mean_return'])
+    Examples
+    --------
+    >>> from qlearn.sweep.spec import parse_spec
+    >>> spec = parse_spec({"env": "taxi", "algo": "q", "episodes": 2000, "seeds": 2})
+    >>> rows = run_tabular(spec, spec.trials())
+    >>> len(rows), sorted(rows[0])[:3]
+    (2, ['curve', 'episodes_to_agreement', 'eval_mean_return'])
     """
     mdp = _model(spec.env)
     agents = [ALGORITHMS[spec.algo](spec.config(t.settings)) for t in trials]
@@ -131,12 +132,13 @@ def run_dqn(spec: SweepSpec, trials: Sequence[Trial]) -> list[dict[str, Any]]:
     its trial's own stream: a trial's numbers are its own whatever batch it is in
     (a resumed sweep, another backend).
 
-    Example:
-        >>> from qlearn.sweep.spec import parse_spec
-        >>> spec = parse_spec({"env": "CartPole-v1", "algo": "dqn", "steps": 300, "seeds": 2,
-        ...                    "fixed": {"hidden": [8]}})
-        >>> [len(row["curve"]) > 0 for row in run_dqn(spec, spec.trials())]
-        [True, True]
+    Examples
+    --------
+    >>> from qlearn.sweep.spec import parse_spec
+    >>> spec = parse_spec({"env": "CartPole-v1", "algo": "dqn", "steps": 300, "seeds": 2,
+    ...                    "fixed": {"hidden": [8]}})
+    >>> [len(row["curve"]) > 0 for row in run_dqn(spec, spec.trials())]
+    [True, True]
     """
     agents = [dqn.DQN(spec.config(t.settings)) for t in trials]
     env_id, env_kwargs = dqn.vector_source(spec.env)

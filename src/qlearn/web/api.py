@@ -98,13 +98,21 @@ def _game_state(gid: str, g: Game) -> dict[str, Any]:
     }
 
 
-async def session(request: Request, response: Response) -> Session:
-    """The browser's session (made, and its cookie set, on its first request)."""
+async def session(request: Request, response: Response) -> AsyncIterator[Session]:
+    """The browser's session (made, and its cookie set, on its first request). One
+    made for a request that fails (a 404 for an unknown game, a 400) is dropped again:
+    its cookie goes with no error response, so nobody could come back to it."""
     store: SessionStore = request.app.state.store
     sid, s = store.get_or_create(request.cookies.get(COOKIE))
-    if request.cookies.get(COOKIE) != sid:
+    made = request.cookies.get(COOKIE) != sid
+    if made:
         response.set_cookie(COOKIE, sid, httponly=True, samesite="strict")
-    return s
+    try:
+        yield s
+    except Exception:
+        if made:
+            store.discard(sid)
+        raise
 
 
 Sess = Annotated[Session, Depends(session)]
@@ -244,28 +252,61 @@ def stream(
     if episodes > most_episodes(r.name):
         raise UserError(f"at most {most_episodes(r.name):,} episodes of {r.name} a request")
 
-    def one_piece(n: int) -> dict[str, Any]:
+    limits = request.app.state.store.limits
+    cadence = FullStates(limits.full_state_seconds)
+
+    def one_piece(n: int, last: bool) -> dict[str, Any]:
         with s.lock:
             r.train(n)
-            return r.state()
+            return cadence.state_of(r, last)
 
     async def events() -> AsyncIterator[str]:
         done, started = 0, time.monotonic()
-        bound = request.app.state.store.limits.stream_seconds
+        bound = limits.stream_seconds
         while done < episodes:
             if await request.is_disconnected():
-                return
+                return  # the client left: no more work
             if time.monotonic() - started > bound:
                 reason = {"stopped": f"one stream works at most {bound:g} s", "done": done}
                 yield f"event: stopped\ndata: {json.dumps(reason)}\n\n"
                 return
             n = min(piece, episodes - done)
-            state = await run_in_threadpool(one_piece, n)
+            state = await run_in_threadpool(one_piece, n, done + n == episodes)
             done += n
             yield f"data: {json.dumps({'id': run_id, **state})}\n\n"
         yield "event: done\ndata: {}\n\n"
 
     return StreamingResponse(events(), media_type="text/event-stream")
+
+
+class FullStates:
+    """When a stream's event carries the whole state (``Run.state``: the tables, the
+    policies, the certificate) and when only ``Run.progress`` (episodes, steps, the
+    curve): the first and the last event, and in between at most once every
+    ``seconds`` and never more than a third of the time, however costly a state is.
+
+    Examples
+    --------
+    >>> cadence = FullStates(1.0)
+    >>> cadence.due(last=False), cadence.due(last=True)
+    (True, True)
+    """
+
+    def __init__(self, seconds: float) -> None:
+        self.seconds = seconds
+        self.next_at = -float("inf")
+
+    def due(self, last: bool) -> bool:
+        return last or time.monotonic() >= self.next_at
+
+    def state_of(self, run: Run, last: bool) -> dict[str, Any]:
+        if not self.due(last):
+            return run.progress()
+        t0 = time.monotonic()
+        state = run.state()
+        cost = time.monotonic() - t0
+        self.next_at = time.monotonic() + max(self.seconds, 2 * cost)
+        return state
 
 
 def examples_router() -> APIRouter:

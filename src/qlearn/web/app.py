@@ -96,10 +96,11 @@ def page() -> FileResponse:
 def create_app(*, models: Path | None = None, limits: Limits | None = None) -> FastAPI:
     """The application; ``models`` is the folder of extra tic-tac-toe models.
 
-    Example:
-        >>> app = create_app()
-        >>> sorted(p for p in app.openapi()["paths"] if p.startswith("/api/games"))[:2]
-        ['/api/games', '/api/games/{game_id}']
+    Examples
+    --------
+    >>> app = create_app()
+    >>> sorted(p for p in app.openapi()["paths"] if p.startswith("/api/games"))[:2]
+    ['/api/games', '/api/games/{game_id}']
     """
     app = FastAPI(
         title="qlearn",

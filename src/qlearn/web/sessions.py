@@ -27,6 +27,10 @@ class Limits:
     idle_seconds: float = 1_800.0
     episodes_per_request: int = 1_000_000  # training episodes one request may ask for
     stream_seconds: float = 30.0  # seconds of work one stream may do
+    # A stream sends the whole state (the tables, the policies, the certificate) at
+    # most once a second, and never more than a third of the time (a traffic run's
+    # costs 1.6 s): its other events carry the episodes, the steps and the curve.
+    full_state_seconds: float = 1.0
 
 
 class Bounded(Generic[T]):
@@ -62,6 +66,12 @@ class SessionStore:
         self.limits = limits
         self._sessions: OrderedDict[str, Session] = OrderedDict()
         self._lock = threading.Lock()
+
+    def discard(self, sid: str) -> None:
+        """Forget session ``sid`` (one made for a request that failed: its cookie was
+        never sent, so nobody could come back to it)."""
+        with self._lock:
+            self._sessions.pop(sid, None)
 
     def get_or_create(self, sid: str | None) -> tuple[str, Session]:
         now = time.monotonic()

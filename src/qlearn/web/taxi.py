@@ -50,10 +50,11 @@ def _episode(mdp: FiniteMDP, act: Any, rng: np.random.Generator, start: int) -> 
 def episodes(seed: int) -> dict[str, Any]:
     """Both agents from the same start, drawn with ``seed``.
 
-    Example:
-        >>> e = episodes(1)
-        >>> e["trained"]["penalties"], e["trained"]["steps"] < 20
-        (0, True)
+    Examples
+    --------
+    >>> e = episodes(1)
+    >>> e["trained"]["penalties"], e["trained"]["steps"] < 20
+    (0, True)
     """
     mdp, policy = _taxi()
     rng = np.random.default_rng(seed)

@@ -74,9 +74,10 @@ PLAN_TOL = 1e-10
 def sweeps_needed(gamma: float, tol: float = PLAN_TOL) -> float:
     """The sweeps value iteration needs to bring V within ``tol`` of V* (relative).
 
-    Example:
-        >>> round(sweeps_needed(0.9)), round(sweeps_needed(0.999))
-        (247, 30611)
+    Examples
+    --------
+    >>> round(sweeps_needed(0.9)), round(sweeps_needed(0.999))
+    (247, 30611)
     """
     if gamma < 1e-9:
         return 1.0
@@ -167,6 +168,18 @@ class Run:
             fields["model_agreement"] = _number(cert.agreement)
         fields["updates"] = agent.updates
         return fields
+
+    def progress(self) -> dict[str, Any]:
+        """What a stream's event between whole states carries: the counts and the curve
+        (``partial``: the tables, policies and certificate are those of the last whole
+        state)."""
+        return {
+            "partial": True,
+            "episodes": self.training.done,
+            "steps": self.steps,
+            "curve": [[e, _number(r)] for e, r in self.curve],
+            "midway": self.training.midway,
+        }
 
     def state(self) -> dict[str, Any]:
         mdp = problem(self.name)

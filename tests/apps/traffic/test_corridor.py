@@ -54,7 +54,7 @@ def test_the_timing_rules_override_and_max_pressure_decides_by_pressure():
     assert max_pressure_action(env) == 1
     env.q_ew[:] = [9, 0]
     assert max_pressure_action(env) == 0
-    with pytest.raises(UserError, match="out of range"):
+    with pytest.raises(UserError, match="is not in the action space"):
         env.step(7)
     with pytest.raises(UserError, match="2 to 6 intersections"):
         TrafficCorridorEnv(1)

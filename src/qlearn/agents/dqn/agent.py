@@ -74,11 +74,12 @@ def finite_observation(obs: Any) -> NDArray[Any]:
     """``obs`` as an array of numbers, or a UserError naming its first entry that is
     not a finite number (a network given NaN or infinity returns an arbitrary action).
 
-    Example:
-        >>> finite_observation([0.5, float("nan")])
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.UserError: observation[1] is nan: an observation must be finite numbers
+    Examples
+    --------
+    >>> finite_observation([0.5, float("nan")])
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: observation[1] is nan: an observation must be finite numbers
     """
     try:
         x = np.asarray(obs)
@@ -100,12 +101,13 @@ def weights_like(
     else a one-line ValueError naming the first that differs (``load`` names the file;
     torch would cast a relabelled dtype silently, and print a size mismatch over lines).
 
-    Example:
-        >>> w = {"w": torch.zeros(2, 3)}
-        >>> weights_like(w, {"w": torch.zeros(3, 2)})
-        Traceback (most recent call last):
-        ...
-        ValueError: weight w is float32 (3, 2), the network's is float32 (2, 3)
+    Examples
+    --------
+    >>> w = {"w": torch.zeros(2, 3)}
+    >>> weights_like(w, {"w": torch.zeros(3, 2)})
+    Traceback (most recent call last):
+    ...
+    ValueError: weight w is float32 (3, 2), the network's is float32 (2, 3)
     """
     if set(found) != set(expected):
         odd = sorted(set(found) ^ set(expected))

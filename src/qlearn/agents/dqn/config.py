@@ -23,9 +23,10 @@ def split_target_update(value: Any) -> dict[str, Any]:
     """The older ``target_update`` as the two fields that replace it: below 1 a soft
     rate applied every gradient step, at 1 or more a hard copy every that many.
 
-    Example:
-        >>> split_target_update(0.01), split_target_update(500)
-        ({'tau': 0.01, 'target_update_interval': 1}, {'tau': 1.0, 'target_update_interval': 500})
+    Examples
+    --------
+    >>> split_target_update(0.01), split_target_update(500)
+    ({'tau': 0.01, 'target_update_interval': 1}, {'tau': 1.0, 'target_update_interval': 500})
     """
     if not (_is_real(value) and math.isfinite(value) and value > 0):
         raise UserError(f"target_update must be a positive number, got {value!r}")

@@ -19,10 +19,11 @@ class QNetwork(nn.Module):
     Parameters are initialised as PyTorch's ``nn.Linear`` does, but from an explicit
     generator, so no global random state is touched.
 
-    Example:
-        >>> net = QNetwork(4, 2, (64, 64), generator=torch.Generator().manual_seed(0))
-        >>> net(torch.zeros(3, 4)).shape
-        torch.Size([3, 2])
+    Examples
+    --------
+    >>> net = QNetwork(4, 2, (64, 64), generator=torch.Generator().manual_seed(0))
+    >>> net(torch.zeros(3, 4)).shape
+    torch.Size([3, 2])
     """
 
     def __init__(
@@ -83,13 +84,14 @@ class StackedQNetwork(nn.Module):
     Seed ``i``'s slice computes what ``nets[i]`` computes (up to the order of the
     floating-point sums inside a batched product).
 
-    Example:
-        >>> g = torch.Generator().manual_seed(0)
-        >>> nets = [QNetwork(4, 2, (8,), generator=g) for _ in range(3)]
-        >>> stacked = StackedQNetwork(nets)
-        >>> x = torch.randn(3, 5, 4, generator=g)
-        >>> bool(torch.allclose(stacked(x)[1], nets[1](x[1]), atol=1e-6))
-        True
+    Examples
+    --------
+    >>> g = torch.Generator().manual_seed(0)
+    >>> nets = [QNetwork(4, 2, (8,), generator=g) for _ in range(3)]
+    >>> stacked = StackedQNetwork(nets)
+    >>> x = torch.randn(3, 5, 4, generator=g)
+    >>> bool(torch.allclose(stacked(x)[1], nets[1](x[1]), atol=1e-6))
+    True
     """
 
     def __init__(self, nets: list[QNetwork]) -> None:
@@ -147,12 +149,13 @@ class StackedQNetwork(nn.Module):
         """On the CPU: the Q-values of (N, B, ...) observations, shape (N, B, A),
         computed with ``numpy_layers``.
 
-        Example:
-            >>> g = torch.Generator().manual_seed(0)
-            >>> net = StackedQNetwork([QNetwork(3, 2, (4,), one_hot=True, generator=g)] * 2)
-            >>> x = np.array([[0, 2], [1, 1]])
-            >>> bool(np.allclose(net.q_numpy(x), net(torch.as_tensor(x)).detach().numpy()))
-            True
+        Examples
+        --------
+        >>> g = torch.Generator().manual_seed(0)
+        >>> net = StackedQNetwork([QNetwork(3, 2, (4,), one_hot=True, generator=g)] * 2)
+        >>> x = np.array([[0, 2], [1, 1]])
+        >>> bool(np.allclose(net.q_numpy(x), net(torch.as_tensor(x)).detach().numpy()))
+        True
         """
         layers = self.numpy_layers()
         last = len(layers) - 1

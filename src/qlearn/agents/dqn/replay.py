@@ -40,13 +40,14 @@ class ReplayBuffer(Transitions):
     on the bootstrap value of s' (gamma^k, or 0 when the episode terminated), so
     the learner's target is simply R + discount * V(s').
 
-    Example:
-        >>> buf = ReplayBuffer(100, (4,), np.float32, 2, gamma=0.9, n_step=2)
-        >>> s = np.zeros(4, np.float32)
-        >>> buf.push(s, 0, 1.0, s, None, terminated=False, truncated=False)
-        >>> buf.push(s, 1, 1.0, s, None, terminated=True, truncated=False)
-        >>> buf.size, round(float(buf.reward[0]), 6), float(buf.discount[0]), float(buf.discount[1])
-        (2, 1.9, 0.0, 0.0)
+    Examples
+    --------
+    >>> buf = ReplayBuffer(100, (4,), np.float32, 2, gamma=0.9, n_step=2)
+    >>> s = np.zeros(4, np.float32)
+    >>> buf.push(s, 0, 1.0, s, None, terminated=False, truncated=False)
+    >>> buf.push(s, 1, 1.0, s, None, terminated=True, truncated=False)
+    >>> buf.size, round(float(buf.reward[0]), 6), float(buf.discount[0]), float(buf.discount[1])
+    (2, 1.9, 0.0, 0.0)
     """
 
     def __init__(
@@ -136,14 +137,15 @@ class StackedReplay(Transitions):
     """N replay buffers, one per seed, in one set of arrays with a first axis of seeds;
     each folds its own n-step window in as ``ReplayBuffer`` does.
 
-    Example:
-        >>> buf = StackedReplay(2, 10, (1,), np.float32, 2, gamma=0.5, n_step=2)
-        >>> s = np.zeros((2, 1), np.float32)
-        >>> both, no = np.ones(2, bool), np.zeros(2, bool)
-        >>> buf.push(both, s, np.array([0, 1]), np.array([1.0, 2.0]), s, None, no, no)
-        >>> buf.push(both, s, np.array([1, 0]), np.array([4.0, 4.0]), s, None, no, no)
-        >>> buf.size.tolist(), buf.reward[:, 0].tolist(), buf.discount[:, 0].tolist()
-        ([1, 1], [3.0, 4.0], [0.25, 0.25])
+    Examples
+    --------
+    >>> buf = StackedReplay(2, 10, (1,), np.float32, 2, gamma=0.5, n_step=2)
+    >>> s = np.zeros((2, 1), np.float32)
+    >>> both, no = np.ones(2, bool), np.zeros(2, bool)
+    >>> buf.push(both, s, np.array([0, 1]), np.array([1.0, 2.0]), s, None, no, no)
+    >>> buf.push(both, s, np.array([1, 0]), np.array([4.0, 4.0]), s, None, no, no)
+    >>> buf.size.tolist(), buf.reward[:, 0].tolist(), buf.discount[:, 0].tolist()
+    ([1, 1], [3.0, 4.0], [0.25, 0.25])
     """
 
     def __init__(

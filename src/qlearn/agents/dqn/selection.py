@@ -26,9 +26,10 @@ def selection_seed(run_seed: int) -> int:
     """The seed the evaluation episodes of a run are reset from: derived from the run's
     seed, apart from its environment and agent streams.
 
-    Example:
-        >>> selection_seed(0) == selection_seed(0) != selection_seed(1)
-        True
+    Examples
+    --------
+    >>> selection_seed(0) == selection_seed(0) != selection_seed(1)
+    True
     """
     return int(np.random.SeedSequence([run_seed, 3]).generate_state(1, np.uint32)[0])
 

@@ -18,9 +18,10 @@ def positions(locations: tuple[str, ...]) -> NDArray[np.float64]:
     """(n, 2): where each location is drawn. The seminar's nine in a 3 x 3 block, row
     by row (L1 top left); any other layout on a circle.
 
-    Example:
-        >>> positions(LOCATIONS)[4].tolist(), positions(("A", "B")).shape
-        ([1.0, -1.0], (2, 2))
+    Examples
+    --------
+    >>> positions(LOCATIONS)[4].tolist(), positions(("A", "B")).shape
+    ([1.0, -1.0], (2, 2))
     """
     n = len(locations)
     if tuple(locations) == LOCATIONS:

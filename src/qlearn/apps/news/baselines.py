@@ -25,10 +25,11 @@ from qlearn.errors import positive_int
 def regret_curve(problem: NewsProblem, served: list[tuple[int, int]]) -> NDArray[np.float64]:
     """Cumulative exact regret after each reader of ``served``.
 
-    Example:
-        >>> p = NewsProblem()
-        >>> regret_curve(p, [(0, 1), (0, 0)]).round(2).tolist()   # best for 0 is 1
-        [0.0, 0.12]
+    Examples
+    --------
+    >>> p = NewsProblem()
+    >>> regret_curve(p, [(0, 1), (0, 0)]).round(2).tolist()   # best for 0 is 1
+    [0.0, 0.12]
     """
     ctr = problem.click_rates
     g, a = (np.asarray(x, dtype=np.int64) for x in zip(*served, strict=True))
@@ -77,10 +78,11 @@ def epsilon_greedy(
     """The sample-average epsilon-greedy bandit, one per segment. Ties among the best
     are broken at random.
 
-    Example:
-        >>> run = epsilon_greedy(NewsProblem(), 20_000, seed=0)
-        >>> run.regret.shape, run.policy.tolist()
-        ((20000,), [1, 3, 5])
+    Examples
+    --------
+    >>> run = epsilon_greedy(NewsProblem(), 20_000, seed=0)
+    >>> run.regret.shape, run.policy.tolist()
+    ((20000,), [1, 3, 5])
     """
     rng = np.random.default_rng([seed, 1])
 
@@ -97,9 +99,10 @@ def ucb1(problem: NewsProblem, rounds: int, *, seed: int = 0) -> BanditRun:
     """UCB1 (Auer et al. 2002), one per segment: each article once, then the one of
     highest mean + sqrt(2 ln n / n_a).
 
-    Example:
-        >>> ucb1(NewsProblem(), 3000, seed=0).policy.tolist()
-        [1, 3, 5]
+    Examples
+    --------
+    >>> ucb1(NewsProblem(), 3000, seed=0).policy.tolist()
+    [1, 3, 5]
     """
 
     def choose(clicks: NDArray[np.float64], shown: NDArray[np.float64]) -> int:
@@ -123,9 +126,10 @@ def q_learning(
     """qlearn's Q-learning with gamma 0 (each reader is one step) on the same readers,
     through the plain-Python loop.
 
-    Example:
-        >>> q_learning(NewsProblem(), 3000, seed=0).regret.shape
-        (3000,)
+    Examples
+    --------
+    >>> q_learning(NewsProblem(), 3000, seed=0).regret.shape
+    (3000,)
     """
     env = NewsBanditEnv(problem)
     agent = QLearning(alpha=alpha, gamma=0.0, epsilon=epsilon)

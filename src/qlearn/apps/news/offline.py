@@ -39,10 +39,11 @@ class Log:
 def log_uniform(problem: NewsProblem, rounds: int, *, seed: int = 0) -> Log:
     """``rounds`` readers shown a uniformly random article each (the logging policy).
 
-    Example:
-        >>> log = log_uniform(NewsProblem(), 1000, seed=0)
-        >>> len(log.click), log.propensity
-        (1000, 0.16666666666666666)
+    Examples
+    --------
+    >>> log = log_uniform(NewsProblem(), 1000, seed=0)
+    >>> len(log.click), log.propensity
+    (1000, 0.16666666666666666)
     """
     rounds = positive_int("rounds", rounds)
     rng = np.random.default_rng([seed, 2])

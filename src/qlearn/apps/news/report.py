@@ -86,10 +86,11 @@ def news_report(
 ) -> NewsReport:
     """Every news figure in one run.
 
-    Example:
-        >>> r = news_report(rounds=500, session_episodes=20_000, repetitions=5)
-        >>> r.sessions["optimal"].value >= r.sessions["greedy_bandit"].value
-        True
+    Examples
+    --------
+    >>> r = news_report(rounds=500, session_episodes=20_000, repetitions=5)
+    >>> r.sessions["optimal"].value >= r.sessions["greedy_bandit"].value
+    True
     """
     p = problem or NewsProblem()
     mdp = p.session_mdp()

@@ -23,9 +23,10 @@ def parse_layout(layout: Sequence[str]) -> NDArray[np.str_]:
     """The layout as a (rows, cols) array of cells, checked: S start, G goal, P pit,
     # wall, . floor.
 
-    Example:
-        >>> parse_layout(CLASSIC).shape
-        (3, 4)
+    Examples
+    --------
+    >>> parse_layout(CLASSIC).shape
+    (3, 4)
     """
     rows = [str(r) for r in layout]
     if not rows or len({len(r) for r in rows}) != 1:

@@ -217,11 +217,12 @@ def outcome_probabilities(
     to move. Solved by pushing probability forward through the positions, not
     sampled.
 
-    Example:
-        >>> from qlearn.apps.tictactoe.opponents import move_table
-        >>> perfect = move_table(0.0)
-        >>> [round(p, 12) for p in outcome_probabilities(perfect, perfect)]  # always a draw
-        [0.0, 1.0, 0.0]
+    Examples
+    --------
+    >>> from qlearn.apps.tictactoe.opponents import move_table
+    >>> perfect = move_table(0.0)
+    >>> [round(p, 12) for p in outcome_probabilities(perfect, perfect)]  # always a draw
+    [0.0, 1.0, 0.0]
     """
     g = g or game()
     reach = np.zeros(g.n_positions)

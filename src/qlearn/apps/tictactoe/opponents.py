@@ -17,9 +17,10 @@ def parse_opponent(spec: str | float) -> float:
     ``"random"`` is 1, ``"perfect"`` 0, ``"mixed:0.3"`` (or the number 0.3) plays a
     random move with probability 0.3 and a perfect one otherwise.
 
-    Example:
-        >>> parse_opponent("perfect"), parse_opponent("mixed:0.25")
-        (0.0, 0.25)
+    Examples
+    --------
+    >>> parse_opponent("perfect"), parse_opponent("mixed:0.25")
+    (0.0, 0.25)
     """
     if isinstance(spec, (int, float)) and not isinstance(spec, bool):
         share = float(spec)
@@ -45,10 +46,11 @@ def move_table(random_share: float, g: Game | None = None) -> NDArray[np.float64
     A perfect move is drawn uniformly among those that keep the minimax value; a
     random one uniformly among the legal cells. Finished positions have no moves.
 
-    Example:
-        >>> t = move_table(0.0)
-        >>> t[0].round(3).tolist() == [round(1 / 9, 3)] * 9  # every opening draws
-        True
+    Examples
+    --------
+    >>> t = move_table(0.0)
+    >>> t[0].round(3).tolist() == [round(1 / 9, 3)] * 9  # every opening draws
+    True
     """
     g = g or game()
     legal = g.child >= 0

@@ -28,10 +28,11 @@ PLAYER_MARK = {"player_1": X, "player_2": O}
 def make_pettingzoo(**kwargs: Any) -> Any:
     """PettingZoo's ``tictactoe_v3`` AEC env, or a clear error without PettingZoo.
 
-    Example:
-        >>> env = make_pettingzoo()
-        >>> env.possible_agents
-        ['player_1', 'player_2']
+    Examples
+    --------
+    >>> env = make_pettingzoo()
+    >>> env.possible_agents
+    ['player_1', 'player_2']
     """
     try:
         import pettingzoo
@@ -50,11 +51,12 @@ def make_pettingzoo(**kwargs: Any) -> Any:
 def board_of(observation: dict[str, Any], player: str) -> tuple[int, ...]:
     """The board (qlearn's cells) from a PettingZoo observation of ``player``.
 
-    Example:
-        >>> obs = {"observation": np.zeros((3, 3, 2), np.int8)}
-        >>> obs["observation"][1, 0, 0] = 1  # square 3: player_1's mark at PettingZoo action 3
-        >>> board_of(obs, "player_1")[1]  # row 0, column 1
-        1
+    Examples
+    --------
+    >>> obs = {"observation": np.zeros((3, 3, 2), np.int8)}
+    >>> obs["observation"][1, 0, 0] = 1  # square 3: player_1's mark at PettingZoo action 3
+    >>> board_of(obs, "player_1")[1]  # row 0, column 1
+    1
     """
     planes = np.asarray(observation["observation"])
     mine, theirs = planes[:, :, 0].reshape(9), planes[:, :, 1].reshape(9)
@@ -90,11 +92,12 @@ class PettingZooSelfPlay(gym.Env):
     ## Episode End
     Terminated when PettingZoo ends the game.
 
-    Example:
-        >>> env = PettingZooSelfPlay()
-        >>> s, info = env.reset(seed=0)
-        >>> s, int(info["action_mask"].sum())
-        (0, 9)
+    Examples
+    --------
+    >>> env = PettingZooSelfPlay()
+    >>> s, info = env.reset(seed=0)
+    >>> s, int(info["action_mask"].sum())
+    (0, 9)
     """
 
     metadata = {"render_modes": []}

@@ -27,14 +27,15 @@ class _Quit(Exception):
 def draw(board: tuple[int, ...] | list[int]) -> str:
     """The board with row and column numbers.
 
-    Example:
-        >>> print(draw((1, 0, 0, 0, 2, 0, 0, 0, 0)))
-             0   1   2
-         0   X |   |
-            ---+---+---
-         1     | O |
-            ---+---+---
-         2     |   |
+    Examples
+    --------
+    >>> print(draw((1, 0, 0, 0, 2, 0, 0, 0, 0)))
+         0   1   2
+     0   X |   |
+        ---+---+---
+     1     | O |
+        ---+---+---
+     2     |   |
     """
     rows = ["     0   1   2"]
     for r in range(3):

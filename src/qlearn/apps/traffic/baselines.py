@@ -43,10 +43,11 @@ def intervals(x: Intersection, seconds: float) -> int:
 def fixed_time(x: Intersection, cycle: float = 60.0) -> NDArray[np.int64]:
     """Equal splits of a fixed cycle: each phase lasts cycle / 2.
 
-    Example:
-        >>> x = Intersection(queue_cap=3)
-        >>> int(fixed_time(x)[x.state(0, 0, 0, 6)]), int(fixed_time(x)[x.state(0, 0, 0, 5)])
-        (1, 0)
+    Examples
+    --------
+    >>> x = Intersection(queue_cap=3)
+    >>> int(fixed_time(x)[x.state(0, 0, 0, 6)]), int(fixed_time(x)[x.state(0, 0, 0, 5)])
+    (1, 0)
     """
     d = intervals(x, cycle / 2)
     return _by_duration(x, (d, d))
@@ -57,10 +58,11 @@ def webster_cycle(x: Intersection) -> tuple[float, tuple[float, float]]:
     Where the flow ratios add to 1 or more (no cycle serves the demand) the cycle
     is the longest the maximum greens allow.
 
-    Example:
-        >>> c, greens = webster_cycle(Intersection(arrival_rates=(0.15, 0.15)))
-        >>> round(c, 1), [round(g, 2) for g in greens]
-        (42.5, [17.25, 17.25])
+    Examples
+    --------
+    >>> c, greens = webster_cycle(Intersection(arrival_rates=(0.15, 0.15)))
+    >>> round(c, 1), [round(g, 2) for g in greens]
+    (42.5, [17.25, 17.25])
     """
     s = x.saturation_flow / 3600.0
     y = np.array(x.arrival_rates) / s
@@ -75,11 +77,12 @@ def webster_cycle(x: Intersection) -> tuple[float, tuple[float, float]]:
 def webster(x: Intersection) -> NDArray[np.int64]:
     """Webster's cycle, each phase green for its share plus its switch's lost time.
 
-    Example:
-        >>> x = Intersection(arrival_rates=(0.2, 0.1), queue_cap=3)   # greens 23 s, 11.5 s
-        >>> p = webster(x)
-        >>> int(p[x.state(0, 0, 0, 4)]), int(p[x.state(0, 0, 0, 5)]), int(p[x.state(0, 0, 1, 3)])
-        (0, 1, 1)
+    Examples
+    --------
+    >>> x = Intersection(arrival_rates=(0.2, 0.1), queue_cap=3)   # greens 23 s, 11.5 s
+    >>> p = webster(x)
+    >>> int(p[x.state(0, 0, 0, 4)]), int(p[x.state(0, 0, 0, 5)]), int(p[x.state(0, 0, 1, 3)])
+    (0, 1, 1)
     """
     _, greens = webster_cycle(x)
     return _by_duration(
@@ -98,11 +101,12 @@ def _serve_the_larger(x: Intersection, weight: NDArray[np.float64]) -> NDArray[n
 def longest_queue(x: Intersection) -> NDArray[np.int64]:
     """Longest queue first, with the minimum and maximum green.
 
-    Example:
-        >>> x = Intersection(queue_cap=5)
-        >>> p = longest_queue(x)
-        >>> int(p[x.state(1, 4, 0, 3)]), int(p[x.state(4, 1, 0, 3)]), int(p[x.state(1, 4, 0, 1)])
-        (1, 0, 0)
+    Examples
+    --------
+    >>> x = Intersection(queue_cap=5)
+    >>> p = longest_queue(x)
+    >>> int(p[x.state(1, 4, 0, 3)]), int(p[x.state(4, 1, 0, 3)]), int(p[x.state(1, 4, 0, 1)])
+    (1, 0, 0)
     """
     return _serve_the_larger(x, x.states[:, :2].astype(np.float64))
 
@@ -110,10 +114,11 @@ def longest_queue(x: Intersection) -> NDArray[np.int64]:
 def max_pressure(x: Intersection) -> NDArray[np.int64]:
     """Max pressure: saturation flow x (queue - downstream queue), downstream empty.
 
-    Example:
-        >>> x = Intersection(queue_cap=5)
-        >>> bool((max_pressure(x) == longest_queue(x)).all())   # isolated, one flow
-        True
+    Examples
+    --------
+    >>> x = Intersection(queue_cap=5)
+    >>> bool((max_pressure(x) == longest_queue(x)).all())   # isolated, one flow
+    True
     """
     s = x.saturation_flow / 3600.0
     downstream = np.zeros_like(x.states[:, :2], dtype=np.float64)

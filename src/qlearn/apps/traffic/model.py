@@ -52,10 +52,11 @@ def poisson_counts(mean: float, tail: float = TAIL) -> NDArray[np.float64]:
     """P(N = n) for n = 0..m of a Poisson count, with P(N >= m) put on m, where m is
     the first count whose tail P(N > m) is below ``tail``.
 
-    Example:
-        >>> p = poisson_counts(0.75)
-        >>> len(p), round(float(p.sum()), 12)
-        (7, 1.0)
+    Examples
+    --------
+    >>> p = poisson_counts(0.75)
+    >>> len(p), round(float(p.sum()), 12)
+    (7, 1.0)
     """
     pmf = [math.exp(-mean)]
     while 1.0 - sum(pmf) >= tail:

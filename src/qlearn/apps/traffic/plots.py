@@ -21,11 +21,12 @@ def simulate_queues(
     """(steps + 1, 2): both queues at each decision of one run from empty queues
     (north-south green), the outcomes drawn from ``seed``.
 
-    Example:
-        >>> from qlearn.apps.traffic.baselines import fixed_time
-        >>> x = Intersection(queue_cap=5)
-        >>> simulate_queues(x, x.mdp(), fixed_time(x), steps=3).shape
-        (4, 2)
+    Examples
+    --------
+    >>> from qlearn.apps.traffic.baselines import fixed_time
+    >>> x = Intersection(queue_cap=5)
+    >>> simulate_queues(x, x.mdp(), fixed_time(x), steps=3).shape
+    (4, 2)
     """
     rng = np.random.default_rng(seed)
     s = x.state(0, 0, 0, 1)

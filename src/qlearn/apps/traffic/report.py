@@ -58,12 +58,13 @@ def score(x: Intersection, mdp: FiniteMDP, policy: NDArray[np.int64]) -> Score:
     """The exact long-run figures of ``policy`` on the intersection ``x`` (whose model
     is ``mdp``).
 
-    Example:
-        >>> from qlearn.apps.traffic.baselines import fixed_time
-        >>> x = Intersection(queue_cap=6)
-        >>> s = score(x, x.mdp(), fixed_time(x))
-        >>> 0 < s.delay_per_vehicle < 60, s.turned_away >= 0
-        (True, True)
+    Examples
+    --------
+    >>> from qlearn.apps.traffic.baselines import fixed_time
+    >>> x = Intersection(queue_cap=6)
+    >>> s = score(x, x.mdp(), fixed_time(x))
+    >>> 0 < s.delay_per_vehicle < 60, s.turned_away >= 0
+    (True, True)
     """
     q = x.quantities
     mu = stationary_distribution(mdp, policy)
@@ -124,10 +125,11 @@ def compare_controllers(
     """Score the four baselines, value iteration's optimum and Q-learning's greedy
     policy (trained on ``episodes`` hours from random states, without the model).
 
-    Example:
-        >>> r = compare_controllers(Intersection(queue_cap=6), episodes=300)
-        >>> r.improvement("fixed_time") > 0
-        True
+    Examples
+    --------
+    >>> r = compare_controllers(Intersection(queue_cap=6), episodes=300)
+    >>> r.improvement("fixed_time") > 0
+    True
     """
     x = intersection or Intersection()
     mdp = x.mdp(env_id=ENV_ID)
@@ -207,10 +209,11 @@ def compare_corridor(
     max pressure and fixed time on the same seeded episodes (from seed 1000 on, which
     training never saw).
 
-    Example:
-        >>> r = compare_corridor(steps=500, episodes=2)
-        >>> sorted(r.to_json())
-        ['dqn', 'fixed_time', 'intersections', 'max_pressure', 'seed', 'steps']
+    Examples
+    --------
+    >>> r = compare_corridor(steps=500, episodes=2)
+    >>> sorted(r.to_json())
+    ['dqn', 'fixed_time', 'intersections', 'max_pressure', 'seed', 'steps']
     """
     env = gym.wrappers.TimeLimit(TrafficCorridorEnv(n, reward_scale=0.01), 360)
     agent = dqn.DQN(gamma=0.95)

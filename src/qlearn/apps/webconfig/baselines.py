@@ -18,9 +18,10 @@ def static_values(p: WebConfigProblem) -> NDArray[np.float64]:
     """(workers, keep-alives): each setting's long-run reward if it is never changed
     (the load's own stationary mix of rewards).
 
-    Example:
-        >>> static_values(WebConfigProblem()).shape
-        (4, 3)
+    Examples
+    --------
+    >>> static_values(WebConfigProblem()).shape
+    (4, 3)
     """
     load = chain_distribution(p.load_transitions)
     return np.tensordot(load, p.rewards, axes=1)
@@ -36,10 +37,11 @@ def hill_climbing(
     Scored: the mean reward per period over ``periods`` and a 95% interval (batch
     means of 100 batches); it keeps a memory of rewards, so it is no policy.
 
-    Example:
-        >>> h = hill_climbing(WebConfigProblem(), 2_000, seed=0)
-        >>> h.low <= h.value <= h.high, h.policy is None
-        (True, True)
+    Examples
+    --------
+    >>> h = hill_climbing(WebConfigProblem(), 2_000, seed=0)
+    >>> h.low <= h.value <= h.high, h.policy is None
+    (True, True)
     """
     periods = positive_int("periods", periods)
     probe_every = positive_int("probe_every", probe_every)

@@ -61,10 +61,11 @@ def webconfig_report(
 ) -> WebConfigReport:
     """Every web-configuration figure in one run.
 
-    Example:
-        >>> r = webconfig_report(chunks=5, hill_periods=2_000)
-        >>> r.controllers["optimal"].value >= r.controllers["best_static"].value
-        True
+    Examples
+    --------
+    >>> r = webconfig_report(chunks=5, hill_periods=2_000)
+    >>> r.controllers["optimal"].value >= r.controllers["best_static"].value
+    True
     """
     p = problem or WebConfigProblem()
     mdp = p.mdp()

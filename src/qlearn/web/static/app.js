@@ -236,12 +236,13 @@ function stop() {
   source = null;
 }
 
-$("[data-action=start-run]").addEventListener("click", async () => {
+// A new run of the settings shown. Run, One update and One episode make one first
+// where there is none yet, so the page answers its first click.
+async function startRun() {
   stop();
   $("#learn-error").textContent = "";
-  try {
-    showRun(
-      await api("POST", "/api/runs", {
+  showRun(
+    await api("POST", "/api/runs", {
         problem: $("#problem").value,
         rule: $("#rule").value,
         alpha: Number($("#alpha").value),
@@ -249,39 +250,59 @@ $("[data-action=start-run]").addEventListener("click", async () => {
         epsilon: Number($("#epsilon").value),
         seed: Number($("#seed").value),
         ...($("#rule").value === "dyna-q" ? { planning_steps: Number($("#planning").value) } : {}),
-      })
-    );
-  } catch (e) {
-    fail(e);
-  }
-});
+    })
+  );
+}
+
+async function currentRun() {
+  if (!run) await startRun();
+  return run;
+}
+
+$("[data-action=start-run]").addEventListener("click", () => startRun().catch(fail));
 
 $("[data-action=train-step]").addEventListener("click", async () => {
-  if (!run) return;
   try {
-    showRun(await api("POST", `/api/runs/${run.id}/step`));
+    const r = await currentRun();
+    showRun(await api("POST", `/api/runs/${r.id}/step`));
   } catch (e) {
     fail(e);
   }
 });
 
 $("[data-action=train-episode]").addEventListener("click", async () => {
-  if (!run) return;
   try {
-    showRun(await api("POST", `/api/runs/${run.id}/train`, { episodes: 1 }));
+    const r = await currentRun();
+    showRun(await api("POST", `/api/runs/${r.id}/train`, { episodes: 1 }));
   } catch (e) {
     fail(e);
   }
 });
 
+// A stream's event between whole states carries the counts and the curve only.
+function showProgress(p) {
+  drawCurve($("#curve"), p.curve);
+  $("[data-field=episodes]").textContent = p.episodes;
+}
+
 $("#speed").addEventListener("input", () => ($("#speed-label").textContent = PIECES[$("#speed").value]));
 
-$("[data-action=run]").addEventListener("click", () => {
-  if (!run) return;
+$("[data-action=run]").addEventListener("click", async () => {
+  let r;
+  try {
+    r = await currentRun();
+  } catch (e) {
+    fail(e);
+    return;
+  }
   stop();
   const piece = PIECES[$("#speed").value];
-  source = new EventSource(`/api/runs/${run.id}/stream?episodes=${piece * 50}&piece=${piece}`);
-  source.onmessage = (ev) => showRun(JSON.parse(ev.data));
+  source = new EventSource(`/api/runs/${r.id}/stream?episodes=${piece * 50}&piece=${piece}`);
+  source.onmessage = (ev) => {
+    const state = JSON.parse(ev.data);
+    if (state.partial) showProgress(state);
+    else showRun(state);
+  };
   source.addEventListener("done", stop);
   source.onerror = () => stop();
 });
