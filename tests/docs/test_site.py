@@ -77,7 +77,8 @@ def test_the_reference_opens_with_what_a_user_calls(docs_site):
     assert {"qlearn.TabularAgent.fit", "qlearn.TabularAgent.evaluate"} <= set(ids)
     assert not [i for i in ids if i.rsplit(".", 1)[-1] in HOOKS]
     extending = _ids(docs_site, "reference/extending")
-    assert {f"qlearn.TabularAgent.{h}" for h in HOOKS} <= extending
+    assert {f"qlearn.TabularAgent.{h}" for h in HOOKS if h != "reserve_model"} <= extending
+    assert "qlearn.DynaAgent.reserve_model" in extending  # (a Dyna agent's alone)
 
 
 def test_every_example_of_the_site_renders_as_code(docs_site):
