@@ -23,6 +23,7 @@ import httpx
 import pytest
 from fastapi.testclient import TestClient
 
+from cli_runner import run_cli
 from qlearn.apps.tictactoe.training import SHIPPED
 from qlearn.web.app import MOST_BODY, create_app
 from qlearn.web.sessions import Limits
@@ -307,11 +308,9 @@ SERVE_OPTIONS = [
 
 @pytest.mark.parametrize("options", SERVE_OPTIONS)
 def test_a_bad_serve_limit_is_one_line(options):
-    r = subprocess.run(
-        [sys.executable, "-m", "qlearn", "serve", "--port", str(_free_port()), *options],
-        capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL,
-    )  # fmt: skip
+    r = run_cli("serve", "--port", str(_free_port()), *options)  # refused before it serves
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert r.stdout == ""
 
 
 def test_half_sent_requests_are_let_go_at_the_header_timeout():
