@@ -130,7 +130,7 @@ def action_mask(value: Any, n: int) -> NDArray[np.bool_]:
     """
     mask = np.asarray(value)
     flags = mask.dtype == np.bool_ or (
-        np.issubdtype(mask.dtype, np.integer) and bool(np.isin(mask, (0, 1)).all())
+        np.issubdtype(mask.dtype, np.integer) and bool(((mask == 0) | (mask == 1)).all())
     )
     if not flags or mask.shape != (n,) or not mask.any():
         raise UserError(

@@ -355,7 +355,11 @@ def loop_limit(mdp: FiniteMDP) -> int:
     >>> loop_limit(qlearn.from_gymnasium("FrozenLake-v1"))
     1600
     """
-    return max(1_000, 100 * mdp.n_states)
+    return _states_loop_limit(mdp.n_states)
+
+
+def _states_loop_limit(n_states: int) -> int:
+    return max(1_000, 100 * n_states)  # 100 a state, at least 1,000
 
 
 def always_ends(mdp: FiniteMDP, policy: NDArray[np.int64], explores: bool = False) -> bool:
@@ -494,7 +498,7 @@ def space_loop_limit(space: Any) -> int:
     (1600, 1000000)
     """
     if isinstance(space, gym.spaces.Discrete):
-        return max(1_000, 100 * int(space.n))
+        return _states_loop_limit(int(space.n))
     return 1_000_000
 
 

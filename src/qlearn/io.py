@@ -213,8 +213,7 @@ def model_kind(path: str | os.PathLike[str]) -> str | None:
         return None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         return None
-    kind = meta.get("kind")
-    return kind if isinstance(kind, str) else None  # (no kind: no model qlearn reads)
+    return _kind_of(meta)  # (no kind: no model qlearn reads)
 
 
 def atomic_write_bytes(
