@@ -139,7 +139,11 @@ def installed(dist, tmp_path_factory) -> dict[str, str]:
     venv = tmp_path_factory.mktemp("venv") / "v"
     uv = BIN / "uv"
     run([str(uv), "venv", "--quiet", "--python", sys.executable, str(venv)], ROOT)
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    # Python writes its bytecode there, as on a user's machine (pip compiles it at
+    # install; this machine's PYTHONDONTWRITEBYTECODE would make every command compile
+    # numpy, scipy, numba and torch from source again: 54 s of CPU against 37 here).
+    drop = ("PYTHONPATH", "VIRTUAL_ENV", "PYTHONDONTWRITEBYTECODE")
+    env = {k: v for k, v in os.environ.items() if k not in drop}
     if env.get("PIP_FIND_LINKS"):  # as the Makefile installs torch: from the wheels on disk
         env["UV_FIND_LINKS"] = env["PIP_FIND_LINKS"]
     wheel = f"{dist['wheel']}[{EXTRAS}]"

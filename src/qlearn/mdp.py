@@ -409,10 +409,14 @@ class FiniteMDP:
         >>> FiniteMDP.from_arrays(P, np.zeros((3, 1)), initial=[1, 0, 0]).reachable().tolist()
         [True, True, False]
         """
+        return self._reachable.copy()
+
+    @cached_property
+    def _reachable(self) -> NDArray[np.bool_]:  # found once: every fit checks it
         live = self.allowed[:, :, None] & (self.prob > 0) & ~self.terminated
         S = self.n_states
         nxt, edges = self.next_state.reshape(S, -1), live.reshape(S, -1)
-        return steps_to(self.initial > 0, nxt, edges, backward=False) < np.inf
+        return _readonly(steps_to(self.initial > 0, nxt, edges, backward=False) < np.inf)
 
     def endless_states(self) -> NDArray[np.int64]:
         """The states an episode can reach from its start and never end from: no
@@ -432,12 +436,16 @@ class FiniteMDP:
         >>> mdp.endless_states().tolist()       # state 1 loops forever
         [1]
         """
+        return self._endless_states.copy()
+
+    @cached_property
+    def _endless_states(self) -> NDArray[np.int64]:  # found once: every fit checks it
         usable = self.allowed[:, :, None] & (self.prob > 0)
         S = self.n_states
         ends = (usable & self.terminated).any(axis=(1, 2))
         live = (usable & ~self.terminated).reshape(S, -1)
         can_end = steps_to(ends, self.next_state.reshape(S, -1), live) < np.inf
-        return np.flatnonzero(self.reachable() & ~can_end).astype(np.int64)
+        return _readonly(np.flatnonzero(self._reachable & ~can_end).astype(np.int64))
 
     def rows_of(self, policy: NDArray[np.int64]) -> PolicyRows:
         """The outcomes of the action ``policy`` takes in each state.

@@ -71,9 +71,11 @@ def test_training_stops_where_the_env_says_it_is_solved():
 
 
 def test_taxi_one_hot_policy_against_value_iteration():
-    """Where both can go: DQN's greedy policy is optimal in >= 95% of reachable states."""
+    """Where both can go: DQN's greedy policy is optimal in >= 95% of reachable states.
+    Seed 0 gets there in 40,000 steps (98.25%; 81.75% at 30,000); the budget the docs
+    recommend for any seed is 100,000 (docs/explanation/dqn.md)."""
     agent = DQN(gamma=0.99)
-    agent.fit("taxi", steps=60_000, seed=0, progress=False)
+    agent.fit("taxi", steps=40_000, seed=0, progress=False)
     report = evaluate(agent, "taxi", episodes=100, seed=1)
     assert report.optimality is not None
     assert report.optimality.agreement >= 0.95

@@ -71,8 +71,9 @@ def test_scores_are_seeded_and_max_pressure_beats_fixed_time():
 
 
 def test_the_dqn_beats_max_pressure_on_unseen_episodes():
-    """Measured: 15.4 s a vehicle against max pressure's 21.2 and fixed time's 24.0."""
-    r = compare_corridor(2, steps=50_000, seed=0).scores
+    """Measured: 16.7 s a vehicle (16.3-17.1) against max pressure's 21.2 (20.3-22.1)
+    and fixed time's 24.0, after 20,000 steps (50,000, the command's default: 15.4)."""
+    r = compare_corridor(2, steps=20_000, seed=0).scores
     assert r["dqn"].high < r["max_pressure"].low
     assert np.isfinite(r["dqn"].delay_per_vehicle)
 
