@@ -16,6 +16,7 @@ validation:
 # The command line's reference is written from click's own help at build time.
 hooks:
   - docs/hooks/cli_reference.py
+  - docs/hooks/apps_reference.py
 exclude_docs: |
   hooks/
 theme:

@@ -13,9 +13,10 @@ from typing import Any
 import pytest
 
 import qlearn
+from qlearn.application import applications
 from qlearn.protocol import Agent, TableAgent
 
-APPS = ("factory", "news", "slipgrid", "tictactoe", "traffic", "webconfig")
+APPS = tuple(app.name for app in applications())
 
 
 def _public() -> list[tuple[str, Any]]:

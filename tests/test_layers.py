@@ -28,6 +28,7 @@ LAYERS = [
     ["qlearn.bench"],
     ["qlearn.book"],
     ["qlearn.apps"],
+    ["qlearn.application"],  # the apps' registry: each app declares itself there
     ["qlearn.console"],
     ["qlearn.plots"],
     ["qlearn.agents"],

@@ -7,31 +7,22 @@ written again."""
 from __future__ import annotations
 
 import ast
+import importlib
 import inspect
 from pathlib import Path
 
+import click
 import pytest
 
+import qlearn.application
 import qlearn.apps
+from qlearn.application import application, applications
+from qlearn.cli import main
 from qlearn.scores import Scored
 
 APPS = Path(qlearn.apps.__file__).parent
 NAMES = sorted(p.name for p in APPS.iterdir() if (p / "__init__.py").is_file())
-PARTS = {"model", "env", "baselines", "report", "cli", "plots"}
-# What an app has beyond the parts, and why (the same list as ARCHITECTURE.md's).
-EXTRAS = {
-    "factory": {"layout"},  # the layout files a user's factory is read from
-    "news": {"offline"},  # offline evaluation from logged readers
-    "tictactoe": {  # a game against a person: the game tree, play, the shipped agents
-        "game",
-        "opponents",
-        "moves",
-        "play",
-        "training",
-        "verify",
-        "pettingzoo_env",
-    },
-}
+PARTS = set(qlearn.application.PARTS)
 
 
 def _modules(app: str) -> set[str]:
@@ -42,17 +33,44 @@ def _source(app: str, part: str) -> str:
     return (APPS / app / f"{part}.py").read_text()
 
 
-def test_the_apps_are_the_seminar_s():
+def test_the_apps_are_the_seminar_s_and_each_declares_itself():
     assert NAMES == ["factory", "news", "slipgrid", "tictactoe", "traffic", "webconfig"]
+    assert [a.name for a in applications()] == NAMES  # every package, and only those
 
 
 @pytest.mark.parametrize("app", NAMES)
-def test_every_app_has_the_parts_and_nothing_unlisted(app):
-    modules = _modules(app)
+def test_every_app_has_the_parts_and_exactly_its_declared_extras(app):
+    modules, declared = _modules(app), set(application(app).extras)
     assert "model" in modules, f"{app} has no model.py (the problem)"
-    assert modules <= PARTS | EXTRAS.get(app, set()), modules - PARTS - EXTRAS.get(app, set())
+    assert modules - PARTS == declared, f"{app}: modules {modules - PARTS}, declared {declared}"
     if "report" in modules:
         assert "cli" in modules, f"{app} has a report and no command"
+
+
+@pytest.mark.parametrize("app", NAMES)
+def test_an_app_declares_the_commands_its_cli_defines_and_qlearn_has_each(app):
+    declared = application(app).load_commands()
+    top = set()
+    if "cli" in _modules(app):
+        module = importlib.import_module(f"qlearn.apps.{app}.cli")
+        commands = [o for o in vars(module).values() if isinstance(o, click.Command)]
+        nested = {
+            id(c) for g in commands if isinstance(g, click.Group) for c in g.commands.values()
+        }
+        top = {c.name for c in commands if id(c) not in nested}
+    assert {c.name for c in declared} == top, f"{app}: declared {declared}, its cli.py {top}"
+    for command in declared:
+        assert main.commands[command.name] is command
+
+
+def test_architecture_md_lists_each_app_with_its_extras():
+    text = (Path(__file__).resolve().parents[2] / "ARCHITECTURE.md").read_text()
+    rows = {line.split("|")[1].strip(): line for line in text.splitlines() if line.startswith("| ")}
+    for app in applications():
+        row = rows.get(f"{app.name}/")
+        assert row is not None, f"ARCHITECTURE.md's table of apps has no row for {app.name}/"
+        for extra in app.extras:
+            assert f"{extra}.py" in row, f"ARCHITECTURE.md: {app.name}/ does not name {extra}.py"
 
 
 @pytest.mark.parametrize("app", NAMES)
@@ -67,24 +85,27 @@ def test_envs_register_through_the_registry_helper(app):
 def _env_classes(app: str) -> list[ast.ClassDef]:
     if "env" not in _modules(app):
         return []
-    tree = ast.parse(_source(app, "env"))
-    return [
-        n
-        for n in tree.body
-        if isinstance(n, ast.ClassDef) and any(ast.unparse(b) == "gym.Env" for b in n.bases)
-    ]
+    return [n for n in ast.parse(_source(app, "env")).body if isinstance(n, ast.ClassDef)]
 
 
 @pytest.mark.parametrize("app", NAMES)
-def test_an_env_hands_its_model_over_as_arrays_and_checks_render_mode_once(app):
+def test_an_env_with_a_model_is_a_model_env_and_writes_no_p_nor_reset(app):
     for cls in _env_classes(app):
+        bases = {ast.unparse(b) for b in cls.bases}
         methods = {n.name: n for n in cls.body if isinstance(n, ast.FunctionDef)}
-        init = ast.unparse(methods["__init__"])
-        if "render_mode" in [a.arg for a in methods["__init__"].args.args]:
-            assert "check_render_mode(" in init, f"{cls.name}: envs.toytext.check_render_mode"
-        if "P" in methods:  # a toy-text table: derived from the model, never built apart
-            assert "finite_mdp" in methods, f"{cls.name} shows P but hands over no arrays"
-            assert "p_table(" in ast.unparse(methods["P"]), f"{cls.name}.P: envs.toytext.p_table"
+        if "ModelEnv" in bases:  # reset, step, P and finite_mdp() are the base's
+            assert not {"P", "finite_mdp", "render"} & set(methods), cls.name
+            reset = methods.get("reset")
+            if reset is not None:
+                assert "super().reset(" in ast.unparse(reset), f"{cls.name}.reset"
+            step = methods.get("step")
+            if step is not None:
+                assert "super().step(" in ast.unparse(step), f"{cls.name}.step"
+        elif "gym.Env" in bases:  # no model: nothing to hand over, render_mode checked once
+            assert not {"P", "finite_mdp"} & set(methods), f"{cls.name}: a model? ModelEnv"
+            init = methods["__init__"]
+            if "render_mode" in [a.arg for a in init.args.args]:
+                assert "check_render_mode(" in ast.unparse(init), cls.name
 
 
 @pytest.mark.parametrize("app", NAMES)

@@ -15,11 +15,12 @@ import pytest
 
 import qlearn
 from blocks import bash_paragraphs, fenced, python_blocks
+from qlearn.application import applications
 from qlearn.sweep.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 PAGES = sorted((ROOT / "docs").rglob("*.md"))
-APPS = ("factory", "slipgrid", "tictactoe", "traffic", "news", "webconfig")
+APPS = tuple(app.name for app in applications())
 
 
 def _blocks(split):
@@ -40,8 +41,10 @@ ELSEWHERE = {
     "qlearn.DQN": "qlearn.agents.dqn.agent.DQN",
     "qlearn.DQNConfig": "qlearn.agents.dqn.config.DQNConfig",
     "qlearn.evaluate": "qlearn.evaluate.evaluate",
-    "qlearn.apps.tictactoe.game": "qlearn.apps.tictactoe.game.game",
-    "qlearn.apps.tictactoe.verify": "qlearn.apps.tictactoe.verify.verify",
+} | {  # an app's names documented from their modules, as it declares them
+    f"{app.package}.{name.rsplit('.', 1)[1]}": f"{app.package}.{name}"
+    for app in applications()
+    for name in app.documented_apart
 }
 
 

@@ -326,7 +326,7 @@ class DynaAgent(TabularAgent):
                 steps=budget,
             )  # fmt: skip
             if world is not None:
-                problem.unwrapped.steps_taken += result.steps
+                problem.unwrapped.advance_clock(result.steps)
         else:
             result = self._fit_live(
                 problem, episodes, budget, rs, progress, first_episode, warm_start

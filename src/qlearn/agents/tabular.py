@@ -256,7 +256,7 @@ class TabularAgent:
                 mdp, episodes, rs, progress, first_episode, after=after, change_in=left
             )
             if walls is not None:
-                problem.unwrapped.steps_taken += result.steps
+                problem.unwrapped.advance_clock(result.steps)
         else:
             self.setup_live(problem, warm_start)
             assert self.tables is not None and self.allowed is not None

@@ -15,12 +15,8 @@ from typing import Any, NoReturn
 
 import click
 
-from qlearn.apps.factory.cli import route
-from qlearn.apps.news.cli import news
-from qlearn.apps.tictactoe.cli import group as tictactoe_group
-from qlearn.apps.tictactoe.cli import play_group
-from qlearn.apps.traffic.cli import corridor, traffic
-from qlearn.apps.webconfig.cli import webconfig
+import qlearn.apps  # noqa: F401  (declares every application)
+from qlearn.application import applications
 from qlearn.cli.bench import bench
 from qlearn.cli.book import book
 from qlearn.cli.dqn import dqn
@@ -126,22 +122,8 @@ def main() -> None:
     """Q-learning at native speed, checked against the exact optimum."""
 
 
-for command in (
-    train,
-    dqn,
-    eval_,
-    export,
-    plan,
-    route,
-    tictactoe_group,
-    play_group,
-    traffic,
-    corridor,
-    news,
-    webconfig,
-    serve,
-    sweep,
-    bench,
-    book,
-):
+for command in (train, dqn, eval_, export, plan, serve, sweep, bench, book):
     main.add_command(command)
+for app in applications():  # each application's own commands, as it declares them
+    for command in app.load_commands():
+        main.add_command(command)

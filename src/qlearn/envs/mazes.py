@@ -10,17 +10,15 @@ walls where it puts its obstacles, the start and the goal where it puts them.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from functools import cached_property
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
 from qlearn.envs.grids import Grid, register_grid
+from qlearn.envs.modelenv import ModelEnv
 from qlearn.envs.registry import register
-from qlearn.envs.toytext import PTable, check_render_mode, grid_frame, p_table
-from qlearn.errors import UserError, discrete_action
+from qlearn.envs.toytext import grid_frame
+from qlearn.errors import UserError
 from qlearn.mdp import FiniteMDP
 
 # The book's action order (chapter08/maze.py): up, down, left, right.
@@ -175,7 +173,7 @@ def maze_mdp(layout: Sequence[str] = DYNA_MAZE, *, scale: int = 1) -> FiniteMDP:
     )
 
 
-class MazeEnv(gym.Env):
+class MazeEnv(ModelEnv):
     """A maze of Sutton and Barto's chapter 8, where the walls may move.
 
     ## Description
@@ -222,7 +220,7 @@ class MazeEnv(gym.Env):
     (48, 54, 1000)
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+    action_help = " (0 up, 1 down, 2 left, 3 right)"
 
     def __init__(
         self,
@@ -232,7 +230,6 @@ class MazeEnv(gym.Env):
         scale: int = 1,
         change_at: int | None = None,
     ) -> None:
-        self.render_mode = check_render_mode(render_mode, self.metadata)
         if maze not in MAZES:
             raise UserError(f"unknown maze {maze!r}; valid: {', '.join(MAZES)}")
         layout, changed, book_change = MAZES[maze]
@@ -247,117 +244,93 @@ class MazeEnv(gym.Env):
         self.maze = maze
         self.layouts = tuple(scaled(_checked(x), scale) for x in (layout, changed) if x is not None)
         self.models = tuple(maze_mdp(x) for x in self.layouts)
+        super().__init__(render_mode, self.models[0].n_states, 4)
         self.change_at = None if changed is None else int(change_at or book_change or 0)
-        self.steps_taken = 0  # over every episode: the world's clock
-        self.observation_space = spaces.Discrete(self.models[0].n_states)
-        self.action_space = spaces.Discrete(4)
-        self.s = int(np.argmax(self.models[0].initial))
-        self.lastaction: int | None = None
+        self._steps_taken = 0  # over every episode: the world's clock
+        self.s = self.start_state()
+
+    @property
+    def steps_taken(self) -> int:
+        """Steps taken in this world, over every episode (its clock)."""
+        return self._steps_taken
+
+    def advance_clock(self, steps: int) -> None:
+        """Count ``steps`` taken elsewhere in this world: a kernel that ran this maze's
+        model for them (``moving_walls``) moves its clock on.
+
+        Parameters
+        ----------
+        steps : int
+            Steps taken, >= 0.
+
+        Examples
+        --------
+        >>> env = MazeEnv(maze="blocking")
+        >>> env.advance_clock(1000)
+        >>> env.changed
+        True
+        """
+        if steps < 0:
+            raise UserError(f"a clock moves forward: steps must be >= 0, got {steps}")
+        self._steps_taken += int(steps)
 
     @property
     def changed(self) -> bool:
         """Whether the wall has moved (``change_at`` steps taken)."""
-        return self.change_at is not None and self.steps_taken >= self.change_at
+        return self.change_at is not None and self._steps_taken >= self.change_at
 
     @property
-    def model(self) -> FiniteMDP:
+    def model(self) -> FiniteMDP:  # type: ignore[override]
         """The model of the walls in force now."""
         return self.models[int(self.changed)]
 
-    def finite_mdp(self) -> FiniteMDP:
-        """The model of the walls in force now, as arrays (what
-        ``qlearn.from_gymnasium`` reads).
+    def start_state(self) -> int:
+        """S: the maze draws nothing.
 
         Returns
         -------
-        FiniteMDP
+        int
 
         Examples
         --------
-        >>> MazeEnv().finite_mdp().n_states
-        54
+        >>> MazeEnv().start_state()
+        18
         """
-        return self.model
+        return int(np.argmax(self.model.initial))
 
-    @cached_property
-    def _tables(self) -> tuple[PTable, ...]:
-        return tuple(p_table(m) for m in self.models)
+    def after_move(self) -> None:
+        """The world's clock advances a step."""
+        self._steps_taken += 1
 
-    @property
-    def P(self) -> PTable:  # noqa: N802  (Gymnasium's name)
-        """The toy-text table of the model in force (``envs.toytext.p_table``)."""
-        return self._tables[int(self.changed)]
-
-    def step(self, a: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
-        """One move (Gymnasium's step); the world's clock advances.
-
-        Parameters
-        ----------
-        a : int
-            An element of the action space.
+    def extra_info(self) -> dict[str, Any]:
+        """Whether the wall has moved.
 
         Returns
         -------
-        tuple
-            (int observation, reward, terminated, truncated, info); ``info["changed"]``
-            says whether the wall has moved.
+        dict
+
+        Examples
+        --------
+        >>> MazeEnv(maze="blocking").extra_info()
+        {'changed': False}
+        """
+        return {"changed": self.changed}
+
+    def frame(self) -> str:
+        """The maze as text with the agent as ``A``.
+
+        Returns
+        -------
+        str
 
         Examples
         --------
         >>> env = MazeEnv()
         >>> _ = env.reset(seed=0)
-        >>> env.step(3)[:3]
-        (19, 0.0, False)
-        """
-        m, s = self.model, self.s
-        a = discrete_action(a, m.n_actions, " (0 up, 1 down, 2 left, 3 right)")
-        self.s, self.lastaction = int(m.next_state[s, a, 0]), a
-        reward, terminated = float(m.reward[s, a, 0]), bool(m.terminated[s, a, 0])
-        self.steps_taken += 1
-        return self.s, reward, terminated, False, {"prob": 1.0, "changed": self.changed}
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[int, dict[str, Any]]:
-        """Start an episode on S (Gymnasium's reset); the world's clock goes on.
-
-        Parameters
-        ----------
-        seed : int, optional
-            Seeds the env's generator (the maze draws nothing).
-        options : dict, optional
-            Unused.
-
-        Returns
-        -------
-        tuple
-            (int observation, info).
-
-        Examples
-        --------
-        >>> MazeEnv().reset(seed=0)
-        (18, {'prob': 1.0, 'changed': False})
-        """
-        super().reset(seed=seed)
-        self.s = int(np.argmax(self.model.initial))
-        self.lastaction = None
-        return self.s, {"prob": 1.0, "changed": self.changed}
-
-    def render(self) -> str | None:
-        """The maze as text with the agent as ``A``, with render_mode "ansi" (else None).
-
-        Returns
-        -------
-        str or None
-
-        Examples
-        --------
-        >>> env = MazeEnv(render_mode="ansi")
-        >>> _ = env.reset(seed=0)
-        >>> print(env.render().splitlines()[2])
+        >>> print(env.frame().splitlines()[2])
         A.#....#.
         """
-        return grid_frame(self.render_mode, self.layouts[int(self.changed)], self.s, "A")
+        return grid_frame("ansi", self.layouts[int(self.changed)], self.s, "A") or ""
 
 
 def moving_walls(problem: Any) -> tuple[FiniteMDP, FiniteMDP, int] | None:

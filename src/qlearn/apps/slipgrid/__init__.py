@@ -3,6 +3,7 @@
 
 from typing import Any
 
+from qlearn.application import Application, declare
 from qlearn.apps.slipgrid.env import SlipGridEnv
 from qlearn.apps.slipgrid.model import CLASSIC, slipgrid_mdp
 from qlearn.envs.grids import LEFT_DOWN_RIGHT_UP, Grid, register_grid
@@ -23,5 +24,7 @@ def _grid(kwargs: dict[str, Any]) -> Grid:
 
 
 register_grid("qlearn/SlipGrid-v0", _grid)
+
+declare(Application("slipgrid", "The partly random robot"))
 
 __all__ = ["CLASSIC", "SlipGridEnv", "slipgrid_mdp"]

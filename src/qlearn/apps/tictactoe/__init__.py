@@ -9,6 +9,7 @@ shipped models; verify.py the check against minimax; moves.py the agent's moves;
 play.py the terminal game; cli.py ``qlearn tictactoe`` and ``qlearn play tictactoe``.
 """
 
+from qlearn.application import Application, declare
 from qlearn.apps.tictactoe.env import ENV_ID, TicTacToeEnv
 from qlearn.apps.tictactoe.game import Game, game, render, winner
 from qlearn.apps.tictactoe.model import selfplay_mdp, tictactoe_mdp
@@ -27,6 +28,24 @@ register(
     ENV_ID,
     "qlearn.apps.tictactoe.env:TicTacToeEnv",
     hyperparameters={"alpha": 0.5, "gamma": 0.9, "epsilon": 0.2},
+)
+
+declare(
+    Application(
+        "tictactoe",
+        "Tic-tac-toe",
+        commands=("qlearn.apps.tictactoe.cli:group", "qlearn.apps.tictactoe.cli:play_group"),
+        extras={
+            "game": "the game tree: its 5,478 positions",
+            "opponents": "the fixed opponents (random, perfect, mixed)",
+            "moves": "an agent's move, its Q-values, a PettingZoo game",
+            "play": "the game against a person at the terminal",
+            "training": "the shipped agents, remade",
+            "verify": "an agent checked against minimax",
+            "pettingzoo_env": "the game as a PettingZoo env (the pettingzoo extra)",
+        },
+        documented_apart=("game.game", "verify.verify"),
+    )
 )
 
 __all__ = [

@@ -2,6 +2,7 @@
 ``traffic``): the model, the engineers' baselines, exact long-run metrics; and a
 corridor of intersections (``qlearn/TrafficCorridor-v0``), generative, for the DQN."""
 
+from qlearn.application import Application, declare
 from qlearn.apps.traffic.env import CORRIDOR_ID, ENV_ID, TrafficCorridorEnv, TrafficSignalEnv
 from qlearn.apps.traffic.model import Intersection, intersection_mdp
 from qlearn.envs.registry import register
@@ -24,6 +25,14 @@ register(
     "qlearn.apps.traffic.env:TrafficCorridorEnv",
     max_episode_steps=360,
     hyperparameters={},
+)
+
+declare(
+    Application(
+        "traffic",
+        "Traffic signals",
+        commands=("qlearn.apps.traffic.cli:traffic", "qlearn.apps.traffic.cli:corridor"),
+    )
 )
 
 __all__ = [

@@ -14,7 +14,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from qlearn.apps.traffic.model import EAST_WEST, PHASES, Intersection
-from qlearn.envs.toytext import PTable, check_render_mode, p_table, sample_outcome
+from qlearn.envs.modelenv import ModelEnv
 from qlearn.errors import UserError, discrete_action
 from qlearn.mdp import FiniteMDP
 
@@ -24,7 +24,7 @@ CORRIDOR_ID = "qlearn/TrafficCorridor-v0"
 """The corridor env's Gymnasium id (a DQN's: no model, too many states)."""
 
 
-class TrafficSignalEnv(gym.Env):
+class TrafficSignalEnv(ModelEnv):
     """A signal controller at one intersection of two roads, one decision every 5 s.
 
     ## Description
@@ -74,8 +74,6 @@ class TrafficSignalEnv(gym.Env):
     (864, 'int8')
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}
-
     def __init__(self, render_mode: str | None = None, **settings: Any) -> None:
         if "arrival_rates" in settings:
             settings["arrival_rates"] = tuple(settings["arrival_rates"])
@@ -83,111 +81,89 @@ class TrafficSignalEnv(gym.Env):
             self.intersection = Intersection(**settings)
         except TypeError as e:
             raise UserError(f"{ENV_ID}: {e}") from None
-        self.render_mode = check_render_mode(render_mode, self.metadata)
-        x = self.intersection
-        self.observation_space = spaces.Discrete(x.n_states)
-        self.action_space = spaces.Discrete(2)
-        self.s = 0
-        self.lastaction: int | None = None
+        super().__init__(render_mode, self.intersection.n_states, 2)
+        self._overridden = False
 
     @cached_property
-    def _model(self) -> FiniteMDP:
+    def model(self) -> FiniteMDP:  # type: ignore[override]
+        """The model as arrays, built when first used (its rows of a disallowed
+        action are the other action's)."""
         return self.intersection.mdp(max_steps=None)
 
-    def finite_mdp(self) -> FiniteMDP:
-        """The model as arrays (what ``qlearn.from_gymnasium`` reads, without P).
+    def start_state(self) -> int:
+        """A moment of ongoing traffic: every state equally likely (and no decision
+        overridden yet).
 
         Returns
         -------
-        FiniteMDP
+        int
 
         Examples
         --------
-        >>> env = TrafficSignalEnv(render_mode="ansi", queue_cap=4)
-        >>> bool(env.finite_mdp().n_states == env.observation_space.n)
+        >>> env = TrafficSignalEnv(queue_cap=4)
+        >>> _ = env.reset(seed=0)
+        >>> 0 <= env.start_state() < int(env.observation_space.n)
         True
         """
-        return self._model
+        self._overridden = False
+        return int(self.np_random.integers(self.intersection.n_states))
 
-    @cached_property
-    def P(self) -> PTable:  # noqa: N802  (Gymnasium's name)
-        """The toy-text table of the same model (``envs.toytext.p_table``)."""
-        return p_table(self._model)
-
-    def _mask(self) -> np.ndarray:
-        return self.intersection.allowed[self.s].astype(np.int8)
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[int, dict[str, Any]]:
-        """Start an episode (Gymnasium's reset).
+    def step(self, action: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
+        """One decision (Gymnasium's step); a disallowed one is overridden.
 
         Parameters
         ----------
-        seed : int, optional
-            Seeds the env's generator.
-        options : dict, optional
-            Unused.
+        action : int
+            0 keep the green, 1 switch it.
 
         Returns
         -------
         tuple
-            (int observation, info).
-
-        Examples
-        --------
-        >>> env = TrafficSignalEnv(render_mode="ansi", queue_cap=4)
-        >>> obs, info = env.reset(seed=0)
-        """
-        super().reset(seed=seed)
-        self.s = int(self.np_random.integers(self.intersection.n_states))
-        self.lastaction = None
-        return self.s, {"prob": 1.0 / self.intersection.n_states, "action_mask": self._mask()}
-
-    def step(self, a: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
-        """One step (Gymnasium's step).
-
-        Parameters
-        ----------
-        a : int
-            The action: an element of the action space.
-
-        Returns
-        -------
-        tuple
-            (int observation, reward, terminated, truncated, info).
+            (int observation, reward, terminated, truncated, info);
+            ``info["overridden"]`` says whether the other action was taken.
 
         Examples
         --------
         >>> env = TrafficSignalEnv(render_mode="ansi", queue_cap=4)
         >>> _ = env.reset(seed=0)
-        >>> len(env.step(0))
-        5
+        >>> env.step(0)[-1]["overridden"]
+        False
         """
-        a = discrete_action(a, 2, " (0 keep, 1 switch)")
-        overridden = not self.intersection.allowed[self.s, a]
-        m = self._model  # (its rows of a disallowed action are the other action's)
-        k = sample_outcome(m, self.s, a, self.np_random)  # as toy text does
-        reward = float(m.reward[self.s, a, k])
-        self.s, self.lastaction = int(m.next_state[self.s, a, k]), 1 - a if overridden else a
-        return self.s, reward, False, False, {"action_mask": self._mask(), "overridden": overridden}
+        a = discrete_action(action, 2, " (0 keep, 1 switch)")
+        self._overridden = not self.intersection.allowed[self.s, a]
+        out = super().step(a)
+        if self._overridden:
+            self.lastaction = 1 - a
+        return out
 
-    def render(self) -> str | None:
-        """The state as text, with render_mode "ansi" (else None).
+    def extra_info(self) -> dict[str, Any]:
+        """Whether the last decision was overridden (False at a reset).
 
         Returns
         -------
-        str or None
+        dict
 
         Examples
         --------
-        >>> env = TrafficSignalEnv(render_mode="ansi", queue_cap=4)
+        >>> TrafficSignalEnv(queue_cap=4).extra_info()
+        {'overridden': False}
+        """
+        return {"overridden": self._overridden}
+
+    def frame(self) -> str:
+        """The queues and the green as text.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> env = TrafficSignalEnv(queue_cap=4)
         >>> _ = env.reset(seed=0)
-        >>> isinstance(env.render(), (str, type(None)))
+        >>> env.frame().startswith("north-south queue")
         True
         """
-        if self.render_mode != "ansi":
-            return None
         q_ns, q_ew, phase, elapsed = self.intersection.states[self.s]
         return (
             f"north-south queue {q_ns:>3} | east-west queue {q_ew:>3} | "
