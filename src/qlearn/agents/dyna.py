@@ -19,8 +19,8 @@ from numpy.typing import NDArray
 
 from qlearn.agents.config import TabularConfig, TrainResult, document_fields
 from qlearn.agents.loop import StepLearner, fit_env
+from qlearn.agents.registry import declare_learner
 from qlearn.agents.tabular import (
-    AGENTS,
     TabularAgent,
     check_fit_args,
     check_trainable,
@@ -913,4 +913,15 @@ class PrioritizedSweeping(DynaAgent):
 DYNA_AGENTS: dict[str, type[DynaAgent]] = {
     k.algorithm: k for k in (DynaQ, DynaQPlus, PrioritizedSweeping)
 }
-AGENTS.update(DYNA_AGENTS)
+# Each reads DynaConfig's fields past the TD settings, but the ones another owns.
+_TD = {f.name for f in dataclasses.fields(TabularConfig)}
+_SHARED = tuple(n for n in DEFAULTS if n not in _TD and n not in OWN_FIELDS)
+for _cls in DYNA_AGENTS.values():
+    _own = tuple(k for k, owner in OWN_FIELDS.items() if owner == _cls.algorithm)
+    declare_learner(
+        _cls.algorithm,
+        "dyna",
+        f"{__name__}:{_cls.__name__}",
+        f"{__name__}:DynaConfig",
+        _SHARED + _own,
+    )

@@ -12,6 +12,7 @@ weights, bit for bit.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from dataclasses import dataclass, field
@@ -23,6 +24,7 @@ from gymnasium.envs.classic_control import CartPoleEnv, MountainCarEnv
 from numpy.typing import NDArray
 
 from qlearn.agents.config import RateConfig, TrainResult, document_fields, make_config
+from qlearn.agents.registry import declare_learner, saved_class
 from qlearn.agents.tabular import check_fit_args, timed_kernel_run
 from qlearn.envs.adapters import as_problem, origin
 from qlearn.errors import (
@@ -584,7 +586,7 @@ class LinearAgent:
         qlearn.errors.ModelFileError: no-such-file.npz: no such file
         """
         arrays, meta = load_npz(path, kind="linear")
-        klass = LINEAR_AGENTS.get(meta.get("algorithm"))  # type: ignore[arg-type]
+        klass = saved_class(meta.get("algorithm"), "linear")
         if klass is None:
             raise ModelFileError(f"{path}: unknown algorithm {meta.get('algorithm')!r}")
         if cls is not LinearAgent and klass is not cls:
@@ -605,7 +607,7 @@ class LinearAgent:
         agent.weights, agent.n_actions = w, A
         agent.env_id, agent.env_kwargs = meta.get("env_id"), dict(meta.get("env_kwargs") or {})
         agent.seed = meta.get("seed")
-        return agent  # type: ignore[return-value]
+        return agent
 
 
 def _fresh(coder: TileCoder) -> TileCoder:
@@ -705,3 +707,14 @@ class LinearQ(LinearAgent):
 
 
 LINEAR_AGENTS: dict[str, type[LinearAgent]] = {k.algorithm: k for k in (LinearSarsa, LinearQ)}
+# Each reads LinearConfig's fields past the rates (alpha, gamma, epsilon).
+_RATES = {f.name for f in dataclasses.fields(RateConfig)}
+_OPTIONS = tuple(f.name for f in dataclasses.fields(LinearConfig) if f.name not in _RATES)
+for _cls in LINEAR_AGENTS.values():
+    declare_learner(
+        _cls.algorithm,
+        "linear",
+        f"{__name__}:{_cls.__name__}",
+        f"{__name__}:LinearConfig",
+        _OPTIONS,
+    )

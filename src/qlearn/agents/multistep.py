@@ -17,7 +17,8 @@ import numpy as np
 
 from qlearn.agents.config import TabularConfig, TrainResult, document_fields
 from qlearn.agents.loop import StepLearner
-from qlearn.agents.tabular import AGENTS, TabularAgent, check_trainable, timed_kernel_run
+from qlearn.agents.registry import declare_learner
+from qlearn.agents.tabular import TabularAgent, check_trainable, timed_kernel_run
 from qlearn.errors import UserError, affordable, unit_interval
 from qlearn.kernels import nstep, traces
 from qlearn.kernels.codes import Multistep, Rule, Trace
@@ -354,10 +355,20 @@ class WatkinsQLambda(MultistepAgent):
     method = Multistep.WATKINS_Q_LAMBDA
 
 
-MULTISTEP_AGENTS: dict[str, type[MultistepAgent]] = {
-    k.algorithm: k for k in (NStepSarsa, TreeBackup, SarsaLambda, WatkinsQLambda)
-}
-AGENTS.update(MULTISTEP_AGENTS)
+# Each learner and the options of MultistepConfig it reads (agents/registry.py).
+for _cls, _options in (
+    (NStepSarsa, ("n",)),
+    (TreeBackup, ("n", "target_epsilon")),
+    (SarsaLambda, ("lam", "trace")),
+    (WatkinsQLambda, ("lam", "trace")),
+):
+    declare_learner(
+        _cls.algorithm,
+        "multistep",
+        f"{__name__}:{_cls.__name__}",
+        f"{__name__}:MultistepConfig",
+        _options,
+    )
 
 
 class MultistepLearner(StepLearner):

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from qlearn.agents.config import TabularConfig, TrainResult, make_config
 from qlearn.agents.loop import StepLearner, fit_env
+from qlearn.agents.registry import declare_learner, saved_class
 from qlearn.envs.adapters import as_problem, origin, spaces_of
 from qlearn.envs.mazes import moving_walls
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
@@ -590,9 +591,9 @@ class TabularAgent:
         """
         arrays, meta = load_npz(path, kind="tabular")
         algo = meta.get("algorithm")
-        if algo not in AGENTS:
+        klass = saved_class(algo, "tabular")
+        if klass is None:
             raise ModelFileError(f"{path}: unknown algorithm {algo!r}")
-        klass = AGENTS[algo]
         if cls is not TabularAgent and klass is not cls:
             raise ModelFileError(f"{path}: holds a {algo} agent, not {cls.algorithm}")
         try:
@@ -614,7 +615,7 @@ class TabularAgent:
         agent.env_id, agent.env_kwargs = meta.get("env_id"), dict(meta.get("env_kwargs") or {})
         agent.seed = meta.get("seed")
         agent.load_more(path, arrays)
-        return agent  # type: ignore[return-value]
+        return agent
 
     def load_more(self, path: str | os.PathLike[str], arrays: dict[str, Any]) -> None:
         """What a subclass keeps beside the tables, read back from a file's arrays
@@ -1039,12 +1040,18 @@ class DoubleQLearning(TabularAgent):
     n_tables = 2
 
 
-# The TD rules (what `qlearn train --algo` and the sweeps offer beside Dyna's planners).
+# The one-step TD rules, by name (the kernels' rules; every surface offers the
+# learners of agents/registry.py, these among them).
 ALGORITHMS: dict[str, type[TabularAgent]] = {
     k.algorithm: k for k in (QLearning, Sarsa, ExpectedSarsa, DoubleQLearning)
 }
-# Every tabular agent a file may hold, by its algorithm (agents.dyna adds its own).
-AGENTS: dict[str, type[TabularAgent]] = dict(ALGORITHMS)
+for _cls in ALGORITHMS.values():
+    declare_learner(
+        _cls.algorithm,
+        "one-step",
+        f"{__name__}:{_cls.__name__}",
+        "qlearn.agents.config:TabularConfig",
+    )
 
 
 if TYPE_CHECKING:  # mypy checks the contract: every tabular agent is a TableAgent

@@ -8,10 +8,11 @@ from typing import Any
 import click
 
 from qlearn.agents.config import TabularConfig, TrainResult
-from qlearn.agents.dyna import DYNA_AGENTS, OWN_FIELDS, DynaAgent, DynaConfig
-from qlearn.agents.linear import LINEAR_AGENTS, LinearAgent, LinearConfig
+from qlearn.agents.dyna import DynaAgent, DynaConfig
+from qlearn.agents.linear import LinearAgent, LinearConfig
 from qlearn.agents.multistep import MultistepConfig
-from qlearn.agents.tabular import AGENTS, TabularAgent, fit_many
+from qlearn.agents.registry import learners
+from qlearn.agents.tabular import TabularAgent, fit_many
 from qlearn.console import (
     SectionedCommand,
     config_from,
@@ -44,18 +45,14 @@ MULTI_FIELDS = tuple(f.name for f in dataclasses.fields(MultistepConfig) if f.na
 LINEAR_FIELDS = tuple(
     f.name for f in dataclasses.fields(LinearConfig) if f.name not in TD_FIELDS + MULTI_FIELDS
 )
-ALGOS: dict[str, Any] = {**AGENTS, **LINEAR_AGENTS}
-LAMBDA_ALGOS = ("sarsa-lambda", "watkins-q-lambda", *LINEAR_AGENTS)
-# Which algorithms take each option past the TD rules' (the rest refuse it, naming them).
-OPTION_ALGOS: dict[str, tuple[str, ...]] = {
-    **{name: tuple(DYNA_AGENTS) for name in DYNA_FIELDS},
-    **{name: (owner,) for name, owner in OWN_FIELDS.items()},  # kappa, theta: one learner's
-    "n": ("n-step-sarsa", "tree-backup"),
-    "target_epsilon": ("tree-backup",),
-    "lam": LAMBDA_ALGOS,
-    "trace": LAMBDA_ALGOS,
-    **{name: tuple(LINEAR_AGENTS) for name in LINEAR_FIELDS},
-}
+# The learners trained for episodes (the tables and the linear ones), as the registry
+# declares them, and which of them read each option past the TD settings (the rest
+# refuse it, naming those that do).
+ALGOS = {x.name: x for x in learners() if x.budget == "episodes"}
+OPTION_ALGOS: dict[str, tuple[str, ...]] = {}
+for _learner in ALGOS.values():
+    for _option in _learner.options:
+        OPTION_ALGOS[_option] = (*OPTION_ALGOS.get(_option, ()), _learner.name)
 
 
 @click.command(
@@ -146,7 +143,7 @@ def train(
     alpha and epsilon take a number or a schedule: linear:START:END:EPISODES,
     exponential:START:END:DECAY. For a Deep Q-Network see `qlearn dqn train`."""
     outputs = {"--out": out, "--plot": plot, "--plot-policy": plot_policy}
-    saved = "linear" if algo in LINEAR_AGENTS else "tabular"
+    saved = ALGOS[algo].file_kind
     for flag, path in outputs.items():
         writable_file(path, flag, model=saved if flag == "--out" else None)
     distinct_outputs(outputs)
@@ -214,7 +211,7 @@ def _agent(algo: str, problem: Any, hyperparameters: dict[str, Any]) -> Any:
     for name, value in list(hyperparameters.items()):
         if value is None and name in fallback:
             hyperparameters[name] = fallback[name]
-    return ALGOS[algo](config_from(cls, hyperparameters))
+    return ALGOS[algo].load()(config_from(cls, hyperparameters))
 
 
 def _report_data(
@@ -339,7 +336,7 @@ def _plot_curves(
         steps = isinstance(agent, LinearAgent)
         learning_curve(result, path, title=f"{algo} on {env}, seed {seed}", steps=steps)
         return
-    runs = [AGENTS[algo](agent.config) for _ in range(seeds)]
+    runs = [ALGOS[algo].load()(agent.config) for _ in range(seeds)]
     results = fit_many(runs, problem, episodes=episodes, seeds=list(range(seed, seed + seeds)))
     plan = value_iteration(problem, agent.config.gamma, progress=False)
     optimum = evaluate_policy(problem, plan.policy).expected_return

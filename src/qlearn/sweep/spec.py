@@ -2,8 +2,8 @@
 to vary (a grid), those to fix, the seeds and the budget; and the trials it expands to.
 
     env = "taxi"
-    algo = "q"                 # q, sarsa, expected-sarsa, double-q, or dqn
-    episodes = 100000          # tabular; dqn takes steps = ...
+    algo = "q"                 # any learner: q, sarsa, ..., dyna-q, linear-sarsa, dqn
+    episodes = 100000          # tables and linear; dqn takes steps = ...
     seeds = 10                 # 0..9, or a list
     [grid]
     alpha = [0.05, 0.1, 0.2]
@@ -23,13 +23,14 @@ to vary (a grid), those to fix, the seeds and the budget; and the trials it expa
     agreement_level = 0.99     # optional: episodes until agreement first reaches it
     check_every = 1000         # ... checked this often (episodes)
 
-A setting is any field of the algorithm's config (TabularConfig or DQNConfig); a
-value may be a schedule written as in the CLI ("linear:1:0.05:50000").
+algo is any learner of qlearn's (``qlearn.agents.registry``: the one-step rules,
+n-step and traces, Dyna, the linear learners over tiles, dqn). A setting is any
+field of its config that it reads (``Learner.settings``); a value may be a schedule
+written as in the CLI ("linear:1:0.05:50000").
 """
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import json
 import math
@@ -38,11 +39,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
-from qlearn.agents.config import TabularConfig
-from qlearn.agents.dqn import DQNConfig
-from qlearn.agents.tabular import ALGORITHMS
+from qlearn.agents.registry import Learner, learner, learners
 from qlearn.envs.registry import resolve
 from qlearn.errors import UserError, shown
 from qlearn.schedules import as_schedule
@@ -118,8 +118,13 @@ class SweepSpec:
         return out
 
     @property
+    def learner(self) -> Learner:
+        """The learner the trials train (agents/registry.py)."""
+        return learner(self.algo)
+
+    @property
     def is_dqn(self) -> bool:
-        return self.algo == "dqn"
+        return self.learner.family == "dqn"
 
     def trials(self) -> list[Trial]:
         """Every combination of the grid, for every seed, in a stable order."""
@@ -137,7 +142,7 @@ class SweepSpec:
         """The algorithm's config with these settings (schedules parsed)."""
         values = {k: _value(k, v) for k, v in settings.items()}
         try:
-            return (DQNConfig if self.is_dqn else TabularConfig)(**values)
+            return self.learner.config_class(**values)
         except TypeError as e:
             raise UserError(f"sweep: {e}") from None
 
@@ -148,10 +153,6 @@ def _value(name: str, v: Any) -> Any:
     if isinstance(v, list):
         return tuple(v)  # hidden = [64, 64]
     return v
-
-
-def _fields(cls: Any) -> set[str]:
-    return {f.name for f in dataclasses.fields(cls)}
 
 
 def _whole(key: str, v: Any, low: int = 1) -> int:
@@ -177,7 +178,7 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
         )
     algo, budget = _algo_and_budget(data)
     seeds = _seeds(data.get("seeds", 1))
-    valid = _fields(DQNConfig if algo == "dqn" else TabularConfig)
+    valid = set(learner(algo).settings())
     grid, fixed = _grid_and_fixed(data, valid, algo)
     search = data.get("search", "grid")
     if search not in ("grid", "optuna"):
@@ -187,6 +188,11 @@ def parse_spec(data: dict[str, Any]) -> SweepSpec:
         data = _optuna_space(data, grid)
     random, samples, random_seed = _random(data.get("random"), valid, grid, fixed, algo)
     metrics, level = _metrics(data.get("metrics", {}))
+    if level is not None and not learner(algo).table:
+        raise UserError(
+            f"[metrics] agreement_level is for a table's trials (checked against the plan "
+            f"every check_every episodes), not {algo}'s"
+        )
     spec = SweepSpec(
         data["env"],
         algo,
@@ -212,12 +218,18 @@ def _algo_and_budget(data: dict[str, Any]) -> tuple[str, int]:
     for key in ("env", "algo"):
         if not isinstance(data.get(key), str):
             raise UserError(f'the spec needs {key} = "..." (a string)')
-    resolve(data["env"])  # known, or refused now (not in every trial)
+    env_id = resolve(data["env"])  # known, or refused now (not in every trial)
     algo = data["algo"]
-    if algo not in (*ALGORITHMS, "dqn"):
-        raise UserError(f"algo {shown(algo)} is unknown; valid: {', '.join([*ALGORITHMS, 'dqn'])}")
-    budget_key = "steps" if algo == "dqn" else "episodes"
-    other = "episodes" if algo == "dqn" else "steps"
+    names = [x.name for x in learners()]
+    if algo not in names:
+        raise UserError(f"algo {shown(algo)} is unknown; valid: {', '.join(names)}")
+    made = gym.make(env_id)  # its spaces the learner's, or refused before any trial
+    try:
+        learner(algo).check_spaces(made)
+    finally:
+        made.close()
+    budget_key = learner(algo).budget
+    other = "episodes" if budget_key == "steps" else "steps"
     if other in data:
         raise UserError(f"{other} is not a budget of {algo}: give {budget_key}")
     if budget_key not in data:

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from qlearn.agents import dqn  # its DQN loads torch (the dqn extra) on first use
-from qlearn.agents.tabular import ALGORITHMS, TabularAgent, TrainingRun
+from qlearn.agents.tabular import TabularAgent, TrainingRun
 from qlearn.envs.adapters import as_problem
 from qlearn.evaluate import agreement, evaluate, score_gamma
 from qlearn.mdp import FiniteMDP
@@ -90,7 +90,7 @@ def warm_up(spec: SweepSpec) -> None:
     """Build the model and load the kernels a tabular trial needs (one short fit and
     evaluation of a throwaway agent), so that processes forked next have them."""
     mdp = _model(spec.env)
-    agent = ALGORITHMS[spec.algo](spec.config(spec.trials()[0].settings))
+    agent = spec.learner.load()(spec.config(spec.trials()[0].settings))
     agent.fit(mdp, episodes=1, seed=0, progress=False)
     evaluate(agent, mdp, episodes=1, seed=0, certify=False)
 
@@ -98,7 +98,8 @@ def warm_up(spec: SweepSpec) -> None:
 def run_tabular(
     spec: SweepSpec, trials: Sequence[Trial], workers: int | None = None
 ) -> list[dict[str, Any]]:
-    """Train and measure a batch of tabular trials at once (threads over the kernel).
+    """Train and measure a batch of trials of a table or linear learner at once
+    (threads over the kernels).
 
     Examples
     --------
@@ -109,7 +110,7 @@ def run_tabular(
     (2, ['curve', 'episodes_to_agreement', 'eval_mean_return'])
     """
     mdp = _model(spec.env)
-    agents = [ALGORITHMS[spec.algo](spec.config(t.settings)) for t in trials]
+    agents = [spec.learner.load()(spec.config(t.settings)) for t in trials]
 
     def one(i: int) -> dict[str, Any]:  # train and measure on a thread: the kernel frees the GIL
         t, agent = trials[i], agents[i]

@@ -13,6 +13,10 @@ from __future__ import annotations
 from typing import Any
 
 from qlearn.agents.dqn.config import DQNConfig
+from qlearn.agents.registry import declare_learner
+
+# Declared without torch: the class loads when first used.
+declare_learner("dqn", "dqn", "qlearn.agents.dqn:DQN", "qlearn.agents.dqn.config:DQNConfig")
 
 __all__ = ["DQN", "DQNConfig", "DQNResult", "evaluate_batch", "fit_batch", "vector_source"]
 
