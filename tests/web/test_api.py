@@ -10,6 +10,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 import qlearn
+import qlearn.agents.registry
 from qlearn.agents.tabular import ALGORITHMS
 from qlearn.apps.tictactoe import SHIPPED
 from qlearn.web.app import create_app
@@ -174,6 +175,88 @@ def test_a_dyna_q_run_is_fit_s_and_certifies_its_learned_model(client):
         assert r.status_code == 422, bad
     r = client.post("/api/runs", json={"problem": "taxi", "rule": "q", "planning_steps": 5})
     assert r.status_code == 400 and "planning_steps is for dyna-q" in r.json()["detail"]
+
+
+# Every table learner of the registry on the page, with the options it reads.
+PAGE_RUNS = {
+    "n-step-sarsa": {"n": 3},
+    "tree-backup": {"n": 2, "target_epsilon": 0.2},
+    "sarsa-lambda": {"lam": 0.8},
+    "watkins-q-lambda": {"lam": 0.5},
+    "dyna-q-plus": {"planning_steps": 5, "kappa": 0.001},
+    "prioritized-sweeping": {"planning_steps": 5, "theta": 0.0001},
+}
+
+
+def test_the_page_offers_every_table_learner_with_the_options_it_reads(client):
+    offered = client.get("/api/learners").json()["learners"]
+    tables = qlearn.agents.registry.learners(*qlearn.agents.registry.TABLE_FAMILIES)
+    assert [x["name"] for x in offered] == [x.name for x in tables]
+    for x in offered:
+        assert set(x["options"]) <= set(qlearn.agents.registry.learner(x["name"]).options)
+    assert set(PAGE_RUNS) | {"q", "sarsa", "expected-sarsa", "double-q", "dyna-q"} == {
+        x["name"] for x in offered
+    }
+
+
+@pytest.mark.parametrize("rule", sorted(PAGE_RUNS))
+def test_a_run_of_each_learner_is_fit_s_table_bit_for_bit(client, rule):
+    body = {"problem": "frozenlake", "rule": rule, "alpha": 0.2, "gamma": 0.9, "seed": 6}
+    run = client.post("/api/runs", json={**body, **PAGE_RUNS[rule]}).json()
+    assert all(run[k] == v for k, v in PAGE_RUNS[rule].items())
+    client.post(f"/api/runs/{run['id']}/train", json={"episodes": 40})
+    done = client.post(f"/api/runs/{run['id']}/train", json={"episodes": 60}).json()
+    cls = qlearn.agents.registry.learner(rule).load()
+    agent = cls(alpha=0.2, gamma=0.9, epsilon=0.1, **PAGE_RUNS[rule])
+    agent.fit("frozenlake", episodes=100, seed=6)
+    assert np.array_equal(np.array(done["q"], dtype=float), agent.q)
+
+
+@pytest.mark.parametrize(
+    "body,status,says",
+    [
+        ({"rule": "q", "n": 3}, 400, "n is for n-step-sarsa, tree-backup, not q"),
+        ({"rule": "sarsa-lambda", "n": 3}, 400, "not sarsa-lambda"),
+        ({"rule": "dyna-q", "kappa": 0.1}, 400, "kappa is for dyna-q-plus, not dyna-q"),
+        ({"rule": "dyna-q-plus", "theta": 0.1}, 400, "theta is for prioritized-sweeping"),
+        ({"rule": "n-step-sarsa", "n": 0}, 422, "greater than or equal to 1"),
+        ({"rule": "n-step-sarsa", "n": 101}, 422, "less than or equal to 100"),
+        ({"rule": "n-step-sarsa", "n": 2.5}, 422, "valid integer"),
+        ({"rule": "sarsa-lambda", "lam": 1.5}, 422, "less than or equal to 1"),
+        ({"rule": "sarsa-lambda", "lam": "high"}, 422, "valid number"),
+        ({"rule": "dyna-q-plus", "kappa": -1}, 422, "greater than or equal to 0"),
+        ({"rule": "prioritized-sweeping", "theta": 1e300}, 422, "less than or equal"),
+        ({"rule": "linear-sarsa"}, 422, "Input should be"),
+        ({"rule": "dqn"}, 422, "Input should be"),
+    ],
+)
+def test_a_learner_s_bad_options_are_refused_in_one_line(client, body, status, says):
+    r = client.post("/api/runs", json={"problem": "frozenlake", **body})
+    assert r.status_code == status, r.text
+    detail = r.json()["detail"]
+    text = detail if isinstance(detail, str) else json.dumps(detail)
+    assert says in text and "\n" not in text, text
+
+
+@pytest.mark.parametrize(
+    "body",
+    [
+        {"rule": "sarsa-lambda", "lam": 0.9},
+        {"rule": "tree-backup", "n": 50},
+        {"rule": "prioritized-sweeping", "planning_steps": 5},
+    ],
+)
+def test_what_one_request_may_train_is_bounded_by_the_learner_s_work(client, body):
+    """Traces, n-step returns and the sweeping's queue cost more than a step: one
+    request trains at most the problem's bound over that work, the page is told it."""
+    q = client.post("/api/runs", json={"problem": "traffic"}).json()
+    run = client.post("/api/runs", json={"problem": "traffic", **body}).json()
+    most = run["most_episodes"]
+    assert 1 <= most < q["most_episodes"] // 10
+    r = client.post(f"/api/runs/{run['id']}/train", json={"episodes": most + 1})
+    assert r.status_code == 400 and f"at most {most:,}" in r.json()["detail"]
+    r = client.get(f"/api/runs/{run['id']}/stream?episodes={most + 1}&piece={most + 1}")
+    assert r.status_code == 400 and f"at most {most:,} episodes" in r.json()["detail"]
 
 
 def test_route_and_taxi(client):

@@ -18,6 +18,7 @@ need_chromium()
 import uvicorn  # noqa: E402
 from playwright.sync_api import sync_playwright  # noqa: E402
 
+import qlearn.agents.registry  # noqa: E402
 from qlearn.web.app import create_app  # noqa: E402
 
 
@@ -173,6 +174,33 @@ def test_watch_dyna_q_plan_with_its_slider(page, tmp_path):
     screenshot(page, "learn_dyna.png", tmp_path)
     page.select_option("#rule", "q")
     assert page.is_hidden("#planning-row")
+
+
+def test_a_learner_shows_only_the_options_it_reads_and_sends_them(page):
+    """The learner list comes from the registry; the tree backup shows n and its
+    target's epsilon (not the planning slider nor lambda), and the run uses them."""
+    page.click("[data-tab=learn]")
+    offered = page.eval_on_selector_all("#rule option", "os => os.map(o => o.value)")
+    assert {"tree-backup", "sarsa-lambda", "prioritized-sweeping"} <= set(offered)
+    page.select_option("#problem", "frozenlake")
+    page.select_option("#rule", "tree-backup")
+    assert page.is_visible("#opt-n") and page.is_visible("#opt-target_epsilon")
+    assert page.is_hidden("#planning-row") and page.is_hidden("#opt-lam")
+    page.fill("#opt-n", "3")
+    before = page.get_attribute("#learn", "data-run") or ""
+    page.click("[data-action=start-run]")
+    page.wait_for_function(
+        "b => (document.getElementById('learn').dataset.run || '') !== b", arg=before
+    )
+    run = page.evaluate(
+        "async () => (await fetch('/api/runs/' + "
+        "document.getElementById('learn').dataset.run)).json()"
+    )
+    assert (run["rule"], run["n"]) == ("tree-backup", 3)
+    default = qlearn.agents.registry.learner("tree-backup").config_class().target_epsilon
+    assert run["target_epsilon"] == default
+    page.select_option("#rule", "sarsa-lambda")
+    assert page.is_visible("#opt-lam") and page.is_hidden("#opt-n")
 
 
 def test_pick_a_route(page, tmp_path):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import AsyncIterator
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
@@ -26,15 +26,20 @@ from qlearn.web.games import Game, Models, new_game
 from qlearn.web.sessions import Session, SessionStore
 from qlearn.web.training import (
     MOST_PLANNING_STEPS,
+    OPTIONS,
     PROBLEMS,
+    RULES,
     Run,
     defaults,
-    most_episodes,
+    page_learners,
     start_run,
 )
 
 COOKIE = "qlearn_session"
-Rule = Literal["q", "sarsa", "expected-sarsa", "double-q", "dyna-q"]
+if TYPE_CHECKING:
+    Rule = str
+else:  # every table learner of the registry (training.RULES), as the schema's enum
+    Rule = Literal[RULES]
 Problem = Literal[
     "factory", "slipgrid", "frozenlake", "cliffwalking", "taxi", "traffic", "dynamaze"
 ]
@@ -78,7 +83,16 @@ class NewRun(Body):
     epsilon: float | None = Field(None, ge=0, le=1)
     seed: int = Field(0, ge=0, le=2**32 - 1)
     planning_steps: int | None = Field(
-        None, ge=0, le=MOST_PLANNING_STEPS, description="Dyna-Q's planning steps (dyna-q only)"
+        None, ge=0, le=MOST_PLANNING_STEPS, description="the Dyna learners' planning steps"
+    )
+    n: int | None = Field(None, ge=1, le=100, description="n-step SARSA's and the tree backup's n")
+    lam: float | None = Field(None, ge=0, le=1, description="the traces' lambda")
+    target_epsilon: float | None = Field(
+        None, ge=0, le=1, description="the tree backup's target policy's epsilon"
+    )
+    kappa: float | None = Field(None, ge=0, le=1, description="Dyna-Q+'s exploration bonus")
+    theta: float | None = Field(
+        None, ge=0, le=1e6, description="prioritized sweeping's priority threshold"
     )
 
 
@@ -190,11 +204,18 @@ def runs_router() -> APIRouter:
     async def problems() -> dict[str, Any]:
         return {name: defaults(name) for name in PROBLEMS}
 
+    @router.get(
+        "/api/learners",
+        summary="The learners a run may use, each with the options it reads",
+        responses=ERRORS,
+    )
+    async def learners() -> dict[str, Any]:
+        return {"learners": page_learners()}
+
     @router.post("/api/runs", summary="Start a training run", responses=ERRORS)
     def create_run(body: NewRun, s: Sess) -> dict[str, Any]:
         settings = {"alpha": body.alpha, "gamma": body.gamma, "epsilon": body.epsilon}
-        if body.planning_steps is not None:
-            settings["planning_steps"] = body.planning_steps
+        settings.update({k: getattr(body, k) for k in OPTIONS if getattr(body, k) is not None})
         with s.lock:
             r = start_run(body.problem, body.rule, settings, body.seed)
             rid = s.runs.add(r)
@@ -249,8 +270,8 @@ def stream(
             f"{episodes:,} episodes in pieces of {piece:,} are more than {MOST_EVENTS:,} "
             "events: ask for bigger pieces"
         )
-    if episodes > most_episodes(r.name):
-        raise UserError(f"at most {most_episodes(r.name):,} episodes of {r.name} a request")
+    if episodes > r.most_episodes():
+        raise UserError(f"at most {r.most_episodes():,} episodes of this run a request")
 
     limits = request.app.state.store.limits
     cadence = FullStates(limits.full_state_seconds)

@@ -1,10 +1,12 @@
-"""Training runs the page watches: a TD rule (or Dyna-Q) on one of qlearn's problems,
+"""Training runs the page watches: any table learner of qlearn's (the one-step rules,
+n-step and traces, Dyna: ``agents.registry``) on one of qlearn's problems,
 run in pieces (each piece continues the last, so the table is fit's, bit for bit),
 with the planned optimum beside it and the certificate after each piece (and, for
 Dyna-Q, the optimum of the model it has learned, certified on the true one)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -12,8 +14,9 @@ from typing import Any
 import numpy as np
 
 from qlearn.agents.config import TabularConfig
-from qlearn.agents.dyna import DynaAgent, DynaQ
-from qlearn.agents.tabular import ALGORITHMS, TabularAgent, TrainingRun
+from qlearn.agents.dyna import DynaAgent
+from qlearn.agents.registry import TABLE_FAMILIES, learner, learners
+from qlearn.agents.tabular import TabularAgent, TrainingRun
 from qlearn.apps.factory import factory_mdp
 from qlearn.apps.traffic import Intersection
 from qlearn.envs.adapters import from_gymnasium
@@ -21,14 +24,25 @@ from qlearn.envs.grids import grid_of
 from qlearn.envs.registry import recommended
 from qlearn.errors import UserError
 from qlearn.evaluate import optimality
+from qlearn.kernels.traces import TRACE_FLOOR
 from qlearn.mdp import FiniteMDP
 from qlearn.planning import PlanResult, value_iteration
 from qlearn.schedules import Schedule
 
 PROBLEMS = ("factory", "slipgrid", "frozenlake", "cliffwalking", "taxi", "traffic", "dynamaze")
-RULES = (*ALGORITHMS, "dyna-q")
+RULES = tuple(x.name for x in learners(*TABLE_FAMILIES))  # every learner with a table
 MOST_PLANNING_STEPS = 200  # the slider's end: 200 updates a step keep a piece quick
 DEFAULT_PLANNING_STEPS = 5
+# The options the page sets, each for the learners that read it (the registry's):
+# its bounds, and whether it is a whole number. (trace and model keep their defaults.)
+OPTIONS: dict[str, tuple[float, float, bool]] = {
+    "planning_steps": (0, MOST_PLANNING_STEPS, True),
+    "n": (1, 100, True),
+    "lam": (0.0, 1.0, False),
+    "target_epsilon": (0.0, 1.0, False),
+    "kappa": (0.0, 1.0, False),
+    "theta": (0.0, 1e6, False),
+}
 CURVE_POINTS = 2_000  # a run's learning curve keeps at most this many points
 STEPS_PER_REQUEST = 20_000_000  # the most steps' worth of episodes one request may ask for
 
@@ -49,6 +63,47 @@ def most_episodes(name: str) -> int:
     """The episodes of ``name`` one request may train: about 20 million steps' worth, an
     episode counted at its time limit (1,000 steps where it has none)."""
     return max(1, STEPS_PER_REQUEST // (problem(name).max_steps or 1_000))
+
+
+def step_work(settings: dict[str, Any], mdp: FiniteMDP) -> int:
+    """What one step of a learner with these settings costs, in one-step updates, at
+    most: the planning updates after it, the n rewards of an n-step return, the traces
+    it updates (a trace lives until (gamma lambda)^k falls under ``TRACE_FLOOR``, and
+    there are at most as many as state-action pairs).
+
+    Examples
+    --------
+    >>> mdp = problem("frozenlake")
+    >>> step_work({"gamma": 0.9}, mdp), step_work({"gamma": 0.9, "planning_steps": 5}, mdp)
+    (1, 6)
+    >>> step_work({"gamma": 0.99, "lam": 0.9}, mdp)
+    64
+    """
+    work = (1 + int(settings.get("planning_steps", 0))) * int(settings.get("n", 1))
+    lam = settings.get("lam")
+    if lam is not None:
+        decay = float(settings["gamma"]) * float(lam)
+        pairs = mdp.n_states * mdp.n_actions
+        lives = pairs if decay >= 1 else math.ceil(math.log(TRACE_FLOOR) / math.log(decay or 0.5))
+        work *= max(1, min(pairs, lives))
+    if "theta" in settings:  # prioritized sweeping queues the predecessors of each update
+        work *= 1 + most_predecessors(mdp)
+    return work
+
+
+def most_predecessors(mdp: FiniteMDP) -> int:
+    """The most state-action pairs that can lead into one state: what one update of
+    prioritized sweeping may put on its queue.
+
+    Examples
+    --------
+    >>> most_predecessors(problem("taxi")), most_predecessors(problem("frozenlake"))
+    (6, 16)
+    """
+    s, a, k = np.nonzero(mdp.prob > 0)
+    into = mdp.next_state[s, a, k].astype(np.int64)
+    links = np.unique((s * mdp.n_actions + a) * mdp.n_states + into)
+    return int(np.bincount(links % mdp.n_states, minlength=mdp.n_states).max())
 
 
 def defaults(name: str) -> dict[str, float]:
@@ -127,8 +182,13 @@ class Run:
     last: dict[str, Any] | None = None  # the last single update, for the page
     partial: float = 0.0  # the return so far of an episode single updates began
 
+    def most_episodes(self) -> int:
+        """The episodes one request may train this run: ``most_episodes`` of its problem
+        over what a step of its learner costs (``step_work``)."""
+        return max(1, most_episodes(self.name) // step_work(self.settings, self.training.problem))
+
     def train(self, episodes: int) -> None:
-        most = most_episodes(self.name) // (1 + int(self.settings.get("planning_steps", 0)))
+        most = self.most_episodes()
         if episodes > most:
             raise UserError(
                 f"{episodes:,} episodes of {self.name} are more than one request may ask "
@@ -196,6 +256,7 @@ class Run:
             "rule": self.rule,
             **self.settings,
             "seed": self.seed,
+            "most_episodes": self.most_episodes(),
             "episodes": self.training.done,
             "steps": self.steps,
             "q": _finite(q),
@@ -226,32 +287,62 @@ def _finite(a: np.ndarray) -> list[list[float | None]]:
     return [[_number(v) for v in row] for row in np.asarray(a, dtype=np.float64)]
 
 
+def page_learners() -> list[dict[str, Any]]:
+    """The learners the page offers, each with the options it sets (``OPTIONS``).
+
+    Examples
+    --------
+    >>> [x for x in page_learners() if x["name"] == "tree-backup"][0]["options"]
+    ['n', 'target_epsilon']
+    """
+    return [
+        {"name": x.name, "family": x.family, "options": [o for o in x.options if o in OPTIONS]}
+        for x in learners(*TABLE_FAMILIES)
+    ]
+
+
 def start_run(name: str, rule: str, settings: dict[str, float | None], seed: int) -> Run:
-    """A run of ``rule`` on problem ``name``; settings left None take the defaults
-    (``planning_steps``: Dyna-Q's only, 5 by default).
+    """A run of ``rule`` (any table learner) on problem ``name``; settings left None
+    take the defaults (``planning_steps``: 5 here), and an option the rule does not
+    read is refused, naming those that do.
 
     Examples
     --------
     >>> run = start_run("dynamaze", "dyna-q", {"planning_steps": 10}, 0)
     >>> run.settings["planning_steps"], run.training.done
     (10, 0)
+    >>> start_run("taxi", "tree-backup", {"n": 3}, 0).settings["n"]
+    3
     """
     mdp = problem(name)
     if rule not in RULES:
         raise UserError(f"unknown rule {rule!r}; valid: {', '.join(RULES)}")
-    n = settings.pop("planning_steps", None)
-    if n is not None and rule != "dyna-q":
-        raise UserError(f"planning_steps is for dyna-q, not {rule}")
+    entry = learner(rule)
+    options: dict[str, float] = {}
+    for key in OPTIONS:
+        value = settings.pop(key, None)
+        if value is not None:
+            options[key] = value
+    for key in options:
+        if key not in entry.options:
+            readers = [x.name for x in learners(*TABLE_FAMILIES) if key in x.options]
+            raise UserError(f"{key} is for {', '.join(readers)}, not {rule}")
+    if "planning_steps" in entry.options:
+        options.setdefault("planning_steps", DEFAULT_PLANNING_STEPS)
+    for key, value in options.items():
+        low, high, whole = OPTIONS[key]
+        if not low <= float(value) <= high or (whole and float(value) != int(value)):
+            kind = "a whole number" if whole else "a number"
+            raise UserError(f"{key} must be {kind} in [{low:g}, {high:g}], got {value}")
+        options[key] = int(value) if whole else float(value)
     chosen: dict[str, Any] = defaults(name)
     chosen.update({k: float(v) for k, v in settings.items() if v is not None})
     check_gamma(name, chosen["gamma"])
     config = TabularConfig(alpha=chosen["alpha"], gamma=chosen["gamma"], epsilon=chosen["epsilon"])
-    agent: TabularAgent
-    if rule == "dyna-q":
-        chosen["planning_steps"] = DEFAULT_PLANNING_STEPS if n is None else int(n)
-        agent = DynaQ(planning_steps=chosen["planning_steps"], **vars_of(config))
-    else:
-        agent = ALGORITHMS[rule](config)
+    learner_config = entry.config_class(**vars_of(config), **options)
+    # the run's settings show every option the learner reads, the defaults too
+    chosen.update({k: getattr(learner_config, k) for k in entry.options if k in OPTIONS})
+    agent: TabularAgent = entry.load()(learner_config)
     return Run(name, rule, chosen, seed, agent, TrainingRun(agent, mdp, seed=seed))
 
 

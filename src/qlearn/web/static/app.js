@@ -190,7 +190,7 @@ function showRun(state) {
   $("[data-field=gap]").textContent = state.gap === null ? "-" : state.gap.toPrecision(4);
   $("[data-field=agreement]").textContent =
     state.agreement === null ? "-" : `${(100 * state.agreement).toFixed(1)}%`;
-  const dyna = state.rule === "dyna-q";
+  const dyna = state.model_gap !== undefined;  // a Dyna learner: its learned model
   document.querySelectorAll("[data-dyna]").forEach((el) => (el.hidden = !dyna));
   if (dyna) {
     const greedy = state.model_greedy || state.greedy;
@@ -203,18 +203,50 @@ function showRun(state) {
   }
 }
 
+// The learners the server offers (/api/learners, from qlearn's registry), each with
+// the options it reads: only those options are shown, and only those are sent.
+let learners = {};
+
 function showPlanning() {
-  $("#planning-row").hidden = $("#rule").value !== "dyna-q";
+  const reads = learners[$("#rule").value] || [];
+  document.querySelectorAll("[data-option]").forEach((el) => {
+    el.hidden = !reads.includes(el.dataset.option);
+  });
   $("#planning-label").textContent = $("#planning").value;
 }
 $("#rule").addEventListener("change", showPlanning);
 $("#planning").addEventListener("input", showPlanning);
+
+function options() {
+  const out = {};
+  (learners[$("#rule").value] || []).forEach((name) => {
+    if (name === "planning_steps") {
+      out.planning_steps = Number($("#planning").value);
+      return;
+    }
+    const text = $(`#opt-${name}`).value;
+    if (text !== "") out[name] = Number(text);
+  });
+  return out;
+}
+
+async function loadLearners() {
+  const found = await api("GET", "/api/learners");
+  const select = $("#rule");
+  found.learners.forEach((x) => {
+    learners[x.name] = x.options;
+    select.add(new Option(x.name, x.name));
+  });
+  select.value = "q";
+  showPlanning();
+}
 
 function fail(e) {
   $("#learn-error").textContent = e.message;
 }
 
 async function loadProblems() {
+  await loadLearners();
   const problems = await api("GET", "/api/problems");
   const select = $("#problem");
   Object.keys(problems).forEach((name) => select.add(new Option(name, name)));
@@ -249,7 +281,7 @@ async function startRun() {
         gamma: Number($("#gamma").value),
         epsilon: Number($("#epsilon").value),
         seed: Number($("#seed").value),
-        ...($("#rule").value === "dyna-q" ? { planning_steps: Number($("#planning").value) } : {}),
+        ...options(),
     })
   );
 }
@@ -296,8 +328,10 @@ $("[data-action=run]").addEventListener("click", async () => {
     return;
   }
   stop();
-  const piece = PIECES[$("#speed").value];
-  source = new EventSource(`/api/runs/${r.id}/stream?episodes=${piece * 50}&piece=${piece}`);
+  // the run's learner bounds what one request may train (most_episodes)
+  const piece = Math.min(PIECES[$("#speed").value], r.most_episodes);
+  const episodes = Math.min(piece * 50, r.most_episodes);
+  source = new EventSource(`/api/runs/${r.id}/stream?episodes=${episodes}&piece=${piece}`);
   source.onmessage = (ev) => {
     const state = JSON.parse(ev.data);
     if (state.partial) showProgress(state);
