@@ -5,6 +5,7 @@
     python benchmarks/bench_dqn_cartpole.py --batched                 # + the seeds as one batch
     python benchmarks/bench_dqn_cartpole.py --scaling 1,4,20,64       # steps/s against N
     python benchmarks/bench_dqn_cartpole.py --same-learner            # alone vs batched, 0-39
+    python benchmarks/bench_dqn_cartpole.py --seams                   # PER and dueling on/off
 
 The protocol. qlearn's defaults (``DQNConfig()``) were chosen by measurement on
 seeds 0-39 only (the tuning seeds); this report runs on seeds from 1000 on, which
@@ -23,6 +24,9 @@ throughput alone (selection and early stop off, ``--scaling-steps`` steps a seed
 qlearn's batch of N seeds, and N Stable-Baselines3 processes (every core) with
 qlearn's own hyperparameters (the same network, buffer, training rounds and n-step
 returns; SB3's DQN is not Double DQN), steps per second per seed and in total.
+``--seams`` trains the held-out seeds as one batch four times: the defaults,
+prioritized replay, dueling heads, and both (one config field each, nothing else
+changed), each judged by the same test, side by side (solved, median return, time).
 ``--same-learner`` trains seeds 0-39 (the tuning seeds: this is no claim of quality)
 alone and as one batch and compares the two as samples: solved shares by Fisher's
 exact test, final returns by Mann-Whitney and Kolmogorov-Smirnov (scipy).
@@ -87,10 +91,12 @@ def run_qlearn(seed: int, steps: int) -> dict[str, Any]:
     }
 
 
-def run_batched(seeds: range, steps: int) -> dict[str, Any]:
+def run_batched(seeds: range, steps: int, **config: Any) -> dict[str, Any]:
     """The seeds as one batch on every core, each judged as run_qlearn judges one."""
     t0 = time.perf_counter()
-    agents, results = DQN().fit_many("CartPole-v1", seeds=seeds, steps=steps, progress=False)
+    agents, results = DQN(**config).fit_many(
+        "CartPole-v1", seeds=seeds, steps=steps, progress=False
+    )
     seconds = time.perf_counter() - t0
     runs = []
     for seed, agent, result in zip(seeds, agents, results, strict=True):
@@ -179,6 +185,30 @@ def same_learner(seeds: range, steps: int) -> dict[str, Any]:
     return out
 
 
+SEAMS = {
+    "defaults": {},
+    "prioritized replay": {"prioritized_replay": True},
+    "dueling": {"dueling": True},
+    "both": {"prioritized_replay": True, "dueling": True},
+}
+
+
+def seams(seeds: range, steps: int) -> dict[str, Any]:
+    """The held-out seeds as one batch with each of the DQN's two options on and off."""
+    out: dict[str, Any] = {"seeds": [seeds.start, seeds.stop - 1], "steps": steps}
+    for name, config in SEAMS.items():
+        run = run_batched(seeds, steps, **config)
+        returns = [r["mean_return"] for r in run["runs"]]
+        out[name] = {"config": config, "seconds": run["seconds"],
+                     "solved": sum(x >= SOLVED for x in returns),
+                     "returns": _distribution(returns)}  # fmt: skip
+        row = out[name]
+        print(f"{name:20s} solved {row['solved']:2d}/{len(seeds)}, median return "
+              f"{row['returns']['median']:6.1f}, min {row['returns']['min']:6.1f}, "
+              f"{run['seconds']:6.1f} s", flush=True)  # fmt: skip
+    return out
+
+
 def _distribution(returns: list[float]) -> dict[str, Any]:
     r = np.sort(np.asarray(returns))
     return {
@@ -200,6 +230,7 @@ def main() -> None:
     p.add_argument("--scaling", help="only the throughput of N seeds, e.g. 1,4,20,64")
     p.add_argument("--scaling-steps", type=int, default=10_000, help="steps a seed (--scaling)")
     p.add_argument("--same-learner", action="store_true", help="seeds 0-39 alone and batched")
+    p.add_argument("--seams", action="store_true", help="prioritized replay, dueling: on/off")
     args = p.parse_args()
     if args.same_learner:
         out = same_learner(range(0, 40), args.steps)
@@ -222,6 +253,12 @@ def main() -> None:
             file=sys.stderr,
         )
         sys.exit(2)
+    if args.seams:
+        out = seams(seeds, args.steps)
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(out, f, indent=2)
+        return
     if args.scaling:
         sizes = [int(x) for x in args.scaling.split(",")]
         table = scaling(sizes, args.scaling_steps, sb3=not args.no_sb3)

@@ -253,7 +253,7 @@ def test_no_private_name_is_used_outside_its_module(module):
     assert not uses, f"{module} uses private names of other modules: {uses}"
 
 
-LONGEST = 60  # lines a function may take outside kernels/ (DESIGN.md: one job, one screen)
+LONGEST = 60  # lines a function may take outside kernels/ (ARCHITECTURE.md: one job, one screen)
 
 
 def _code_lines(n: ast.FunctionDef | ast.AsyncFunctionDef) -> int:

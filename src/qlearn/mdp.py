@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from qlearn.errors import UserError, affordable
+from qlearn.errors import UserError, affordable, positive_int, shown
 from qlearn.kernels.model import (
     OUTCOME,
     OUTCOME_FIELDS,
@@ -627,7 +627,7 @@ class FiniteMDP:
         >>> mdp.n_states, mdp.n_outcomes, float(mdp.reward[2, 1, 0])
         (4, 1, 1.0)
         """
-        S, A = _positive_int("n_states", n_states), _positive_int("n_actions", n_actions)
+        S, A = positive_int("n_states", n_states), positive_int("n_actions", n_actions)
         # (per outcome: probability, next state, reward, terminated; per pair a mask bit)
         affordable(26.0 * S * A, f"a model of {S:,} states x {A:,} actions")
         allowed_ = _mask_of(allowed, S, A)
@@ -726,16 +726,10 @@ def _successors(
 
 
 # ------------------------------------------------------------- from_function's checks
-def _positive_int(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise UserError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
-
-
 def _check_max_steps(m: Any) -> None:
     """A UserError unless ``m`` is None or a positive integer (not a bool)."""
-    if m is not None and (isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m <= 0):
-        raise UserError(f"max_steps must be a positive integer or None, got {m}")
+    if m is not None:
+        positive_int("max_steps", m)
 
 
 def _mask_of(allowed: ArrayLike | None, S: int, A: int) -> NDArray[np.bool_]:
@@ -783,24 +777,24 @@ def _outcome_list(listed: Any, s: int, a: int, S: int) -> list[tuple[float, int,
     if isinstance(listed, (str, bytes)) or not isinstance(listed, Sequence) or not listed:
         raise UserError(
             f"{where} must return a non-empty list of (probability, next_state, reward, "
-            f"terminated) tuples, got {_short(listed)}"
+            f"terminated) tuples, got {shown(listed)}"
         )
     checked = []
     for item in listed:
         if isinstance(item, (str, bytes)) or not isinstance(item, Sequence) or len(item) != 4:
             raise UserError(
-                f"{where} lists {_short(item)}; each outcome is a tuple "
+                f"{where} lists {shown(item)}; each outcome is a tuple "
                 "(probability, next_state, reward, terminated)"
             )
         p, s_next, r, done = item
         if isinstance(s_next, bool) or not isinstance(s_next, (int, np.integer)):
-            raise UserError(f"{where}: next_state must be an integer, got {_short(s_next)}")
+            raise UserError(f"{where}: next_state must be an integer, got {shown(s_next)}")
         if not 0 <= s_next < S:
             raise UserError(f"{where}: next_state {s_next} is out of range 0..{S - 1}")
         numbers = (int, float, np.integer, np.floating)
         if not all(isinstance(v, numbers) and not isinstance(v, (bool, np.bool_)) for v in (p, r)):
             raise UserError(  # (not text that reads as one, nor a bool)
-                f"{where}: probability and reward must be numbers, got {_short(p)} and {_short(r)}"
+                f"{where}: probability and reward must be numbers, got {shown(p)} and {shown(r)}"
             )
         p_, r_ = float(p), float(r)
         if not (np.isfinite(p_) and p_ >= 0):
@@ -809,7 +803,7 @@ def _outcome_list(listed: Any, s: int, a: int, S: int) -> list[tuple[float, int,
             raise UserError(f"{where}: reward must be finite, got {r_}")
         flag = isinstance(done, (bool, np.bool_, int, np.integer)) and int(done) in (0, 1)
         if not flag:
-            raise UserError(f"{where}: terminated must be True or False, got {_short(done)}")
+            raise UserError(f"{where}: terminated must be True or False, got {shown(done)}")
         checked.append((p_, int(s_next), r_, bool(done)))
     return checked
 
@@ -829,8 +823,3 @@ def _start_of(initial: Any, S: int) -> NDArray[np.float64]:
             f"got shape {start.shape}"
         )
     return start
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."

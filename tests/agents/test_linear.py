@@ -157,6 +157,12 @@ def test_which_envs_run_in_the_kernel():
     assert classic_world(gym.make("MountainCar-v0", goal_velocity=0.1)) is None
     assert classic_world(Wrapped(gym.make("CartPole-v1"))) is None
     assert classic_world(gym.make("Acrobot-v1")) is None
+    # the book's reward (0 a step, -1 at the end) is not the kernel's CartPole
+    assert classic_world(gym.make("CartPole-v1", sutton_barto_reward=True)) is None
+    env = gym.make("CartPole-v1")
+    assert classic_world(env) == (World.CARTPOLE, 500)
+    first = env.reset(seed=3)[0]
+    assert np.array_equal(env.reset(seed=3)[0], first)  # the probe left the env alone
 
 
 def test_any_box_env_trains_in_the_python_loop():

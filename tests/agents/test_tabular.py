@@ -268,3 +268,17 @@ def test_rewards_that_would_carry_q_past_a_float_are_refused_counting_live_ones_
     masked = qlearn.FiniteMDP.from_arrays(P, R, terminal=[1], allowed=[[False, True], [True, True]])
     assert masked.live_reward_bound == 0.0
     qlearn.QLearning(gamma=0.99).fit(masked, episodes=5, seed=0)  # no refusal
+
+
+def test_one_fit_for_every_table_learner_and_a_step_budget_only_where_it_counts_steps():
+    """fit is TabularAgent's alone: the Dyna learners take a budget of real steps,
+    the others refuse one in one line, and every learner needs episodes or steps."""
+    assert qlearn.DynaQ.fit is qlearn.QLearning.fit is qlearn.SarsaLambda.fit
+    with pytest.raises(qlearn.UserError, match="steps is for the learners that count real"):
+        qlearn.QLearning().fit("taxi", steps=100, seed=0)
+    with pytest.raises(qlearn.UserError, match="^give episodes$"):
+        qlearn.TreeBackup().fit("taxi", seed=0)
+    with pytest.raises(qlearn.UserError, match="give episodes, steps or both"):
+        qlearn.DynaQ().fit("taxi", seed=0)
+    r = qlearn.DynaQ(planning_steps=2).fit("taxi", steps=700, seed=0)
+    assert r.steps == 700 and r.episodes == len(r.returns) >= 1

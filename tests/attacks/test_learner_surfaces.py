@@ -85,6 +85,22 @@ SPECS = {
     ),
     "steps for dyna": (_spec("dynamaze", "dyna-q", budget="steps = 5"), "give episodes"),
     "episodes for dqn": (_spec("CartPole-v1", "dqn"), "give steps"),
+    "prioritized replay as text": (
+        _spec("CartPole-v1", "dqn", '[fixed]\nprioritized_replay = "yes"\n', budget="steps = 5"),
+        "prioritized_replay must be True or False",
+    ),
+    "dueling as a number": (
+        _spec("CartPole-v1", "dqn", "[grid]\ndueling = [true, 1]\n", budget="steps = 5"),
+        "dueling",
+    ),
+    "prioritized replay on q": (
+        _spec("taxi", "q", "[fixed]\nprioritized_replay = true\n"),
+        "prioritized_replay: not a setting of q",
+    ),
+    "dueling on linear": (
+        _spec("MountainCar-v0", "linear-q", "[fixed]\ndueling = true\n"),
+        "dueling: not a setting of linear-q",
+    ),
     "unknown learner": (_spec("taxi", "q-lambda"), "valid: q, sarsa, expected-sarsa"),
     "learner not a string": ('env = "taxi"\nalgo = 3\nepisodes = 5\n', 'algo = "..."'),
 }
@@ -105,3 +121,41 @@ def test_a_bad_learner_spec_is_refused_before_any_work(name, dry_run, tmp_path, 
     assert len(lines) == 1 and lines[0].startswith("qlearn: error: "), (name, err[-800:])
     assert says in lines[0], (says, lines[0])
     assert not (tmp_path / "sweeps").exists()  # no folder left behind
+
+
+# The DQN's two newest options at the command line and in its files.
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["--dueling=yes"], "dueling"),
+        (["--prioritized-replay", "3"], "Got unexpected extra argument"),
+        (["--no-dueling", "--dueling", "--steps", "0"], "steps"),
+    ],
+)
+def test_bad_dqn_options_are_refused_in_one_line(args, says, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = CliRunner().invoke(main, ["dqn", "train", "CartPole-v1", *args])
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output and says in result.output
+    assert not list(tmp_path.iterdir())  # nothing written
+
+
+def test_a_model_whose_head_is_not_its_config_s_is_refused(tmp_path):
+    """A file that says dueling over plain weights (or the reverse) is refused as
+    corrupt, never loaded into a network of the other shape."""
+    torch = pytest.importorskip("torch")
+    from qlearn import ModelFileError
+    from qlearn.agents.dqn import DQN
+    from qlearn.io import load_safetensors, save_safetensors
+
+    agent = DQN(hidden=(8,), learning_starts=50, select_every=0)
+    agent.fit("CartPole-v1", steps=100, seed=0, progress=False)
+    path = tmp_path / "plain.safetensors"
+    agent.save(path)
+    arrays, meta = load_safetensors(path, kind="dqn")
+    meta["config"]["dueling"] = True
+    forged = tmp_path / "forged.safetensors"
+    save_safetensors(forged, arrays, meta)
+    with pytest.raises(ModelFileError, match="corrupt qlearn DQN file"):
+        DQN.load(forged)
+    assert torch.is_tensor(DQN.load(path).online.linears[0].weight)

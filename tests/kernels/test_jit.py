@@ -68,6 +68,37 @@ def test_the_one_copy_applies_to_the_installed_numba():
     assert jit.one_copy() is not None
 
 
+def test_the_numba_internals_kernels_jit_uses_are_where_it_expects():
+    """kernels/jit.py is the one module that touches numba's internals (its cache's
+    locator and implementation classes, a dispatcher's cache, the _nrt option, the
+    inliner's method). A numba upgrade that moves one fails here, by name, instead of
+    as a slow suite or a wrong cache."""
+    import numba
+    from numba.core import caching
+    from numba.core.registry import CPUDispatcher
+
+    missing = []
+    for owner, name in [
+        (caching, "_CacheLocator"),
+        (caching, "CompileResultCacheImpl"),
+        (caching, "FunctionCache"),
+        (caching, "dumps"),
+        (caching.CompileResultCacheImpl, "_locator_classes"),
+        (caching.FunctionCache, "_impl_class"),
+        (inline_closurecall.InlineWorker, "inline_ir"),
+    ]:
+        if not hasattr(owner, name):
+            missing.append(f"{getattr(owner, '__name__', owner)}.{name}")
+    for name in ("get_cache_path", "get_source_stamp", "get_disambiguator", "from_function"):
+        if not hasattr(caching._CacheLocator, name):
+            missing.append(f"_CacheLocator.{name}")
+    assert not missing, f"numba {numba.__version__} moved: {', '.join(missing)}"
+    kernel = learn_step
+    assert isinstance(kernel, CPUDispatcher) and isinstance(kernel._cache, jit.KernelCache)
+    assert kernel.targetoptions.get("_nrt") is False  # the option numba still reads
+    assert jit.one_copy() is not None
+
+
 def test_one_copy_gives_the_same_machine_code():
     with_one_copy = _compile(True)
     assert inline_closurecall.InlineWorker.inline_ir is not jit.one_copy()  # put back

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.errors import UserError, unit_interval
+from qlearn.kernels.codes import Trace
 from qlearn.schedules import Schedule, as_schedule
 
 C = TypeVar("C")
@@ -67,6 +68,28 @@ def make_config(cls: type[C], config: C | None, overrides: dict[str, Any]) -> C:
             raise UserError(f"config must be a {cls.__name__}, got {type(config).__name__}")
         return config
     return cls(**known_fields(cls, overrides, "hyperparameters"))
+
+
+TRACES = tuple(t.name.lower() for t in Trace)  # the trace kinds, as configs name them
+
+
+def check_traces(lam: Any, trace: Any) -> None:
+    """A UserError unless ``lam`` is a number in [0, 1] and ``trace`` a trace kind: the
+    checks of every config with eligibility traces (the table's and the linear ones).
+
+    Examples
+    --------
+    >>> check_traces(0.9, "dutch")
+    >>> check_traces(0.9, "sticky")
+    Traceback (most recent call last):
+    ...
+    qlearn.errors.UserError: trace must be one of replacing, accumulating, dutch, got 'sticky'
+    """
+    if isinstance(lam, bool) or not isinstance(lam, (int, float, np.number)):
+        raise UserError(f"lam must be a number in [0, 1], got {lam!r}")
+    unit_interval("lam", lam)
+    if trace not in TRACES:
+        raise UserError(f"trace must be one of {', '.join(TRACES)}, got {trace!r}")
 
 
 def _show(v: float | Schedule) -> str:

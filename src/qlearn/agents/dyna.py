@@ -18,19 +18,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.agents.config import TabularConfig, TrainResult, document_fields
-from qlearn.agents.loop import StepLearner, fit_env
+from qlearn.agents.loop import StepLearner
 from qlearn.agents.registry import declare_learner
 from qlearn.agents.tabular import (
     TabularAgent,
-    check_fit_args,
     check_trainable,
-    timed_kernel_run,
+    kernel_episodes,
 )
-from qlearn.envs.adapters import as_problem, origin
+from qlearn.envs.adapters import as_problem
 from qlearn.envs.mazes import moving_walls
-from qlearn.errors import ModelFileError, UserError, affordable, positive_int
+from qlearn.errors import ModelFileError, UserError, affordable
 from qlearn.evaluate import EvalReport, Optimality, optimality
-from qlearn.kernels.codes import Rule
+from qlearn.kernels.codes import NO_LIMIT, Rule
 from qlearn.kernels.dyna import (
     N_EDGES,
     NOW,
@@ -46,14 +45,11 @@ from qlearn.kernels.dyna import (
     train,
 )
 from qlearn.kernels.greedy import greedy_cache
-from qlearn.kernels.model import episode_log, log_slice
-from qlearn.kernels.pcg import pcg_state
 from qlearn.mdp import FiniteMDP
 from qlearn.planning import value_iteration
 from qlearn.schedules import as_schedule
-from qlearn.seeding import Streams, streams
+from qlearn.seeding import Streams
 
-NO_LIMIT = int(np.iinfo(np.int64).max)
 MODELS = ("counts", "last")
 MAX_PLANNING_STEPS = 10_000  # (the book plans 5 to 50; a step of 10,000 takes about 0.2 ms)
 
@@ -148,6 +144,7 @@ class DynaAgent(TabularAgent):
     """
 
     planner: ClassVar[Planner]
+    counts_steps: ClassVar[bool] = True  # the book's Figures 8.4 and 8.5 count real steps
     rule = Rule.Q_LEARNING
     config_class = DynaConfig
     config: DynaConfig
@@ -259,81 +256,6 @@ class DynaAgent(TabularAgent):
         self.learned = m
         return m
 
-    def fit(
-        self,
-        env: Any,
-        *,
-        episodes: int | None = None,
-        steps: int | None = None,
-        seed: int | None = None,
-        progress: bool | None = None,
-        warm_start: bool = False,
-        first_episode: int = 0,
-    ) -> TrainResult:
-        """Learn Q and a model on ``env`` for ``episodes`` episodes, or ``steps`` real
-        steps (the book's Figures 8.4 and 8.5 count steps), whichever ends first.
-
-        A FiniteMDP (or an env with a P table) trains in the native kernel, and so
-        does one of the book's mazes whose wall moves (the kernel switches models at
-        the env's ``change_at``); any other env with Discrete spaces trains in the
-        plain-Python loop with the same update and the same draws. ``warm_start``
-        continues from the current table and model.
-
-        Parameters
-        ----------
-        env : FiniteMDP, gymnasium.Env or str
-        episodes : int, optional
-            At most this many episodes.
-        steps : int, optional
-            At most this many real steps (the episode then cut short is the last).
-        seed : int or None
-        progress : bool or None
-        warm_start : bool, default False
-        first_episode : int, default 0
-
-        Returns
-        -------
-        TrainResult
-            The episodes run (the last one cut short where ``steps`` ran out).
-
-        Raises
-        ------
-        UserError
-            Neither episodes nor steps, or bad values.
-
-        Examples
-        --------
-        >>> agent = DynaQ(planning_steps=10, alpha=1.0, gamma=0.95)
-        >>> agent.fit("blockingmaze", steps=3_000, seed=0).steps
-        3000
-        """
-        if episodes is None and steps is None:
-            raise UserError("give episodes, steps or both")
-        budget = NO_LIMIT if steps is None else positive_int("steps", steps)
-        if episodes is None:  # every episode takes a step at least: a log as long as steps
-            affordable(32.0 * budget, f"a log of up to {budget:,} episodes (give fewer steps)")
-            episodes = budget
-        episodes = check_fit_args(episodes, first_episode)
-        problem: Any = as_problem(env)
-        rs = streams(seed)
-        world = moving_walls(problem)
-        if isinstance(problem, FiniteMDP) or world is not None:
-            mdp, after, left = (problem, problem, NO_LIMIT) if world is None else world
-            self.setup_tables(mdp.n_states, mdp.n_actions, mdp.allowed, warm_start)
-            self.env_id, self.env_kwargs = origin(problem)
-            result = self.learn_model(
-                mdp, episodes, rs, progress, first_episode, after=after, change_in=left,
-                steps=budget,
-            )  # fmt: skip
-            if world is not None:
-                problem.unwrapped.advance_clock(result.steps)
-        else:
-            result = self._fit_live(
-                problem, episodes, budget, rs, progress, first_episode, warm_start
-            )
-        self.seed = rs.seed
-        return result
-
     def step_learner(self, agent_rng: np.random.Generator) -> StepLearner:
         """A ``ModelLearner``: the Dyna update one real step at a time.
 
@@ -354,33 +276,25 @@ class DynaAgent(TabularAgent):
         """
         return ModelLearner(self, agent_rng)
 
-    def _fit_live(
-        self,
-        env: Any,
-        episodes: int,
-        budget: int,
-        rs: Streams,
-        progress: bool | None,
-        first: int,
-        warm_start: bool,
-    ) -> TrainResult:
-        self.setup_live(env, warm_start)
+    def setup_live(self, env: Any, warm_start: bool) -> None:
+        """``TabularAgent.setup_live``, and the episode's time limit, which the learned
+        model keeps (the env's spec's, where it says one).
+
+        Parameters
+        ----------
+        env : gymnasium.Env
+        warm_start : bool
+
+        Examples
+        --------
+        >>> import gymnasium as gym
+        >>> agent = DynaQ()
+        >>> agent.setup_live(gym.make("FrozenLake-v1"), False)
+        >>> agent.max_steps
+        100
+        """
+        super().setup_live(env, warm_start)
         self.max_steps = env.spec.max_episode_steps if env.spec is not None else None
-        assert self.tables is not None and self.allowed is not None
-        return fit_env(
-            self.tables,
-            self.allowed,
-            self.rule,
-            self.config,
-            env,
-            episodes,
-            rs,
-            progress,
-            f"{self.algorithm} (Python loop)",
-            first,
-            learner=self.step_learner(rs.agent_rng),
-            step_budget=budget,
-        )
 
     def learn_model(
         self,
@@ -440,32 +354,16 @@ class DynaAgent(TabularAgent):
         alphas, epsilons = as_schedule(c.alpha).args, as_schedule(c.epsilon).args
         self.tables = np.ascontiguousarray(self.tables)
         Q = self.tables.reshape(1, -1)
-        log = episode_log(episodes)
         cache = greedy_cache(S, A)
-        env_st, agent_st = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
         params = self.params()
-        total, done = 0, 0
 
-        def run(lo: int, hi: int) -> None:
-            nonlocal total, done
-            chunk = log_slice(log, lo, hi)
-            ran, n = train(
-                *worlds, change_at, m, params, alphas, epsilons, Q, cache, first + lo,
-                env_st, agent_st, chunk, steps - total,
-            )  # fmt: skip
-            total, done = total + ran, done + n
+        def piece(lo: int, total: int, log: Any, env_st: Any, agent_st: Any) -> tuple[int, int]:
+            ran, n = train(*worlds, change_at, m, params, alphas, epsilons, Q, cache, first + lo,
+                           env_st, agent_st, log, steps - total)  # fmt: skip
+            return int(ran), int(n)
 
         label = f"{self.algorithm} on {mdp.env_id or 'MDP'}"
-        seconds = timed_kernel_run(run, episodes, progress, label, rs, env_st, agent_st)
-        return TrainResult(
-            done,
-            total,
-            seconds,
-            rs.seed,
-            log.returns[:done],
-            log.lengths[:done],
-            log.penalties[:done],
-        )
+        return kernel_episodes(piece, episodes, progress, label, rs)
 
     # ------------------------------------------------------------ the model
     def _learned(self) -> LearnedModel:

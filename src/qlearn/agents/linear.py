@@ -12,6 +12,7 @@ weights, bit for bit.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 import time
@@ -23,9 +24,16 @@ import numpy as np
 from gymnasium.envs.classic_control import CartPoleEnv, MountainCarEnv
 from numpy.typing import NDArray
 
-from qlearn.agents.config import RateConfig, TrainResult, document_fields, make_config
+from qlearn.agents.config import (
+    TRACES,
+    RateConfig,
+    TrainResult,
+    check_traces,
+    document_fields,
+    make_config,
+)
 from qlearn.agents.registry import declare_learner, saved_class
-from qlearn.agents.tabular import check_fit_args, timed_kernel_run
+from qlearn.agents.tabular import check_fit_args, kernel_episodes
 from qlearn.envs.adapters import as_problem, origin
 from qlearn.errors import (
     ModelFileError,
@@ -33,7 +41,6 @@ from qlearn.errors import (
     affordable,
     integer_in,
     positive_int,
-    unit_interval,
 )
 from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
@@ -49,7 +56,6 @@ from qlearn.kernels.linear import (
     linear_work,
     value_grid,
 )
-from qlearn.kernels.model import episode_log, log_slice
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
 from qlearn.kernels.traces import sparse_trace
 from qlearn.mdp import FiniteMDP
@@ -59,7 +65,6 @@ from qlearn.seeding import Streams, streams
 from qlearn.tiles import MOST_TILES_PER_DIM, MOST_TILINGS, TileCoder
 
 L = TypeVar("L", bound="LinearAgent")
-TRACES = tuple(t.name.lower() for t in Trace)
 # Wrappers that leave an env's dynamics as they are: the kernels may stand in for it.
 PLAIN_WRAPPERS = ("TimeLimit", "OrderEnforcing", "PassiveEnvChecker")
 # Boxes for the variables Gymnasium leaves unbounded (a tile coder needs finite ones).
@@ -120,12 +125,7 @@ class LinearConfig(RateConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        lam = self.lam
-        if isinstance(lam, bool) or not isinstance(lam, (int, float, np.number)):
-            raise UserError(f"lam must be a number in [0, 1], got {lam!r}")
-        unit_interval("lam", lam)
-        if self.trace not in TRACES:
-            raise UserError(f"trace must be one of {', '.join(TRACES)}, got {self.trace!r}")
+        check_traces(self.lam, self.trace)
         integer_in("tilings", self.tilings, 1, MOST_TILINGS)
         integer_in("tiles_per_dim", self.tiles_per_dim, 1, MOST_TILES_PER_DIM)
         if self.hashed_size is not None:
@@ -473,20 +473,14 @@ class LinearAgent:
         kind, max_steps = world
         params = self.params(max_steps)
         tr, wk = sparse_trace(len(w)), linear_work(coder.dims, self.n_actions, coder.tilings)
-        log = episode_log(episodes)
-        env_st, agent_st = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
-        steps = 0
 
-        def run(lo: int, hi: int) -> None:
-            nonlocal steps
-            steps += TRAIN[kind](params, coder.spec, coder.table, w, tr, wk, first + lo, env_st,
-                                 agent_st, log_slice(log, lo, hi))  # fmt: skip
+        def piece(lo: int, steps: int, log: Any, env_st: Any, agent_st: Any) -> tuple[int, int]:
+            ran = TRAIN[kind](params, coder.spec, coder.table, w, tr, wk, first + lo, env_st,
+                              agent_st, log)  # fmt: skip
+            return ran, len(log.returns)
 
         label = f"{self.algorithm} on {kind.name.replace('_', ' ').title()}"
-        seconds = timed_kernel_run(run, episodes, progress, label, rs, env_st, agent_st)
-        return TrainResult(
-            episodes, steps, seconds, rs.seed, log.returns, log.lengths, log.penalties
-        )
+        return kernel_episodes(piece, episodes, progress, label, rs)
 
     def _fit_live(
         self, env: Any, episodes: int, rs: Streams, progress: bool | None, first: int, A: int
@@ -657,8 +651,14 @@ def classic_world(env: Any) -> tuple[World, int] | None:
 def _stock_cartpole(env: Any) -> bool:
     stock = {"gravity": 9.8, "masscart": 1.0, "masspole": 0.1, "length": 0.5, "force_mag": 10.0,
              "tau": 0.02, "kinematics_integrator": "euler"}  # fmt: skip
-    same = all(getattr(env, k, None) == v for k, v in stock.items())
-    return same and not getattr(env, "_sutton_barto_reward", False)
+    if not all(getattr(env, k, None) == v for k, v in stock.items()):
+        return False
+    # The reward is the env's own business (Gymnasium keeps sutton_barto_reward
+    # private): a copy's first step from a reset pays stock CartPole's +1, the book's
+    # variant 0.
+    probe = copy.deepcopy(env)
+    probe.reset(seed=0)
+    return bool(probe.step(0)[1] == 1.0)
 
 
 class LinearSarsa(LinearAgent):

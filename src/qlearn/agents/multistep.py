@@ -9,28 +9,23 @@ compiled step. With n = 1 or lambda = 0 each is its one-step rule, bit for bit.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 
-from qlearn.agents.config import TabularConfig, TrainResult, document_fields
+from qlearn.agents.config import TRACES, TabularConfig, TrainResult, check_traces, document_fields
 from qlearn.agents.loop import StepLearner
 from qlearn.agents.registry import declare_learner
-from qlearn.agents.tabular import TabularAgent, check_trainable, timed_kernel_run
+from qlearn.agents.tabular import TabularAgent, check_trainable, kernel_episodes
 from qlearn.errors import UserError, affordable, unit_interval
 from qlearn.kernels import nstep, traces
-from qlearn.kernels.codes import Multistep, Rule, Trace
+from qlearn.kernels.codes import NO_LIMIT, Multistep, Rule, Trace
 from qlearn.kernels.greedy import greedy_cache
-from qlearn.kernels.model import episode_log, log_slice
-from qlearn.kernels.pcg import pcg_state
 from qlearn.mdp import FiniteMDP
 from qlearn.schedules import as_schedule
 from qlearn.seeding import Streams
 
-NO_LIMIT = int(np.iinfo(np.int64).max)
-TRACES = tuple(t.name.lower() for t in Trace)
 MAX_N = 10_000
 
 
@@ -78,19 +73,9 @@ class MultistepConfig(TabularConfig):
         n = self.n
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_N:
             raise UserError(f"n must be a whole number in 1..{MAX_N:,}, got {n!r}")
-        lam = self.lam
-        if isinstance(lam, bool) or not isinstance(lam, (int, float, np.number)):
-            raise UserError(f"lam must be a number in [0, 1], got {lam!r}")
-        unit_interval("lam", lam)
-        if self.trace not in TRACES:
-            raise UserError(f"trace must be one of {', '.join(TRACES)}, got {self.trace!r}")
-        eps = self.target_epsilon
-        if eps is not None:
-            if isinstance(eps, bool) or not isinstance(eps, (int, float, np.number)):
-                raise UserError(f"target_epsilon must be a number in [0, 1], got {eps!r}")
-            if not math.isfinite(eps):
-                raise UserError(f"target_epsilon must be in [0, 1], got {eps!r}")
-            unit_interval("target_epsilon", eps)
+        check_traces(self.lam, self.trace)
+        if self.target_epsilon is not None:
+            unit_interval("target_epsilon", self.target_epsilon)
 
 
 class MultistepAgent(TabularAgent):
@@ -193,24 +178,16 @@ class MultistepAgent(TabularAgent):
         kernel, params, scratch = self.kernel(S * A)
         self.tables = np.ascontiguousarray(self.tables)
         Q = self.tables.reshape(1, -1)
-        log = episode_log(episodes)
         cache = greedy_cache(S, A)
-        env_st, agent_st = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
-        steps = 0
 
-        def run(lo: int, hi: int) -> None:
-            nonlocal steps
+        def piece(lo: int, steps: int, log: Any, env_st: Any, agent_st: Any) -> tuple[int, int]:
             change_at = max(0, change_in - steps) if after is not None else NO_LIMIT
-            steps += kernel(
-                model, world, change_at, params, Q, cache, scratch, first + lo, env_st,
-                agent_st, log_slice(log, lo, hi),
-            )  # fmt: skip
+            ran = kernel(model, world, change_at, params, Q, cache, scratch, first + lo,
+                         env_st, agent_st, log)  # fmt: skip
+            return ran, len(log.returns)
 
         label = f"{self.algorithm} on {mdp.env_id or 'MDP'}"
-        seconds = timed_kernel_run(run, episodes, progress, label, rs, env_st, agent_st)
-        return TrainResult(
-            episodes, steps, seconds, rs.seed, log.returns, log.lengths, log.penalties
-        )
+        return kernel_episodes(piece, episodes, progress, label, rs)
 
     def kernel(self, n_pairs: int) -> tuple[Any, Any, Any]:
         """The kernel, its parameters and its scratch (rings or a trace) for a table

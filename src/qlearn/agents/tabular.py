@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple, TypeVar
 
@@ -26,12 +26,12 @@ from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import Q_TABLE_FORMAT, atomic_write_bytes, load_npz, save_npz
-from qlearn.kernels.codes import Rule
+from qlearn.kernels.codes import NO_LIMIT, Rule
 from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import NO_STEPS, FlatMDP, episode_log, log_slice, step_table
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
 from qlearn.kernels.prefetch import worth_prefetching
-from qlearn.kernels.td import NO_LIMIT, TRAIN, Layout, TDParams, env_step, reset_step
+from qlearn.kernels.td import TRAIN, Layout, TDParams, env_step, reset_step
 from qlearn.mdp import FiniteMDP
 from qlearn.progress import run_in_chunks
 from qlearn.protocol import TableAgent
@@ -74,6 +74,7 @@ class TabularAgent:
     algorithm: ClassVar[str] = ""
     rule: ClassVar[Rule]
     n_tables: ClassVar[int] = 1
+    counts_steps: ClassVar[bool] = False  # fit takes a budget of real steps (Dyna's)
     config_class: ClassVar[type[TabularConfig]] = TabularConfig
 
     def __init__(self, config: TabularConfig | None = None, **hyperparameters: Any) -> None:
@@ -195,7 +196,8 @@ class TabularAgent:
         self,
         env: Any,
         *,
-        episodes: int,
+        episodes: int | None = None,
+        steps: int | None = None,
         seed: int | None = None,
         progress: bool | None = None,
         warm_start: bool = False,
@@ -203,13 +205,13 @@ class TabularAgent:
     ) -> TrainResult:
         """Learn Q on ``env``: a FiniteMDP, a Gymnasium id, or a Gymnasium env.
 
-        A FiniteMDP (or an env whose dynamics are in ``unwrapped.P``) trains in
-        the native kernel; any other env with Discrete spaces trains in a plain
-        Python loop with the same update and the same random draws.
-        ``progress``: None shows a bar when the run will take over ~2 s.
-        ``warm_start`` continues from the current table instead of zeros, and
-        ``first_episode`` is this call's first episode in the alpha and epsilon
-        schedules (to continue them where an earlier fit stopped).
+        A FiniteMDP (or an env whose dynamics are in ``unwrapped.P``, or one of the
+        book's mazes whose wall moves) trains in the native kernel; any other env with
+        Discrete spaces trains in a plain Python loop with the same update and the
+        same random draws. ``progress``: None shows a bar when the run will take over
+        ~2 s. ``warm_start`` continues from the current table (and a Dyna learner's
+        model) instead of zeros, and ``first_episode`` is this call's first episode in
+        the alpha and epsilon schedules (to continue them where an earlier fit stopped).
 
         Parameters
         ----------
@@ -217,7 +219,10 @@ class TabularAgent:
             A model (trained in the kernel), an env with a P table, or any env with Discrete
             spaces (trained in the Python loop).
         episodes : int
-            Training episodes.
+            Training episodes (at most this many, where ``steps`` is given too).
+        steps : int, optional
+            The Dyna learners' (``counts_steps``): at most this many real steps, the
+            episode then cut short the last (the book's Figures 8.4 and 8.5 count steps).
         seed : int or None
             One seed for everything (the env's and the agent's streams).
         progress : bool or None
@@ -245,7 +250,7 @@ class TabularAgent:
         >>> agent.fit("taxi", episodes=1_000, seed=1, warm_start=True, first_episode=1_000).episodes
         1000
         """
-        episodes = check_fit_args(episodes, first_episode)
+        episodes, budget = self._budget(episodes, steps, first_episode)
         problem: Any = as_problem(env)
         rs = streams(seed)
         walls = moving_walls(problem)
@@ -253,8 +258,9 @@ class TabularAgent:
             mdp, after, left = (problem, None, NO_LIMIT) if walls is None else walls
             self.setup_tables(mdp.n_states, mdp.n_actions, mdp.allowed, warm_start)
             self.env_id, self.env_kwargs = origin(problem)
+            more: dict[str, Any] = {"steps": budget} if self.counts_steps else {}
             result = self.learn_model(
-                mdp, episodes, rs, progress, first_episode, after=after, change_in=left
+                mdp, episodes, rs, progress, first_episode, after=after, change_in=left, **more
             )
             if walls is not None:
                 problem.unwrapped.advance_clock(result.steps)
@@ -273,9 +279,25 @@ class TabularAgent:
                 f"{self.algorithm} (Python loop)",
                 first_episode,
                 learner=self.step_learner(rs.agent_rng),
+                step_budget=budget,
             )
         self.seed = rs.seed
         return result
+
+    def _budget(self, episodes: Any, steps: Any, first_episode: Any) -> tuple[int, int]:
+        """``fit``'s episodes and steps, checked: (episodes, the most steps)."""
+        if steps is not None and not self.counts_steps:
+            raise UserError(
+                f"steps is for the learners that count real steps (Dyna's), not "
+                f"{self.algorithm}: give episodes"
+            )
+        if episodes is None and steps is None:
+            raise UserError("give episodes" + (", steps or both" if self.counts_steps else ""))
+        budget = NO_LIMIT if steps is None else positive_int("steps", steps)
+        if episodes is None:  # every episode takes a step at least: a log as long as steps
+            affordable(32.0 * budget, f"a log of up to {budget:,} episodes (give fewer steps)")
+            episodes = budget
+        return check_fit_args(episodes, first_episode), budget
 
     def setup_live(self, env: Any, warm_start: bool) -> None:
         """``fit``'s setup on a live env: the tables for its Discrete spaces (under the
@@ -420,26 +442,17 @@ class TabularAgent:
         world = model if after is None else after.flat._replace(allowed=model.allowed)
         self.tables = np.ascontiguousarray(self.tables)
         Q = self.tables.reshape(self.n_tables, -1)  # a view: updates land in place
-        log = episode_log(episodes)
         cache = greedy_cache(mdp.n_states, mdp.n_actions)
-        env_st, agent_st = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
         train = TRAIN[self.rule, layout_]
-        steps = 0
 
-        def run(lo: int, hi: int) -> None:
-            nonlocal steps
-            chunk = log_slice(log, lo, hi)
+        def piece(lo: int, steps: int, log: Any, env_st: Any, agent_st: Any) -> tuple[int, int]:
             change_at = max(0, change_in - steps)  # (this call's steps until the change)
-            steps += train(
-                model, world, change_at, records, params, Q, cache, first + lo, env_st,
-                agent_st, chunk,
-            )  # fmt: skip
+            ran = train(model, world, change_at, records, params, Q, cache, first + lo,
+                        env_st, agent_st, log)  # fmt: skip
+            return ran, len(log.returns)
 
         label = f"{self.algorithm} on {mdp.env_id or 'MDP'}"
-        seconds = timed_kernel_run(run, episodes, progress, label, rs, env_st, agent_st)
-        return TrainResult(
-            episodes, steps, seconds, rs.seed, log.returns, log.lengths, log.penalties
-        )
+        return kernel_episodes(piece, episodes, progress, label, rs)
 
     # ------------------------------------------------------------- save, load
     def save(self, path: str | os.PathLike[str]) -> None:
@@ -650,35 +663,63 @@ class TabularAgent:
         return {"tables": self.tables, "allowed": self.allowed}
 
 
-def timed_kernel_run(
-    run: Any,
+def kernel_episodes(
+    piece: Callable[..., tuple[int, int]],
     episodes: int,
     progress: bool | None,
     label: str,
     rs: Streams,
-    env_st: NDArray[np.uint64],
-    agent_st: NDArray[np.uint64],
-) -> float:
-    """A kernel's episodes through ``run(lo, hi)`` in chunks (a bar when long), the
-    kernel loaded first outside the timing, and the streams' states handed back to
-    ``rs``'s Generators: every ``learn_model``'s last half. Returns the seconds.
+) -> TrainResult:
+    """Every kernel learner's run, written once: ``episodes`` episodes in chunks (a bar
+    when long) through ``piece(lo, steps, log, env_st, agent_st)``, which trains the
+    chunk from episode ``lo`` into ``log`` (its slice of the episode log), ``steps``
+    real steps having been taken so far, on the streams' kernel states, and returns
+    (its steps, its episodes). The kernel is loaded first, outside the timing
+    (an empty chunk), and the states are handed back to ``rs``'s Generators.
+
+    Parameters
+    ----------
+    piece : callable
+    episodes : int
+    progress : bool or None
+    label : str
+        The bar's.
+    rs : Streams
+
+    Returns
+    -------
+    TrainResult
+        The episodes the pieces ran (fewer where a step budget ran out).
 
     Examples
     --------
-    >>> from qlearn.kernels.pcg import pcg_state
     >>> from qlearn.seeding import streams
-    >>> rs = streams(0)
-    >>> e, a = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
-    >>> timed_kernel_run(lambda lo, hi: None, 3, False, "demo", rs, e, a) >= 0
-    True
+    >>> def piece(lo, steps, log, env_st, agent_st):   # every episode: 2 steps, return 1
+    ...     log.returns[:], log.lengths[:] = 1.0, 2
+    ...     return 2 * len(log.returns), len(log.returns)
+    >>> r = kernel_episodes(piece, 3, False, "demo", streams(0))
+    >>> r.episodes, r.steps, r.returns.tolist()
+    (3, 6, [1.0, 1.0, 1.0])
     """
+    log = episode_log(episodes)
+    env_st, agent_st = pcg_state(rs.env_rng), pcg_state(rs.agent_rng)
+    steps, done = 0, 0
+
+    def run(lo: int, hi: int) -> None:
+        nonlocal steps, done
+        ran, n = piece(lo, steps, log_slice(log, lo, hi), env_st, agent_st)
+        steps, done = steps + ran, done + n
+
     run(0, 0)  # loads the compiled kernel from numba's cache outside the timing
     t0 = time.perf_counter()
     run_in_chunks(run, episodes, progress, label)
     seconds = time.perf_counter() - t0
     set_pcg_state(rs.env_rng, env_st)
     set_pcg_state(rs.agent_rng, agent_st)
-    return seconds
+    return TrainResult(
+        done, steps, seconds, rs.seed, log.returns[:done], log.lengths[:done],
+        log.penalties[:done],
+    )  # fmt: skip
 
 
 def check_fit_args(episodes: int, first_episode: int) -> int:

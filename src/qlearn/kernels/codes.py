@@ -8,6 +8,10 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+# "No limit" for a count of steps or episodes: the largest int64, so it fits the
+# kernels' int64 counters and compares above every real count.
+NO_LIMIT = 2**63 - 1
+
 
 class Rule(IntEnum):
     """The TD rules: what the target bootstraps from (see ``kernels.td``)."""

@@ -1,6 +1,12 @@
 """The one set of numba options every kernel is compiled with, the index type they
 all use, where their machine code is cached, and a faster copy of the IR that
-numba's inliner makes while they compile."""
+numba's inliner makes while they compile.
+
+This is the one module that touches numba's internals (its cache's locator and
+implementation classes, a dispatcher's ``_cache``, the ``_nrt`` option, the inliner's
+``inline_ir``): numba has no public way to put the cache outside the source tree,
+stamp it with the package, or skip the copies that made compiling slow.
+tests/kernels/test_jit.py names each one and fails loudly when an upgrade moves it."""
 
 from __future__ import annotations
 

@@ -33,7 +33,7 @@ from qlearn.kernels.classic import (
     mountain_car_reset,
     mountain_car_step,
 )
-from qlearn.kernels.codes import Ending, ScheduleKind, Trace
+from qlearn.kernels.codes import NO_LIMIT, Ending, ScheduleKind, Trace
 from qlearn.kernels.jit import inline, jit
 from qlearn.kernels.model import record_episode
 from qlearn.kernels.pcg import advance, as_double, below53, top53
@@ -45,8 +45,6 @@ from qlearn.kernels.traces import (
     trace_clear,
     trace_mark,
 )
-
-NO_LIMIT = np.iinfo(np.int64).max
 
 
 class World(IntEnum):

@@ -28,15 +28,13 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.kernels.codes import Ending, Multistep, Rule
+from qlearn.kernels.codes import NO_LIMIT, Ending, Multistep, Rule
 from qlearn.kernels.greedy import choose, refresh_all
 from qlearn.kernels.jit import inline, jit
 from qlearn.kernels.model import U, bucket_shift, record_episode, start_state, step_outcome
 from qlearn.kernels.pcg import below53, skip, top53
 from qlearn.kernels.rules import bootstrap, move_toward
 from qlearn.kernels.schedule import ScheduleArgs, value_at
-
-NO_LIMIT = np.iinfo(np.int64).max
 
 
 class NStepParams(NamedTuple):

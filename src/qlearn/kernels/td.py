@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from qlearn.kernels.codes import Ending, Rule, ScheduleKind
+from qlearn.kernels.codes import NO_LIMIT, Ending, Rule, ScheduleKind
 from qlearn.kernels.greedy import choose, refresh_all
 from qlearn.kernels.jit import jit
 from qlearn.kernels.model import (
@@ -40,9 +40,6 @@ class TDParams(NamedTuple):
     epsilon: ScheduleArgs
     gamma: float  # -gamma in zero-sum self-play: s' is the opponent's turn
     penalty_threshold: float
-
-
-NO_LIMIT = np.iinfo(np.int64).max
 
 
 class Layout(NamedTuple):

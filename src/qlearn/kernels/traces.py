@@ -27,7 +27,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.kernels.codes import Ending, Multistep, Rule, ScheduleKind, Trace
+from qlearn.kernels.codes import NO_LIMIT, Ending, Multistep, Rule, ScheduleKind, Trace
 from qlearn.kernels.greedy import action_value, choose, recache, refresh_all
 from qlearn.kernels.jit import inline, jit
 from qlearn.kernels.model import U, bucket_shift, record_episode, start_state, step_outcome
@@ -36,7 +36,6 @@ from qlearn.kernels.rules import bootstrap
 from qlearn.kernels.schedule import ScheduleArgs, value_at
 
 TRACE_FLOOR = 1e-6
-NO_LIMIT = np.iinfo(np.int64).max
 
 
 class SparseTrace(NamedTuple):

@@ -16,7 +16,7 @@ from qlearn.agents.config import make_config
 from qlearn.agents.dqn.batched import evaluate_batch, fit_batch, seed_list
 from qlearn.agents.dqn.config import DQNConfig
 from qlearn.agents.dqn.export import greedy_onnx
-from qlearn.agents.dqn.network import QNetwork
+from qlearn.agents.dqn.network import QNetwork, dueling_q
 from qlearn.agents.dqn.training import DQNResult, Training
 from qlearn.envs.registry import make, resolve
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
@@ -157,6 +157,68 @@ class DQN:
         c = self.config
         return f"DQN(hidden={c.hidden}, lr={c.lr}, gamma={c.gamma}, n_step={c.n_step})"
 
+    def adopt(
+        self,
+        network: QNetwork,
+        spec: dict[str, Any],
+        *,
+        seed: int | None = None,
+        env: tuple[str | None, dict[str, Any]] | None = None,
+        mask_table: NDArray[np.bool_] | None = None,
+    ) -> None:
+        """Take what a training run or a file gives: the network, the ``spec`` of its
+        input and output, and where given, the seed, the env (id and kwargs) and the
+        action masks seen per state (a Discrete observation's).
+
+        Parameters
+        ----------
+        network : QNetwork
+        spec : dict
+            ``training.network_spec`` of the env it was trained on.
+        seed : int, optional
+        env : (str or None, dict), optional
+        mask_table : ndarray of bool, optional
+            (states, actions).
+
+        Examples
+        --------
+        >>> from qlearn.agents.dqn.training import network_spec
+        >>> import gymnasium as gym
+        >>> agent = DQN(hidden=(8,))
+        >>> spec = network_spec(gym.make("CartPole-v1"))
+        >>> agent.adopt(agent.build_network(spec, None), spec, seed=3)
+        >>> agent.seed, agent.q_values([0.0, 0.0, 0.0, 0.0]).shape
+        (3, (2,))
+        """
+        self.online, self.spec = network, spec
+        if seed is not None:
+            self.seed = seed
+        if env is not None:
+            self.env_id, self.env_kwargs = env[0], dict(env[1])
+        if mask_table is not None:
+            self.mask_table = mask_table
+
+    def note_mask(self, obs: Any, mask: NDArray[np.bool_]) -> None:
+        """The actions an observation allows, as seen in training: kept per state
+        where observations are Discrete (``policy`` and ``q`` read them), else not.
+
+        Parameters
+        ----------
+        obs : int or array_like
+            The observation.
+        mask : ndarray of bool, shape (A,)
+
+        Examples
+        --------
+        >>> agent = DQN()
+        >>> agent.mask_table = np.ones((3, 2), bool)   # as a training run on Discrete(3) sets it
+        >>> agent.note_mask(1, np.array([True, False]))
+        >>> agent.mask_table[1].tolist()
+        [True, False]
+        """
+        if self.mask_table is not None:
+            self.mask_table[int(obs)] = mask
+
     # ------------------------------------------------------------- networks
     def build_network(self, spec: dict[str, Any], generator: torch.Generator | None) -> QNetwork:
         """A Q-network of this config's layers for ``spec`` (``training.network_spec``),
@@ -187,7 +249,8 @@ class DQN:
         >>> [m.out_features for m in net.linears]
         [8, 2]
         """
-        sizes = (int(spec["n_inputs"]), *self.config.hidden, int(spec["n_actions"]))
+        dueling = self.config.dueling
+        sizes = (int(spec["n_inputs"]), *self.config.hidden, int(spec["n_actions"]) + dueling)
         params = sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
         # weights, gradients, Adam's two moments, and the target network: 5 copies
         affordable(5 * 4 * params, f"a Q-network of layers {sizes}")
@@ -197,6 +260,7 @@ class DQN:
             self.config.hidden,
             one_hot=spec["one_hot"],
             generator=generator,
+            dueling=dueling,
         )
         return net.to(self.device)
 
@@ -253,7 +317,7 @@ class DQN:
         if self.device.type != "cpu":
             return None
         layers = [(m.weight.detach().numpy(), m.bias.detach().numpy()) for m in net.linears]
-        one_hot = self.spec["one_hot"]
+        one_hot, dueling = self.spec["one_hot"], net.dueling
 
         def q(obs: Any) -> NDArray[np.float32]:
             for i, (w, b) in enumerate(layers):
@@ -263,7 +327,7 @@ class DQN:
                     x = w @ (x if i else np.asarray(obs, dtype=np.float32).reshape(-1)) + b
                 if i < len(layers) - 1:
                     np.maximum(x, 0.0, out=x)
-            return x
+            return dueling_q(x) if dueling else x
 
         return q
 
@@ -624,9 +688,7 @@ class DQN:
         >>> os.path.getsize(path) > 0
         True
         """
-        net = self._net()
-        layers = [(m.weight.detach().cpu().numpy(), m.bias.detach().cpu().numpy())
-                  for m in net.linears]  # fmt: skip
+        layers = self._net().plain_layers()
         meta = self.metadata()
         del meta["kind"]
         atomic_write_bytes(path, greedy_onnx(layers, self.spec, meta))
@@ -666,9 +728,6 @@ class DQN:
             agent = cls(replace(DQNConfig.from_json(meta["config"]), device=device))
             spec = dict(meta["spec"])
             spec["shape"] = tuple(spec["shape"])
-            agent.spec = spec
-            agent.env_id, agent.env_kwargs = meta.get("env_id"), dict(meta.get("env_kwargs") or {})
-            agent.seed = meta.get("seed")
             net = agent.build_network(spec, None)
             state = {
                 k[len("online.") :]: torch.from_numpy(np.array(v))
@@ -680,9 +739,9 @@ class DQN:
             raise ModelFileError(f"{path}: corrupt qlearn DQN file ({e})") from None
         if not all(bool(torch.isfinite(v).all()) for v in net.state_dict().values()):
             raise ModelFileError(f"{path}: corrupt qlearn DQN file (weights hold NaN or inf)")
-        agent.online = net
-        if "mask_table" in arrays:
-            agent.mask_table = arrays["mask_table"].astype(bool)
+        masks = arrays["mask_table"].astype(bool) if "mask_table" in arrays else None
+        env = (meta.get("env_id"), dict(meta.get("env_kwargs") or {}))
+        agent.adopt(net, spec, seed=meta.get("seed"), env=env, mask_table=masks)
         return agent
 
 

@@ -142,7 +142,7 @@ class BatchedTraining:
         self.replay_rngs = [np.random.default_rng(r.agent_rng.integers(2**63)) for r in self.rs]
         self.buffer = StackedReplay(
             self.n, c.buffer_size, spec["shape"], np.dtype(spec["dtype"]), spec["n_actions"],
-            gamma=c.gamma, n_step=c.n_step,
+            gamma=c.gamma, n_step=c.n_step, prioritized=c.prioritized_replay,
         )  # fmt: skip
         self.rows = np.arange(self.n)  # the seeds still training, in the stacks' order
         self.step = 0
@@ -311,9 +311,18 @@ class BatchedTraining:
             for i in self.rows:
                 self.uniforms[i] = self.replay_rngs[i].random(self.uniforms.shape[1:])
         self.samples += 1
+        beta = c.beta_at(self.step, self.steps)
         for g in range(c.gradient_steps):
-            idx = self.buffer.sample(self.uniforms[self.rows, k, :, g])
-            loss = self.learner.step(self.buffer.batch(idx, self.device), lr)
+            u = self.uniforms[self.rows, k, :, g]
+            if c.prioritized_replay:  # the same uniforms, stratified over the priorities
+                idx, w = self.buffer.sample_prioritized(u, beta)
+                weights = torch.from_numpy(w).to(self.device)
+                loss = self.learner.step(self.buffer.batch(idx, self.device), lr, weights)
+                assert self.learner.td_error is not None
+                self.buffer.update_priorities(idx, self.learner.td_error)
+            else:
+                idx = self.buffer.sample(u)
+                loss = self.learner.step(self.buffer.batch(idx, self.device), lr)
             self.loss_sum[self.rows] += loss.cpu().numpy()
             self.loss_count[self.rows] += 1
 
@@ -370,17 +379,13 @@ class BatchedTraining:
         last), and each seed's result."""
         results = []
         for i, agent in enumerate(self.agents):
-            net = QNetwork(
-                self.spec["n_inputs"], self.spec["n_actions"], self.config.hidden,
-                one_hot=self.spec["one_hot"], generator=torch.Generator().manual_seed(0),
-            )  # fmt: skip
+            net = agent.build_network(self.spec, torch.Generator().manual_seed(0)).cpu()
             state = self.best[i] if self.best[i] is not None else self.final[i]
             assert state is not None
             net.load_state_dict(state)
-            agent.online = net.to(self.device)
-            agent.spec, agent.seed = dict(self.spec), self.rs[i].seed
-            agent.env_id, agent.env_kwargs = self.env_id, dict(self.env_kwargs)
-            agent.mask_table = None if self.mask_table is None else self.mask_table[i].copy()
+            masks = None if self.mask_table is None else self.mask_table[i].copy()
+            agent.adopt(net.to(self.device), dict(self.spec), seed=self.rs[i].seed,
+                        env=(self.env_id, self.env_kwargs), mask_table=masks)  # fmt: skip
             results.append(self.result(i))
         return results
 

@@ -78,8 +78,7 @@ def load_checkpoint(
             f"{path}: the checkpoint is of {meta.get('env_id')}, not {agent.env_id}"
         )
     try:
-        learner.load_state_arrays(arrays)
-        learner.gradient_steps = int(meta["gradient_steps"])
+        learner.load_state_arrays(arrays, gradient_steps=int(meta["gradient_steps"]))
         buffer.restore(
             {k[len("buffer.") :]: v for k, v in arrays.items() if k.startswith("buffer.")},
             int(meta["buffer_pos"]),
@@ -88,7 +87,7 @@ def load_checkpoint(
         if meta.get("env_rng") is not None:
             env.unwrapped.np_random.bit_generator.state = meta["env_rng"]
         if "mask_table" in arrays:
-            agent.mask_table = arrays["mask_table"].astype(bool)
+            agent.adopt(agent.online, agent.spec, mask_table=arrays["mask_table"].astype(bool))
         if best is not None and meta.get("selection") is not None:
             best.restore_state(arrays, meta["selection"])
         curves = {k: arrays[f"curve.{k}"].tolist() for k in CURVES}

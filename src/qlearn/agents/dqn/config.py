@@ -14,6 +14,8 @@ def _is_real(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+PRIORITY_BETA = 0.4  # prioritized replay's importance exponent at the start (to 1)
+
 RENAMED = {
     "target_update": "tau (the soft-update rate) and target_update_interval (the hard-copy period)",
 }
@@ -94,6 +96,21 @@ class DQNConfig:
         default=True, metadata={"help": "Double DQN: the online net picks a', the target rates it"}
     )
     n_step: int = field(default=3, metadata={"help": "n-step returns (1: one-step TD)"})
+    prioritized_replay: bool = field(
+        default=False,
+        metadata={
+            "help": "prioritized experience replay (Schaul et al. 2016, proportional): "
+            "transitions drawn in proportion to (|TD error| + 1e-6)^0.6, new ones at the "
+            "highest priority, importance weights with beta from 0.4 to 1 over the run"
+        },
+    )
+    dueling: bool = field(
+        default=False,
+        metadata={
+            "help": "dueling heads (Wang et al. 2016): the last layer gives V(s) and "
+            "A(s, .), and Q = V + A - mean A"
+        },
+    )
     max_grad_norm: float = field(default=10.0, metadata={"help": "gradient clipping (L2 norm)"})
     epsilon_start: float = field(default=1.0, metadata={"help": "exploration rate at the start"})
     epsilon_end: float = field(default=0.02, metadata={"help": "exploration rate at the end"})
@@ -168,7 +185,13 @@ class DQNConfig:
             self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:")
         ):
             raise UserError(f"unknown device {self.device!r}; valid: auto, cpu, cuda, cuda:N")
-        for name in ("double_dqn", "use_action_mask", "stop_at_threshold"):
+        for name in (
+            "double_dqn",
+            "use_action_mask",
+            "stop_at_threshold",
+            "prioritized_replay",
+            "dueling",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise UserError(f"{name} must be True or False, got {getattr(self, name)!r}")
 
@@ -239,6 +262,27 @@ class DQNConfig:
         span = max(1.0, self.exploration_fraction * total)
         frac = min(1.0, step / span)
         return self.epsilon_start + frac * (self.epsilon_end - self.epsilon_start)
+
+    def beta_at(self, step: int, total: int) -> float:
+        """Prioritized replay's importance-sampling exponent: from 0.4 at the start to
+        1 at the end of the run, linearly (Schaul et al. 2016).
+
+        Parameters
+        ----------
+        step, total : int
+            The step, of a run of ``total``.
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> DQNConfig().beta_at(0, 1000), DQNConfig().beta_at(500, 1000)
+        (0.4, 0.7)
+        """
+        frac = min(1.0, step / max(1, total))
+        return PRIORITY_BETA + frac * (1.0 - PRIORITY_BETA)
 
     def lr_at(self, step: int, total: int) -> float:
         """Linear decay from lr to lr_final over the run (constant without lr_final).

@@ -122,17 +122,27 @@ class Learner:
         self.stacked = isinstance(online, StackedQNetwork)
         self.gradient_steps = 0
         self._lr = lr
+        self.td_error: np.ndarray | None = None  # the last weighted step's Q(s, a) - y
 
-    def step(self, batch: tuple[torch.Tensor, ...], lr: float) -> torch.Tensor:
+    def step(
+        self, batch: tuple[torch.Tensor, ...], lr: float, weights: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """One gradient step on a minibatch (``ReplayBuffer.batch``'s tensors, or
         ``StackedReplay.batch``'s with a first axis of seeds); returns the loss (one
-        per seed where stacked), detached."""
+        per seed where stacked), detached. With prioritized replay's importance
+        ``weights`` (the minibatch's shape), each transition's loss is weighted by
+        its own; ``td_error`` keeps the minibatch's TD errors, Q(s, a) - y, for its
+        new priorities."""
         s, a, R, s_next, discount, mask_next = batch
         q_sa = self.online(s).gather(-1, a.unsqueeze(-1)).squeeze(-1)
         with torch.no_grad():
             q_next_online = self.online(s_next) if self.double_dqn else None
             y = td_target(R, discount, self.target(s_next), q_next_online, mask_next)
-        if self.stacked:  # each seed's mean over its own minibatch
+        if weights is not None:  # prioritized: each transition's loss by its weight
+            self.td_error = (q_sa.detach() - y).cpu().numpy()
+            each = nn.functional.smooth_l1_loss(q_sa, y, reduction="none")
+            loss = (weights * each).mean(dim=-1)
+        elif self.stacked:  # each seed's mean over its own minibatch
             loss = nn.functional.smooth_l1_loss(q_sa, y, reduction="none").mean(dim=-1)
         else:
             loss = nn.functional.smooth_l1_loss(q_sa, y)
@@ -193,7 +203,9 @@ class Learner:
                 out[f"adam.{i}.step"] = np.array([float(st["step"])], np.float64)
         return out
 
-    def load_state_arrays(self, arrays: dict[str, Any]) -> None:
+    def load_state_arrays(self, arrays: dict[str, Any], *, gradient_steps: int) -> None:
+        """Everything ``state_arrays`` wrote, back, and the gradient steps made so far."""
+        self.gradient_steps = gradient_steps
         for prefix, net in (("online.", self.online), ("target.", self.target)):
             net.load_state_dict(
                 {

@@ -13,8 +13,46 @@ from torch import nn
 from qlearn.errors import UserError
 
 
+def dueling_q(out: Any) -> Any:
+    """Q from a dueling head's output (Wang et al. 2016, eq. 9): the last axis is
+    (V(s), A(s, 1..A)), and Q(s, a) = V(s) + A(s, a) - mean_a' A(s, a'). One
+    function for torch tensors and NumPy arrays.
+
+    Examples
+    --------
+    >>> dueling_q(np.array([[10.0, 1.0, 2.0, 6.0]]))   # V 10, A (1, 2, 6): mean 3
+    array([[ 8.,  9., 13.]])
+    """
+    value, advantage = out[..., :1], out[..., 1:]
+    if isinstance(out, torch.Tensor):
+        return value + advantage - advantage.mean(dim=-1, keepdim=True)
+    return value + advantage - advantage.mean(axis=-1, keepdims=True)
+
+
+def folded_dueling(weight: np.ndarray, bias: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A dueling head's last layer ((A + 1, in) weights, (A + 1,) biases) with the
+    aggregation folded in: Q = M (W x + b) with M = [1 | I - 1/A], so one plain
+    layer (A, in) computes the same Q (what ONNX export writes).
+
+    Examples
+    --------
+    >>> w, b = np.arange(8.0).reshape(4, 2), np.array([10.0, 1.0, 2.0, 6.0])
+    >>> fw, fb = folded_dueling(w, b)
+    >>> bool(np.allclose(fw @ [1.0, 1.0] + fb, dueling_q(w @ [1.0, 1.0] + b)))
+    True
+    """
+    A = weight.shape[0] - 1
+    M = np.hstack([np.ones((A, 1)), np.eye(A) - 1.0 / A])
+    dtype = weight.dtype
+    return (M @ weight.astype(np.float64)).astype(dtype), (M @ bias.astype(np.float64)).astype(
+        dtype
+    )
+
+
 class QNetwork(nn.Module):
-    """MLP with ReLU hidden layers; Discrete observations are one-hot encoded.
+    """MLP with ReLU hidden layers; Discrete observations are one-hot encoded. With
+    ``dueling``, the last layer has one output more, V(s), beside the advantages,
+    and the network gives ``dueling_q`` of them.
 
     Parameters are initialised as PyTorch's ``nn.Linear`` does, but from an explicit
     generator, so no global random state is touched.
@@ -34,10 +72,11 @@ class QNetwork(nn.Module):
         *,
         one_hot: bool = False,
         generator: torch.Generator | None = None,
+        dueling: bool = False,
     ) -> None:
         super().__init__()
-        self.n_inputs, self.one_hot = n_inputs, one_hot
-        sizes = (n_inputs, *hidden, n_actions)
+        self.n_inputs, self.one_hot, self.dueling = n_inputs, one_hot, dueling
+        sizes = (n_inputs, *hidden, n_actions + int(dueling))
         layers: list[nn.Module] = []
         for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
             linear = nn.Linear(a, b)
@@ -63,7 +102,17 @@ class QNetwork(nn.Module):
             x = nn.functional.linear(x, layer.weight, layer.bias)
             if i < last:
                 x = torch.relu(x)
-        return x
+        return dueling_q(x) if self.dueling else x
+
+    def plain_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Each layer's (weights (out, in), biases) as NumPy copies on the CPU, a
+        dueling head folded into a plain last layer (``folded_dueling``): the layers
+        of an MLP that computes the same Q, for export."""
+        layers = [(m.weight.detach().cpu().numpy(), m.bias.detach().cpu().numpy())
+                  for m in self.linears]  # fmt: skip
+        if self.dueling:
+            layers[-1] = folded_dueling(*layers[-1])
+        return layers
 
 
 def observation_shape(space: Any) -> tuple[tuple[int, ...], Any, int, bool]:
@@ -97,9 +146,9 @@ class StackedQNetwork(nn.Module):
     def __init__(self, nets: list[QNetwork]) -> None:
         super().__init__()
         first = nets[0]
-        self.n_inputs, self.one_hot = first.n_inputs, first.one_hot
+        self.n_inputs, self.one_hot, self.dueling = first.n_inputs, first.one_hot, first.dueling
         self.hidden = tuple(m.out_features for m in first.linears[:-1])
-        self.n_actions = first.linears[-1].out_features
+        self.n_actions = first.linears[-1].out_features - int(first.dueling)
         self.weights = nn.ParameterList(
             nn.Parameter(torch.stack([n.linears[k].weight.detach().T for n in nets]).contiguous())
             for k in range(len(first.linears))
@@ -128,7 +177,7 @@ class StackedQNetwork(nn.Module):
             x = torch.baddbmm(b, x, w)
             if k < last:
                 x = torch.relu_(x)  # in place: baddbmm's backward needs not its output
-        return x
+        return dueling_q(x) if self.dueling else x
 
     @property
     def layers(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
@@ -170,7 +219,7 @@ class StackedQNetwork(nn.Module):
                 h += b
             if k < last:
                 np.maximum(h, 0.0, out=h)
-        return h
+        return dueling_q(h) if self.dueling else h
 
     def keep(self, rows: torch.Tensor) -> None:
         """Keep only the networks at ``rows`` (the seeds still training); the

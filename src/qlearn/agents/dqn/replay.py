@@ -59,18 +59,22 @@ class ReplayBuffer(Transitions):
         *,
         gamma: float,
         n_step: int = 1,
+        prioritized: bool = False,
     ) -> None:
         self.capacity, self.gamma, self.n_step = capacity, gamma, n_step
         self.allocate((capacity,), obs_shape, obs_dtype, n_actions)
         self.pos = 0
         self.size = 0
         self._pending: deque[tuple[Any, int, float]] = deque()
+        self.priorities = Priorities(1, capacity) if prioritized else None
 
     def _store(self, obs: Any, a: int, R: float, next_obs: Any, discount: float, mask: Any) -> None:
         i = self.pos
         self.obs[i], self.action[i], self.reward[i] = obs, a, R
         self.next_obs[i], self.discount[i] = next_obs, discount
         self.next_mask[i] = True if mask is None else mask
+        if self.priorities is not None:
+            self.priorities.added_one(0, i)
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
@@ -105,6 +109,19 @@ class ReplayBuffer(Transitions):
         """Indices of a uniform minibatch."""
         return rng.integers(0, self.size, batch)
 
+    def sample_prioritized(
+        self, rng: np.random.Generator, batch: int, beta: float
+    ) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+        """A prioritized minibatch's indices and importance weights (``Priorities``)."""
+        assert self.priorities is not None
+        idx, w = self.priorities.sample(rng.random((1, batch)), np.array([self.size]), beta=beta)
+        return idx[0], w[0]
+
+    def update_priorities(self, idx: NDArray[np.int64], td_error: NDArray[Any]) -> None:
+        """The drawn transitions' TD errors, their new priorities."""
+        assert self.priorities is not None
+        self.priorities.update(idx[None], np.asarray(td_error)[None])
+
     def batch(self, idx: NDArray[np.int64], device: torch.device) -> tuple[torch.Tensor, ...]:
         """The minibatch ``idx`` as tensors on ``device``: (s, a, R, s', d, mask')."""
         return tuple(
@@ -116,7 +133,7 @@ class ReplayBuffer(Transitions):
     def arrays(self) -> dict[str, NDArray[Any]]:
         """The stored part, for a checkpoint (nothing is pending at an episode's end)."""
         n = self.size
-        return {
+        out = {
             "obs": self.obs[:n],
             "next_obs": self.next_obs[:n],
             "action": self.action[:n],
@@ -124,11 +141,19 @@ class ReplayBuffer(Transitions):
             "discount": self.discount[:n],
             "next_mask": self.next_mask[:n],
         }
+        if self.priorities is not None:
+            out.update(self.priorities.arrays(np.array([n])))
+        return out
 
     def restore(self, arrays: dict[str, NDArray[Any]], pos: int) -> None:
         n = len(arrays["action"])
+        if (self.priorities is not None) != ("priority" in arrays):
+            raise ValueError("the checkpoint's replay is not of this run's kind (prioritized)")
         for name, a in arrays.items():
-            getattr(self, name)[:n] = a
+            if not name.startswith("priority"):
+                getattr(self, name)[:n] = a
+        if self.priorities is not None:
+            self.priorities.restore(arrays)
         self.size, self.pos = n, pos
         self._pending.clear()
 
@@ -158,9 +183,11 @@ class StackedReplay(Transitions):
         *,
         gamma: float,
         n_step: int = 1,
+        prioritized: bool = False,
     ) -> None:
         self.capacity, self.gamma, self.n_step = capacity, gamma, n_step
         self.allocate((seeds, capacity), obs_shape, obs_dtype, n_actions)
+        self.priorities = Priorities(seeds, capacity) if prioritized else None
         self.pos = np.zeros(seeds, np.int64)
         self.size = np.zeros(seeds, np.int64)
         # The n-step windows, oldest first, and how full each is:
@@ -175,6 +202,8 @@ class StackedReplay(Transitions):
         self.obs[rows, i], self.action[rows, i], self.reward[rows, i] = obs, a, R
         self.next_obs[rows, i], self.discount[rows, i] = next_obs, d
         self.next_mask[rows, i] = True if mask is None else mask
+        if self.priorities is not None:
+            self.priorities.added(rows, i)
         self.pos[rows] = (i + 1) % self.capacity
         self.size[rows] = np.minimum(self.size[rows] + 1, self.capacity)
 
@@ -245,6 +274,19 @@ class StackedReplay(Transitions):
         """Each seed's minibatch indices, from uniforms ``u`` of shape (N, B)."""
         return (u * self.size[:, None]).astype(np.int64)
 
+    def sample_prioritized(
+        self, u: NDArray[np.float64], beta: float
+    ) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+        """Each seed's prioritized minibatch from uniforms ``u`` (N, B), and its
+        importance weights (``Priorities``)."""
+        assert self.priorities is not None
+        return self.priorities.sample(u, self.size, beta=beta)
+
+    def update_priorities(self, idx: NDArray[np.int64], td_error: NDArray[Any]) -> None:
+        """Each seed's drawn transitions' TD errors (N, B), their new priorities."""
+        assert self.priorities is not None
+        self.priorities.update(idx, td_error)
+
     def batch(self, idx: NDArray[np.int64], device: torch.device) -> tuple[torch.Tensor, ...]:
         """The minibatches ``idx`` (N, B) as tensors on ``device``, each (N, B, ...)."""
         flat = torch.from_numpy((idx + self.capacity * np.arange(len(idx))[:, None]).ravel())
@@ -276,3 +318,158 @@ class StackedReplay(Transitions):
             "window_len",
         ):
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[rows]))  # fmt: skip
+        if self.priorities is not None:
+            self.priorities.keep(rows)
+
+
+class SumTree:
+    """N sum trees, one per seed, over ``capacity`` leaves each, in one array: a
+    node holds the sum of its two children, so the root is the total and a point in
+    [0, total) descends to the leaf whose running sum covers it in log2(capacity)
+    steps. Every update sets the leaves and recomputes each parent from its two
+    children (never adds a difference), so the sums carry no drift and a tree
+    rebuilt from its leaves is the same tree, bit for bit.
+
+    Examples
+    --------
+    >>> tree = SumTree(1, 4)
+    >>> tree.set(np.array([0, 0]), np.array([1, 3]), np.array([1.0, 3.0]))
+    >>> float(tree.total[0]), tree.find(np.array([[0.5, 1.5, 3.9]])).tolist()
+    (4.0, [[1, 3, 3]])
+    """
+
+    def __init__(self, trees: int, capacity: int) -> None:
+        self.leaves = 1 << max(0, int(capacity - 1).bit_length())  # a power of two
+        self.capacity = capacity
+        self.nodes = np.zeros((trees, 2 * self.leaves), np.float64)
+
+    @property
+    def total(self) -> NDArray[np.float64]:
+        """Each tree's sum of leaves, (N,)."""
+        return self.nodes[:, 1]
+
+    def leaf_values(self) -> NDArray[np.float64]:
+        """(N, capacity): every tree's leaves."""
+        return self.nodes[:, self.leaves : self.leaves + self.capacity]
+
+    def set(self, rows: NDArray[np.int64], slots: NDArray[np.int64], values: Any) -> None:
+        """Leaf ``slots[j]`` of tree ``rows[j]`` <- ``values[j]``, the sums above them
+        made again (where one leaf is given twice, the last value stands)."""
+        rows, node = np.asarray(rows, np.int64), np.asarray(slots, np.int64) + self.leaves
+        self.nodes[rows, node] = values
+        while node.size and node[0] > 1:
+            node = node >> 1
+            self.nodes[rows, node] = self.nodes[rows, 2 * node] + self.nodes[rows, 2 * node + 1]
+
+    def set_one(self, row: int, slot: int, value: float) -> None:
+        """``set`` of one leaf, in plain Python (a step stores one transition: a few
+        microseconds where NumPy's indexing costs ten times as much)."""
+        tree = self.nodes[row]
+        node = slot + self.leaves
+        tree[node] = value
+        while node > 1:
+            node >>= 1
+            tree[node] = tree[2 * node] + tree[2 * node + 1]
+
+    def rebuild(self) -> None:
+        """Every sum made again from the leaves (after a restore)."""
+        half = self.leaves
+        while half > 1:
+            parents = np.arange(half // 2, half)
+            self.nodes[:, parents] = self.nodes[:, 2 * parents] + self.nodes[:, 2 * parents + 1]
+            half //= 2
+
+    def find(self, points: NDArray[np.float64]) -> NDArray[np.int64]:
+        """The leaf each point of (N, B) ``points`` falls in (its tree's running sums),
+        at most capacity - 1 (a point at the total, in floating point, takes the last
+        leaf with a value)."""
+        rows = np.arange(len(points))[:, None]
+        node = np.ones(points.shape, np.int64)
+        rest = np.array(points, np.float64)
+        for _ in range(self.leaves.bit_length() - 1):  # one level down a pass
+            left = 2 * node
+            on_left = self.nodes[rows, left]
+            right = rest >= on_left
+            rest = np.where(right, rest - on_left, rest)
+            node = left + right
+        return np.minimum(node - self.leaves, self.capacity - 1)
+
+    def keep(self, rows: NDArray[np.int64]) -> None:
+        """Keep only the trees at ``rows``."""
+        self.nodes = np.ascontiguousarray(self.nodes[rows])
+
+
+PRIORITY_ALPHA = 0.6  # Schaul et al. (2016), proportional: p = (|delta| + eps)^alpha
+PRIORITY_EPS = 1e-6  # keeps a transition with a zero TD error drawable
+
+
+class Priorities:
+    """Proportional prioritized replay (Schaul et al. 2016) for N buffers of
+    ``capacity``: transition i is drawn with probability p_i / sum p, p_i = (|delta_i|
+    + eps)^alpha; a new transition enters at the highest priority so far (1 at
+    first), so each is replayed at least once soon; a minibatch is stratified (one
+    draw in each of B equal slices of the total); its importance weights are
+    w_i = (size P(i))^-beta over their largest in the minibatch.
+
+    Examples
+    --------
+    >>> pr = Priorities(1, 4)
+    >>> pr.added(np.array([0]), np.array([0])); pr.added(np.array([0]), np.array([1]))
+    >>> pr.update(np.array([[0, 1]]), np.array([[3.0, 1.0]]))  # p = 3^0.6 and 1
+    >>> idx, w = pr.sample(np.array([[0.5, 0.5]]), np.array([2]), beta=1.0)
+    >>> idx.tolist(), [round(float(x), 4) for x in w[0]]   # w: 1 / (2 P), over the largest
+    ([[0, 1]], [0.5173, 1.0])
+    """
+
+    def __init__(self, seeds: int, capacity: int, *, alpha: float = PRIORITY_ALPHA) -> None:
+        self.tree = SumTree(seeds, capacity)
+        self.alpha = alpha
+        self.most = np.ones(seeds, np.float64)  # the highest p so far, each buffer
+
+    def added(self, rows: NDArray[np.int64], slots: NDArray[np.int64]) -> None:
+        """New transitions at ``slots`` of buffers ``rows``: at the highest priority."""
+        rows = np.atleast_1d(np.asarray(rows, np.int64))
+        slots = np.broadcast_to(np.asarray(slots, np.int64), rows.shape)
+        self.tree.set(rows, slots, self.most[rows])
+
+    def added_one(self, row: int, slot: int) -> None:
+        """``added`` of one transition."""
+        self.tree.set_one(row, slot, float(self.most[row]))
+
+    def sample(
+        self, u: NDArray[np.float64], size: NDArray[np.int64], *, beta: float
+    ) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+        """Each buffer's minibatch from uniforms ``u`` (N, B) and its importance weights
+        at ``beta``, both (N, B)."""
+        B = u.shape[1]
+        total = self.tree.total[:, None]
+        points = (np.arange(B) + u) / B * total
+        idx = np.minimum(self.tree.find(points), np.asarray(size)[:, None] - 1)
+        rows = np.arange(len(u))[:, None]
+        prob = self.tree.nodes[rows, idx + self.tree.leaves] / total
+        w = (np.asarray(size)[:, None] * prob) ** -beta
+        return idx, (w / w.max(axis=1, keepdims=True)).astype(np.float32)
+
+    def update(self, idx: NDArray[np.int64], td_error: NDArray[Any]) -> None:
+        """The drawn transitions' new priorities, from their TD errors (N, B)."""
+        p = (np.abs(np.asarray(td_error, np.float64)) + PRIORITY_EPS) ** self.alpha
+        rows = np.repeat(np.arange(len(idx)), idx.shape[1])
+        self.tree.set(rows, idx.ravel(), p.ravel())
+        self.most = np.maximum(self.most, p.max(axis=1))
+
+    def arrays(self, sizes: NDArray[np.int64]) -> dict[str, NDArray[Any]]:
+        """The leaves of the stored part and the highest priorities, for a checkpoint."""
+        n = int(np.max(sizes)) if len(sizes) else 0
+        return {"priority": self.tree.leaf_values()[:, :n].copy(), "priority_most": self.most}
+
+    def restore(self, arrays: dict[str, NDArray[Any]]) -> None:
+        leaves = np.asarray(arrays["priority"], np.float64)
+        self.tree.nodes[:] = 0.0
+        self.tree.nodes[:, self.tree.leaves : self.tree.leaves + leaves.shape[1]] = leaves
+        self.tree.rebuild()
+        self.most = np.array(arrays["priority_most"], np.float64)
+
+    def keep(self, rows: NDArray[np.int64]) -> None:
+        """Keep only the buffers at ``rows``."""
+        self.tree.keep(rows)
+        self.most = self.most[rows]

@@ -78,11 +78,13 @@ class Training:
         state (the same numbers as a run never stopped). ``progress``, ``metrics`` and
         ``tensorboard`` are the log's (``DQN.fit``'s)."""
         c, self.agent, self.env, self.steps = agent.config, agent, env, steps
-        agent.spec = spec = network_spec(env)
+        spec = network_spec(env)
         self.rs = streams(seed)
         self.rng = self.rs.agent_rng
         gen = torch.Generator().manual_seed(int(self.rng.integers(2**63)))
-        agent.online = agent.build_network(spec, gen)
+        masks = np.ones((spec["n_inputs"], spec["n_actions"]), bool) if spec["one_hot"] else None
+        agent.adopt(agent.build_network(spec, gen), spec, mask_table=masks)
+        assert agent.online is not None
         self.learner = Learner(
             agent.online,
             agent.build_network(spec, None),
@@ -94,9 +96,6 @@ class Training:
             device=agent.device,
         )
         self.buffer = self._buffer(spec)
-        agent.mask_table = np.ones((spec["n_inputs"], spec["n_actions"]), bool) if spec[
-            "one_hot"
-        ] else None  # fmt: skip
         self.curves: dict[str, list[float]] = {k: [] for k in ("returns", "lengths")}
         self.curves.update(end_steps=[], losses=[])
         self.best = self._selection()
@@ -106,7 +105,7 @@ class Training:
         if resume_from is not None and Path(resume_from).is_file():
             self.step, elapsed, self.curves = load_checkpoint(resume_from, self.parts)
             self.obs, self.info = env.reset()
-        agent.seed = self.rs.seed
+        agent.adopt(agent.online, spec, seed=self.rs.seed)
         show = progress if progress is not None else (steps - self.step) > 2_000
         self.log = RunLog(
             total_steps=steps,
@@ -126,7 +125,10 @@ class Training:
         shape, dtype, A = spec["shape"], np.dtype(spec["dtype"]), spec["n_actions"]
         per_step = 2 * int(np.prod(shape, dtype=np.int64)) * dtype.itemsize + 16 + A
         affordable(c.buffer_size * per_step, f"a replay buffer of {c.buffer_size:,} transitions")
-        return ReplayBuffer(c.buffer_size, shape, dtype, A, gamma=c.gamma, n_step=c.n_step)
+        return ReplayBuffer(
+            c.buffer_size, shape, dtype, A, gamma=c.gamma, n_step=c.n_step,
+            prioritized=c.prioritized_replay,
+        )  # fmt: skip
 
     def _selection(self) -> BestWeights | None:
         """Selection plays on a second env made from the first one's spec (an env
@@ -153,8 +155,8 @@ class Training:
         self.epsilon = c.epsilon_at(self.step, self.steps)
         mask = self.info.get("action_mask") if c.use_action_mask else None
         mask = None if mask is None else np.asarray(mask, bool)
-        if agent.mask_table is not None and mask is not None:
-            agent.mask_table[int(self.obs)] = mask
+        if mask is not None:
+            agent.note_mask(self.obs, mask)
         u, v = self.rng.random(), self.rng.random()  # two draws every step, used or not
         if self.step < c.learning_starts or u < self.epsilon:
             allowed = (
@@ -180,9 +182,24 @@ class Training:
         if self.step > c.learning_starts and self.step % c.train_freq == 0:
             lr = c.lr_at(self.step, self.steps)
             for _ in range(c.gradient_steps):
+                if c.prioritized_replay:
+                    self._prioritized_step(lr)
+                    continue
                 idx = self.buffer.sample(self.rng, c.batch_size)
                 batch = self.buffer.batch(idx, self.learner.device)
                 self.losses.append(float(self.learner.step(batch, lr)))
+
+    def _prioritized_step(self, lr: float) -> None:
+        """A gradient step on a prioritized minibatch, weighted by its importance
+        weights; the drawn transitions' new priorities from their TD errors."""
+        c, device = self.agent.config, self.learner.device
+        beta = c.beta_at(self.step, self.steps)
+        idx, w = self.buffer.sample_prioritized(self.rng, c.batch_size, beta)
+        batch = self.buffer.batch(idx, device)
+        loss = self.learner.step(batch, lr, torch.from_numpy(w).to(device))
+        assert self.learner.td_error is not None
+        self.buffer.update_priorities(idx, self.learner.td_error)
+        self.losses.append(float(loss))
 
     def select(self) -> None:
         """Every select_every steps and at the last: the greedy policy's evaluation."""
