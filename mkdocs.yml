@@ -45,7 +45,7 @@ plugins:
             # among the verbs a user calls.
             filters:
               - "!^_[^_]"
-              - "!^(setup_live|setup_tables|step_learner|learn_model|reserve_model|load_more|arrays_to_save|provenance)$"
+              - "!^(setup_live|setup_tables|step_learner|learn_model|reserve_model|load_more|arrays_to_save|meta_to_save|from_file|provenance)$"
 markdown_extensions:
   - admonition
   - tables

@@ -282,3 +282,26 @@ def test_one_fit_for_every_table_learner_and_a_step_budget_only_where_it_counts_
         qlearn.DynaQ().fit("taxi", seed=0)
     r = qlearn.DynaQ(planning_steps=2).fit("taxi", steps=700, seed=0)
     assert r.steps == 700 and r.episodes == len(r.returns) >= 1
+
+
+def test_the_table_and_linear_agents_share_one_save_and_one_load(tmp_path):
+    """save and load are SavedAgent's alone; a family's root loads any of its
+    learners' files, a learner's own class refuses another's (even its subclass's)."""
+    from qlearn.agents.base import SavedAgent
+
+    for cls in (qlearn.QLearning, qlearn.DynaQ, qlearn.SarsaLambda, qlearn.LinearQ):
+        assert cls.save is SavedAgent.save and cls.load.__func__ is SavedAgent.load.__func__
+    plus = qlearn.DynaQPlus(planning_steps=2)
+    plus.fit("frozenlake", episodes=20, seed=0)
+    path = tmp_path / "plus.npz"
+    plus.save(path)
+    back = qlearn.TabularAgent.load(path)
+    assert type(back) is qlearn.DynaQPlus and np.array_equal(back.q, plus.q)
+    assert (back.env_id, back.seed) == (plus.env_id, 0)
+    with pytest.raises(qlearn.ModelFileError, match="holds a dyna-q-plus agent, not dyna-q"):
+        qlearn.DynaQ.load(path)
+    with pytest.raises(qlearn.ModelFileError, match="not a qlearn linear|linear"):
+        qlearn.LinearAgent.load(path)
+    with pytest.raises(UserError, match="QLearning has not been trained: nothing to save"):
+        qlearn.QLearning().save(tmp_path / "none.npz")
+    assert not (tmp_path / "none.npz").exists()

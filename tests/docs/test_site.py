@@ -68,7 +68,8 @@ def test_the_reference_holds_every_public_name_of_qlearn(docs_site):
 
 
 HOOKS = ("setup_live", "setup_tables", "step_learner", "learn_model", "reserve_model",
-         "load_more", "arrays_to_save", "provenance")  # fmt: skip
+         "load_more", "arrays_to_save", "from_file", "meta_to_save", "provenance")  # fmt: skip
+SAVED_HOOKS = ("provenance", "meta_to_save")  # SavedAgent's own, not overridden by tables
 
 
 def test_the_reference_opens_with_what_a_user_calls(docs_site):
@@ -77,10 +78,14 @@ def test_the_reference_opens_with_what_a_user_calls(docs_site):
     ids = re.findall(r'id="(qlearn\.[\w.]+)"', (docs_site / "reference/api/index.html").read_text())
     assert ids[:5] == ["qlearn.QLearning", "qlearn.Sarsa", "qlearn.ExpectedSarsa",
                        "qlearn.DoubleQLearning", "qlearn.TabularAgent"]  # fmt: skip
-    assert {"qlearn.TabularAgent.fit", "qlearn.TabularAgent.evaluate"} <= set(ids)
+    verbs = ("fit", "evaluate", "save", "load")  # save and load: SavedAgent's, inherited
+    assert {f"qlearn.TabularAgent.{v}" for v in verbs} <= set(ids)
+    assert {"qlearn.LinearAgent.save", "qlearn.LinearAgent.load"} <= set(ids)
     assert not [i for i in ids if i.rsplit(".", 1)[-1] in HOOKS]
     extending = _ids(docs_site, "reference/extending")
-    assert {f"qlearn.TabularAgent.{h}" for h in HOOKS if h != "reserve_model"} <= extending
+    table = [h for h in HOOKS if h != "reserve_model" and h not in SAVED_HOOKS]
+    assert {f"qlearn.TabularAgent.{h}" for h in table} <= extending
+    assert {f"qlearn.agents.base.SavedAgent.{h}" for h in SAVED_HOOKS} <= extending
     assert "qlearn.DynaAgent.reserve_model" in extending  # (a Dyna agent's alone)
 
 

@@ -119,6 +119,17 @@ class RateConfig:
         default=-10.0, metadata={"help": "rewards at or below this count as penalties"}
     )
 
+    @property
+    def signed_gamma(self) -> float:
+        """The factor on the next state's value: gamma (a zero-sum table's is -gamma).
+
+        Examples
+        --------
+        >>> RateConfig().signed_gamma == RateConfig().gamma
+        True
+        """
+        return float(self.gamma)
+
     def __post_init__(self) -> None:
         for name, low_open in (("alpha", True), ("epsilon", False)):
             value = getattr(self, name)

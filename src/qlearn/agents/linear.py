@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import os
-import time
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar
 
@@ -24,6 +22,7 @@ import numpy as np
 from gymnasium.envs.classic_control import CartPoleEnv, MountainCarEnv
 from numpy.typing import NDArray
 
+from qlearn.agents.base import SavedAgent
 from qlearn.agents.config import (
     TRACES,
     RateConfig,
@@ -32,7 +31,8 @@ from qlearn.agents.config import (
     document_fields,
     make_config,
 )
-from qlearn.agents.registry import declare_learner, saved_class
+from qlearn.agents.loop import StepLearner, fit_env
+from qlearn.agents.registry import declare_learner
 from qlearn.agents.tabular import check_fit_args, kernel_episodes
 from qlearn.envs.adapters import as_problem, origin
 from qlearn.errors import (
@@ -44,7 +44,6 @@ from qlearn.errors import (
 )
 from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
-from qlearn.io import load_npz, save_npz
 from qlearn.kernels.codes import Trace
 from qlearn.kernels.linear import (
     TRAIN,
@@ -56,10 +55,9 @@ from qlearn.kernels.linear import (
     linear_work,
     value_grid,
 )
-from qlearn.kernels.pcg import pcg_state, set_pcg_state
+from qlearn.kernels.pcg import pcg_state
 from qlearn.kernels.traces import sparse_trace
 from qlearn.mdp import FiniteMDP
-from qlearn.progress import run_in_chunks
 from qlearn.schedules import Schedule, as_schedule
 from qlearn.seeding import Streams, streams
 from qlearn.tiles import MOST_TILES_PER_DIM, MOST_TILINGS, TileCoder
@@ -132,7 +130,7 @@ class LinearConfig(RateConfig):
             positive_int("hashed_size", self.hashed_size)
 
 
-class LinearAgent:
+class LinearAgent(SavedAgent):
     """The shared machinery; use LinearSarsa or LinearQ.
 
     Parameters
@@ -163,6 +161,7 @@ class LinearAgent:
     algorithm: ClassVar[str] = ""
     watkins: ClassVar[bool] = False
     config_class: ClassVar[type[LinearConfig]] = LinearConfig
+    file_kind: ClassVar[str] = "linear"
 
     def __init__(
         self,
@@ -485,83 +484,60 @@ class LinearAgent:
     def _fit_live(
         self, env: Any, episodes: int, rs: Streams, progress: bool | None, first: int, A: int
     ) -> TrainResult:
-        """The Python loop: the env's steps, the kernels' compiled ``begin`` and ``learn``."""
+        """The Python loop (``loop.fit_env``, every agent's) through a ``FeatureLearner``."""
         w, coder = self._trained()
-        params = self.params()
-        alphas, epsilons = as_schedule(self.config.alpha), as_schedule(self.config.epsilon)
-        tr, wk = sparse_trace(len(w)), linear_work(coder.dims, A, coder.tilings)
-        agent_st = pcg_state(rs.agent_rng)
-        returns, lengths, penalties = np.zeros(episodes), *np.zeros((2, episodes), np.int64)
-        threshold = self.config.penalty_threshold
-
-        def run(lo: int, hi: int) -> None:
-            for i in range(lo, hi):
-                alpha, epsilon = alphas.at(first + i), epsilons.at(first + i)
-                obs, _ = env.reset(seed=rs.env_seed if i == 0 else None)
-                wk.x[:] = coder.point(obs)
-                a = begin_step(coder.spec, coder.table, w, tr, wk, epsilon, agent_st)
-                G, n_pen, t = 0.0, 0, 0
-                while True:
-                    obs, r, terminated, truncated, _ = env.step(a)
-                    wk.x_next[:] = coder.point(obs)
-                    r, t, ended = float(r), t + 1, bool(terminated or truncated)
-                    a = learn_step(params, coder.spec, coder.table, w, tr, wk, a, r,
-                                   bool(terminated), ended, alpha, epsilon, agent_st)  # fmt: skip
-                    G, n_pen = G + r, n_pen + (r <= threshold)
-                    if ended:
-                        break
-                returns[i], lengths[i], penalties[i] = G, t, n_pen
-
-        t0 = time.perf_counter()
-        try:
-            run_in_chunks(run, episodes, progress, f"{self.algorithm} (Python loop)")
-        finally:
-            set_pcg_state(rs.agent_rng, agent_st)
-        seconds = time.perf_counter() - t0
-        return TrainResult(
-            episodes, int(lengths.sum()), seconds, rs.seed, returns, lengths, penalties
-        )
+        learner = FeatureLearner(coder, w, self.params(), A, rs.agent_rng)
+        label = f"{self.algorithm} (Python loop)"
+        return fit_env(self.config, env, episodes, rs, progress, label, first, learner=learner)
 
     # ------------------------------------------------------------- save, load
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the agent to ``path``: its weights and tile table as arrays, the rest as
-        JSON (.npz, atomic, no pickle).
+    def arrays_to_save(self) -> dict[str, Any]:
+        """The arrays ``save`` writes: the weights and the tile coder's table.
 
-        Parameters
-        ----------
-        path : str or PathLike
+        Returns
+        -------
+        dict of str to ndarray
 
         Examples
         --------
-        >>> import os, tempfile
         >>> agent = LinearSarsa()
-        >>> _ = agent.fit("MountainCar-v0", episodes=5, seed=0)
-        >>> path = os.path.join(tempfile.mkdtemp(), "car.npz")
-        >>> agent.save(path)
-        >>> bool((LinearAgent.load(path).weights == agent.weights).all())
-        True
+        >>> _ = agent.fit("MountainCar-v0", episodes=2, seed=0)
+        >>> sorted(agent.arrays_to_save())[-1]
+        'weights'
         """
         w, coder = self._trained()
-        meta = {
-            "kind": "linear",
-            "algorithm": self.algorithm,
-            "config": self.config.to_json(),
-            "features": coder.to_json(),
-            "n_actions": self.n_actions,
-            "env_id": self.env_id,
-            "env_kwargs": self.env_kwargs,
-            "seed": self.seed,
-        }
-        save_npz(path, {"weights": w, **coder.arrays()}, meta)
+        return {"weights": w, **coder.arrays()}
+
+    def meta_to_save(self) -> dict[str, Any]:
+        """The tile coder and the number of actions, beside the provenance.
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> agent = LinearSarsa()
+        >>> _ = agent.fit("MountainCar-v0", episodes=2, seed=0)
+        >>> sorted(agent.meta_to_save())
+        ['features', 'n_actions']
+        """
+        _, coder = self._trained()
+        return {"features": coder.to_json(), "n_actions": self.n_actions}
 
     @classmethod
-    def load(cls: type[L], path: str | os.PathLike[str]) -> L:
-        """Read an agent ``save`` wrote (``LinearAgent.load``: whichever algorithm it
-        holds).
+    def from_file(
+        cls: type[L], config: Any, arrays: dict[str, Any], meta: dict[str, Any], path: str
+    ) -> L:
+        """The agent a saved file holds (``SavedAgent.load`` calls it): its tile coder
+        and weights, checked against each other.
 
         Parameters
         ----------
-        path : str or PathLike
+        config : LinearConfig
+        arrays : dict of str to ndarray
+        meta : dict
+        path : str
 
         Returns
         -------
@@ -570,38 +546,102 @@ class LinearAgent:
         Raises
         ------
         ModelFileError
-            A missing, corrupt or foreign file, or another algorithm's.
+            A coder, a number of actions or weights that are not what a save writes.
 
         Examples
         --------
-        >>> LinearAgent.load("no-such-file.npz")
-        Traceback (most recent call last):
-        ...
-        qlearn.errors.ModelFileError: no-such-file.npz: no such file
+        >>> import os, tempfile
+        >>> agent = LinearQ()
+        >>> _ = agent.fit("MountainCar-v0", episodes=2, seed=0)
+        >>> path = os.path.join(tempfile.mkdtemp(), "car.npz")
+        >>> agent.save(path)
+        >>> bool((LinearAgent.load(path).weights == agent.weights).all())
+        True
         """
-        arrays, meta = load_npz(path, kind="linear")
-        klass = saved_class(meta.get("algorithm"), "linear")
-        if klass is None:
-            raise ModelFileError(f"{path}: unknown algorithm {meta.get('algorithm')!r}")
-        if cls is not LinearAgent and klass is not cls:
-            raise ModelFileError(f"{path}: holds a {klass.algorithm} agent, not {cls.algorithm}")
         try:
-            config = klass.config_class.from_json(meta["config"])
             A = positive_int("n_actions", meta.get("n_actions"))
-        except (KeyError, UserError) as e:
+        except UserError as e:
             raise ModelFileError(f"{path}: corrupt qlearn model file ({e})") from None
-        coder = TileCoder.from_saved(meta.get("features"), arrays, str(path))
+        coder = TileCoder.from_saved(meta.get("features"), arrays, path)
         w = arrays.get("weights")
         n = coder.n_features * (A if coder.hashed_size is None else 1)
         if w is None or w.dtype != np.float64 or w.shape != (n,) or not np.isfinite(w).all():
             raise ModelFileError(
                 f"{path}: corrupt qlearn model file (weights: {n:,} finite numbers expected)"
             )
-        agent = klass(config, features=coder)
+        agent = cls(config, features=coder)
         agent.weights, agent.n_actions = w, A
-        agent.env_id, agent.env_kwargs = meta.get("env_id"), dict(meta.get("env_kwargs") or {})
-        agent.seed = meta.get("seed")
         return agent
+
+
+class FeatureLearner(StepLearner):
+    """A linear agent's weights learning one transition at a time in the shared Python
+    loop (``loop.fit_env``), through the kernel's own compiled ``begin`` and ``learn``
+    over the tile coder's features, so it makes the kernel's choices and updates from
+    the same draws. It always picks a' itself (``picks_next``); the agent's stream
+    lives in an array while it works and goes back with ``close``.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> agent = LinearSarsa()
+    >>> env = gym.make("MountainCar-v0")
+    >>> agent._setup(env, False)
+    3
+    >>> learner = FeatureLearner(agent.features, agent.weights, agent.params(), 3,
+    ...                          np.random.default_rng(0))
+    >>> obs, _ = env.reset(seed=0)
+    >>> learner.begin(obs)
+    >>> learner.act(obs, 0.0) in (0, 1, 2)
+    True
+    """
+
+    picks_next = True
+
+    def __init__(
+        self,
+        coder: TileCoder,
+        w: NDArray[np.float64],
+        params: LinearParams,
+        n_actions: int,
+        agent_rng: np.random.Generator,
+    ) -> None:
+        self.coder, self.w, self.params, self.rng = coder, w, params, agent_rng
+        self.trace = sparse_trace(len(w))
+        self.work = linear_work(coder.dims, n_actions, coder.tilings)
+        self.state = pcg_state(agent_rng)
+
+    def begin(self, s: Any) -> None:
+        """An episode starts at observation ``s``: its features."""
+        self.work.x[:] = self.coder.point(s)
+
+    def act(self, s: Any, epsilon: float) -> int:
+        """The episode's first action, epsilon-greedy on the features ``begin`` read,
+        its trace cleared (each a' after it comes from ``learn``)."""
+        c = self.coder
+        return int(begin_step(c.spec, c.table, self.w, self.trace, self.work, float(epsilon),
+                              self.state))  # fmt: skip
+
+    def learn(
+        self,
+        s: Any,
+        a: int,
+        r: float,
+        s_next: Any,
+        terminated: bool,
+        *,
+        gamma: float,
+        alpha: float,
+        epsilon: float,
+        ended: bool = False,
+    ) -> int:
+        """One update from (s, a, r, s'); returns a', chosen from s' (gamma is the
+        kernel's own, in ``params``)."""
+        self.work.x_next[:] = self.coder.point(s_next)
+        c = self.coder
+        a_next = learn_step(self.params, c.spec, c.table, self.w, self.trace, self.work, a, r,
+                            bool(terminated), bool(ended), alpha, epsilon, self.state)  # fmt: skip
+        return int(a_next)
 
 
 def _fresh(coder: TileCoder) -> TileCoder:

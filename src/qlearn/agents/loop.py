@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.agents.config import TabularConfig, TrainResult
+from qlearn.agents.config import RateConfig, TrainResult
 from qlearn.kernels.codes import Rule
 from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
@@ -118,10 +118,7 @@ class StepLearner:
 
 
 def fit_env(
-    Q: NDArray[np.float64],
-    allowed: NDArray[np.bool_],
-    rule: Rule,
-    config: TabularConfig,
+    config: RateConfig,
     env: Any,
     episodes: int,
     rs: Streams,
@@ -129,17 +126,46 @@ def fit_env(
     label: str,
     first_episode: int = 0,
     *,
-    learner: StepLearner | None = None,
+    learner: StepLearner,
     step_budget: int | None = None,
 ) -> TrainResult:
-    """Train the tables ``Q`` (shape (tables, S, A)) on a live env, in place; the
-    schedules are read at ``first_episode`` + the episode's index. ``learner``: the
-    one to learn through (a Dyna agent's keeps its model), by default the rule's
-    ``StepLearner``. ``step_budget``: stop after that many steps in all, the episode
-    then cut short counted as the last."""
+    """Train ``learner`` (a table's ``StepLearner``, a Dyna agent's that keeps its
+    model, a linear agent's over its features) on a live env, in place; the
+    schedules are read at ``first_episode`` + the episode's index. ``step_budget``:
+    stop after that many steps in all, the episode then cut short counted as the
+    last. Every agent's Python loop is this one.
+
+    Parameters
+    ----------
+    config : RateConfig
+        alpha, epsilon (or their schedules), gamma and the penalty threshold.
+    env : gymnasium.Env
+    episodes : int
+    rs : Streams
+    progress : bool or None
+    label : str
+        The progress bar's.
+    first_episode : int, default 0
+    learner : StepLearner
+    step_budget : int, optional
+
+    Returns
+    -------
+    TrainResult
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> from qlearn.agents.config import TabularConfig
+    >>> from qlearn.seeding import streams
+    >>> Q, allowed, rs = np.zeros((1, 16, 4)), np.ones((16, 4), bool), streams(0)
+    >>> learner = StepLearner(Q, allowed, Rule.Q_LEARNING, rs.agent_rng)
+    >>> env = gym.make("FrozenLake-v1")
+    >>> fit_env(TabularConfig(), env, 20, rs, False, "demo", learner=learner).episodes
+    20
+    """
     alpha_s, eps_s = as_schedule(config.alpha), as_schedule(config.epsilon)
     gamma, threshold = config.signed_gamma, config.penalty_threshold
-    learner = learner or StepLearner(Q, allowed, rule, rs.agent_rng)
     returns, lengths, penalties = np.zeros(episodes), *np.zeros((2, episodes), np.int64)
     budget = step_budget if step_budget is not None else np.iinfo(np.int64).max
     steps, done = 0, 0

@@ -17,15 +17,16 @@ from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from qlearn.agents.base import SavedAgent
 from qlearn.agents.config import TabularConfig, TrainResult, make_config
 from qlearn.agents.loop import StepLearner, fit_env
-from qlearn.agents.registry import declare_learner, saved_class
+from qlearn.agents.registry import declare_learner
 from qlearn.envs.adapters import as_problem, origin, spaces_of
 from qlearn.envs.mazes import moving_walls
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
-from qlearn.io import Q_TABLE_FORMAT, atomic_write_bytes, load_npz, save_npz
+from qlearn.io import Q_TABLE_FORMAT, atomic_write_bytes
 from qlearn.kernels.codes import NO_LIMIT, Rule
 from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import NO_STEPS, FlatMDP, episode_log, log_slice, step_table
@@ -41,7 +42,7 @@ from qlearn.seeding import Streams, streams
 T = TypeVar("T", bound="TabularAgent")
 
 
-class TabularAgent:
+class TabularAgent(SavedAgent):
     """The shared machinery; use one of the four concrete agents.
 
     ``TabularAgent(config)`` or ``QLearning(alpha=..., gamma=..., ...)``: the
@@ -74,6 +75,7 @@ class TabularAgent:
     algorithm: ClassVar[str] = ""
     rule: ClassVar[Rule]
     n_tables: ClassVar[int] = 1
+    file_kind: ClassVar[str] = "tabular"
     counts_steps: ClassVar[bool] = False  # fit takes a budget of real steps (Dyna's)
     config_class: ClassVar[type[TabularConfig]] = TabularConfig
 
@@ -268,19 +270,9 @@ class TabularAgent:
             self.setup_live(problem, warm_start)
             assert self.tables is not None and self.allowed is not None
             result = fit_env(
-                self.tables,
-                self.allowed,
-                self.rule,
-                self.config,
-                problem,
-                episodes,
-                rs,
-                progress,
-                f"{self.algorithm} (Python loop)",
-                first_episode,
-                learner=self.step_learner(rs.agent_rng),
-                step_budget=budget,
-            )
+                self.config, problem, episodes, rs, progress, f"{self.algorithm} (Python loop)",
+                first_episode, learner=self.step_learner(rs.agent_rng), step_budget=budget,
+            )  # fmt: skip
         self.seed = rs.seed
         return result
 
@@ -455,58 +447,6 @@ class TabularAgent:
         return kernel_episodes(piece, episodes, progress, label, rs)
 
     # ------------------------------------------------------------- save, load
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the agent to ``path`` (.npz + JSON metadata, atomic, no pickle).
-
-        Parameters
-        ----------
-        path : str or PathLike
-            The .npz file to write.
-
-        Raises
-        ------
-        UserError
-            Untrained, or a path that cannot be written.
-
-        Examples
-        --------
-        >>> import os, tempfile
-        >>> agent = QLearning()
-        >>> _ = agent.fit("FrozenLake-v1", episodes=100, seed=0)
-        >>> path = os.path.join(tempfile.mkdtemp(), "agent.npz")
-        >>> agent.save(path)
-        >>> bool((TabularAgent.load(path).q == agent.q).all())
-        True
-        """
-        if self.tables is None or self.allowed is None:
-            raise UserError(f"{type(self).__name__} has not been trained: nothing to save")
-        save_npz(
-            path,
-            self.arrays_to_save(),
-            {"kind": "tabular", **self.provenance()},
-        )
-
-    def provenance(self) -> dict[str, Any]:
-        """What made this agent, as a saved file and an export say: its algorithm,
-        config, env and seed.
-
-        Returns
-        -------
-        dict
-
-        Examples
-        --------
-        >>> sorted(QLearning().provenance())
-        ['algorithm', 'config', 'env_id', 'env_kwargs', 'seed']
-        """
-        return {
-            "algorithm": self.algorithm,
-            "config": self.config.to_json(),
-            "env_id": self.env_id,
-            "env_kwargs": self.env_kwargs,
-            "seed": self.seed,
-        }
-
     def to_json(self) -> dict[str, Any]:
         """The Q-table as plain JSON data (``io.Q_TABLE_FORMAT``): the table, the greedy
         policy, the allowed actions, and what the agent was (algorithm, config, env,
@@ -573,60 +513,45 @@ class TabularAgent:
         atomic_write_bytes(path, text.encode())
 
     @classmethod
-    def load(cls: type[T], path: str | os.PathLike[str]) -> T:
-        """Read an agent saved by ``save``. ``TabularAgent.load`` returns whichever
-        algorithm the file holds; ``QLearning.load`` insists on Q-learning.
+    def from_file(
+        cls: type[T], config: Any, arrays: dict[str, Any], meta: dict[str, Any], path: str
+    ) -> T:
+        """The agent a saved file holds (``SavedAgent.load`` calls it): its tables and
+        mask, checked, then ``load_more``.
 
         Parameters
         ----------
-        path : str or PathLike
-            A file ``save`` wrote.
+        config : TabularConfig
+        arrays : dict of str to ndarray
+        meta : dict
+        path : str
 
         Returns
         -------
         TabularAgent
-            The agent of the algorithm the file holds.
 
         Raises
         ------
         ModelFileError
-            A missing, corrupt or foreign file, or another algorithm's (``QLearning.load``).
+            Tables of another shape, or holding NaN or inf.
 
         Examples
         --------
-        >>> import os, tempfile
-        >>> path = os.path.join(tempfile.mkdtemp(), "a.npz")
-        >>> agent = Sarsa()
-        >>> _ = agent.fit("FrozenLake-v1", episodes=100, seed=0)
-        >>> agent.save(path)
-        >>> type(TabularAgent.load(path)).__name__
-        'Sarsa'
+        >>> arrays = {"tables": np.zeros((1, 2, 2)), "allowed": np.ones((2, 2), bool)}
+        >>> QLearning.from_file(TabularConfig(), arrays, {}, "x.npz").q.shape
+        (2, 2)
         """
-        arrays, meta = load_npz(path, kind="tabular")
-        algo = meta.get("algorithm")
-        klass = saved_class(algo, "tabular")
-        if klass is None:
-            raise ModelFileError(f"{path}: unknown algorithm {algo!r}")
-        if cls is not TabularAgent and klass is not cls:
-            raise ModelFileError(f"{path}: holds a {algo} agent, not {cls.algorithm}")
         try:
-            config = klass.config_class.from_json(meta["config"])
             tables = np.asarray(arrays["tables"], dtype=np.float64)
             allowed = np.asarray(arrays["allowed"], dtype=bool)
         except (KeyError, TypeError, ValueError) as e:
             raise ModelFileError(f"{path}: corrupt qlearn model file ({e})") from None
-        if (
-            tables.ndim != 3
-            or tables.shape[0] != klass.n_tables
-            or allowed.shape != tables.shape[1:]
-        ):
+        if tables.ndim != 3 or tables.shape[0] != cls.n_tables or allowed.shape != tables.shape[1:]:
             raise ModelFileError(f"{path}: corrupt qlearn model file (table shapes)")
         if not np.isfinite(tables).all():
             raise ModelFileError(f"{path}: corrupt qlearn model file (the tables hold NaN or inf)")
-        agent = klass(config)
+        agent = cls(config)
         agent.tables, agent.allowed = tables, allowed
-        agent.env_id, agent.env_kwargs = meta.get("env_id"), dict(meta.get("env_kwargs") or {})
-        agent.seed = meta.get("seed")
         agent.load_more(path, arrays)
         return agent
 
@@ -660,6 +585,8 @@ class TabularAgent:
         >>> sorted(agent.arrays_to_save())
         ['allowed', 'tables']
         """
+        if self.tables is None or self.allowed is None:
+            raise UserError(f"{type(self).__name__} has not been trained: nothing to save")
         return {"tables": self.tables, "allowed": self.allowed}
 
 
