@@ -120,3 +120,19 @@ def test_truncated_file_is_refused(tmp_path, taxi):
 def test_untrained_agent_cannot_save(tmp_path):
     with pytest.raises(UserError, match="has not been trained"):
         qlearn.QLearning().save(tmp_path / "x.npz")
+
+
+def test_one_test_of_an_integer_and_of_a_real_number_for_every_check():
+    """errors.is_integer and is_real: what every count, index and rate must be."""
+    import numpy as np
+
+    from qlearn.errors import is_integer, is_real
+
+    for v in (0, -3, np.int8(2), np.uint64(2**63)):
+        assert is_integer(v) and is_real(v)
+    for v in (True, np.bool_(False), 2.0, "2", None, 1j):
+        assert not is_integer(v)
+    for v in (0.5, np.float32(0.5), float("inf")):
+        assert is_real(v) and not is_integer(v)
+    for v in (True, "0.5", 1j, np.complex128(1), None, [0.5]):
+        assert not is_real(v)

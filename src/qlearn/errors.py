@@ -42,9 +42,33 @@ class ModelFileError(UserError):
     """
 
 
+def is_integer(value: Any) -> bool:
+    """Whether ``value`` is an integer, Python's or NumPy's, and not a bool (nor text
+    that reads as one): the one test every count and index of qlearn passes.
+
+    Examples
+    --------
+    >>> is_integer(3), is_integer(np.int64(3)), is_integer(True), is_integer(3.0)
+    (True, True, False, False)
+    """
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
+def is_real(value: Any) -> bool:
+    """Whether ``value`` is a real number, Python's or NumPy's, and not a bool, a
+    complex number or text ("0.6" from a TOML file): the one test of every rate.
+
+    Examples
+    --------
+    >>> is_real(0.5), is_real(np.float32(0.5)), is_real(1), is_real(False), is_real(1j)
+    (True, True, True, False, False)
+    """
+    return is_integer(value) or isinstance(value, (float, np.floating))
+
+
 def positive_int(name: str, value: Any) -> int:
     """``value`` as an int if it is a positive integer (not a bool), else a UserError."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
+    if not is_integer(value) or value <= 0:
         raise UserError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
 
@@ -71,9 +95,7 @@ def unit_interval(name: str, value: Any, *, open_low: bool = False) -> float:
     0.9
     """
     # a number, not text that reads as one ("0.6" from a TOML file) nor a bool
-    real = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
-        value, (bool, np.bool_)
-    )
+    real = is_real(value)
     v = float(value) if real else math.nan
     low_ok = v > 0.0 if open_low else v >= 0.0
     if not (low_ok and v <= 1.0):
@@ -90,7 +112,7 @@ def whole_number(name: str, value: Any, *, minimum: int = 1) -> int:
     >>> whole_number("learning_starts", 0, minimum=0)
     0
     """
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+    if not is_integer(value) or value < minimum:
         kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
         raise UserError(f"{name} must be {kind}, got {value!r}")
     return int(value)
@@ -106,11 +128,7 @@ def integer_in(name: str, value: Any, low: int, high: int) -> int:
     ...
     qlearn.errors.UserError: seed must be an integer in [0, 4294967295], got 4294967296
     """
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, np.integer))
-        or not (low <= value <= high)
-    ):
+    if not is_integer(value) or not (low <= value <= high):
         raise UserError(f"{name} must be an integer in [{low}, {high}], got {shown(value)}")
     return int(value)
 
@@ -151,8 +169,7 @@ def discrete_action(a: Any, n: int, meaning: str = "") -> int:
     ...
     qlearn.errors.UserError: action -1 is not in the action space: an integer 0..3 (0 up, ...
     """
-    integral = isinstance(a, (int, np.integer)) and not isinstance(a, (bool, np.bool_))
-    if not integral or not 0 <= a < n:
+    if not is_integer(a) or not 0 <= a < n:
         raise UserError(
             f"action {shown(a)} is not in the action space: an integer 0..{n - 1}{meaning}"
         )

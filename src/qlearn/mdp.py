@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from qlearn.errors import UserError, affordable, positive_int, shown
+from qlearn.errors import UserError, affordable, is_integer, is_real, positive_int, shown
 from qlearn.kernels.model import (
     OUTCOME,
     OUTCOME_FIELDS,
@@ -787,12 +787,11 @@ def _outcome_list(listed: Any, s: int, a: int, S: int) -> list[tuple[float, int,
                 "(probability, next_state, reward, terminated)"
             )
         p, s_next, r, done = item
-        if isinstance(s_next, bool) or not isinstance(s_next, (int, np.integer)):
+        if not is_integer(s_next):
             raise UserError(f"{where}: next_state must be an integer, got {shown(s_next)}")
         if not 0 <= s_next < S:
             raise UserError(f"{where}: next_state {s_next} is out of range 0..{S - 1}")
-        numbers = (int, float, np.integer, np.floating)
-        if not all(isinstance(v, numbers) and not isinstance(v, (bool, np.bool_)) for v in (p, r)):
+        if not all(is_real(v) for v in (p, r)):
             raise UserError(  # (not text that reads as one, nor a bool)
                 f"{where}: probability and reward must be numbers, got {shown(p)} and {shown(r)}"
             )
@@ -810,7 +809,7 @@ def _outcome_list(listed: Any, s: int, a: int, S: int) -> list[tuple[float, int,
 
 def _start_of(initial: Any, S: int) -> NDArray[np.float64]:
     """A start state as a distribution; a distribution as it is (the table checks it)."""
-    if isinstance(initial, (int, np.integer)) and not isinstance(initial, bool):
+    if is_integer(initial):
         if not 0 <= initial < S:
             raise UserError(f"initial state {initial} is out of range 0..{S - 1}")
         start = np.zeros(S)

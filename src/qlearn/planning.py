@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 from scipy.sparse import linalg as sparse_linalg
 
-from qlearn.errors import UserError, positive_int, unit_interval
+from qlearn.errors import UserError, is_real, positive_int, unit_interval
 from qlearn.kernels import planning as kernel
 from qlearn.kernels.model import BackupModel
 from qlearn.mdp import FiniteMDP, steps_to, transition_matrix
@@ -301,7 +301,7 @@ class _Sweeps:
 
 
 def _check_tol(tol: float) -> float:
-    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0 < tol < 1:
+    if not is_real(tol) or not 0 < tol < 1:
         raise UserError(f"tol must be a number in (0, 1), got {tol!r}")
     return float(tol)
 

@@ -5,9 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from qlearn.errors import UserError
+from qlearn.errors import UserError, is_real
 from qlearn.kernels.codes import ScheduleKind
 from qlearn.kernels.schedule import ScheduleArgs, value_at
 
@@ -247,6 +245,6 @@ def as_schedule(value: float | str | Schedule | dict[str, Any]) -> Schedule:
             raise UserError(f"{value!r} is not a schedule; keys: kind, start, end, param") from None
     if isinstance(value, str):
         return Schedule.parse(value)
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+    if not is_real(value):
         raise UserError(f"{value!r} is not a number or a schedule")
     return constant(float(value))

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from qlearn.errors import UserError
+from qlearn.errors import UserError, is_integer
 
 
 @dataclass(frozen=True)
@@ -36,9 +36,7 @@ def streams(seed: int | None) -> Streams:
     >>> a.agent_rng.random() == b.agent_rng.random(), a.env_seed == b.env_seed
     (True, True)
     """
-    if seed is not None and (
-        isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
-    ):
+    if seed is not None and (not is_integer(seed) or seed < 0):
         raise UserError(f"seed must be a non-negative integer, got {seed!r}")
     root = np.random.SeedSequence(seed)
     entropy = int(root.entropy)  # type: ignore[arg-type]

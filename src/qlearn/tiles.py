@@ -17,7 +17,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from qlearn.errors import ModelFileError, UserError, affordable, integer_in, positive_int, shown
+from qlearn.errors import (
+    ModelFileError,
+    UserError,
+    affordable,
+    integer_in,
+    is_integer,
+    positive_int,
+    shown,
+)
 from qlearn.kernels.tiles import (
     IndexHashTable,
     TileSpec,
@@ -271,8 +279,7 @@ def _ints(ints: Any) -> NDArray[np.int64]:
     """tiles3's ``ints`` as int64: integers (not bools) within int64, else a UserError."""
     values = list(ints) if isinstance(ints, (list, tuple, np.ndarray)) else None
     if values is None or not all(
-        isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
-        and -(2**63) <= v < 2**63
+        is_integer(v) and -(2**63) <= v < 2**63
         for v in values
     ):  # fmt: skip
         raise UserError(f"ints must be a list of integers within int64, got {shown(ints)}")

@@ -11,7 +11,7 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.errors import UserError, unit_interval
+from qlearn.errors import UserError, is_real, unit_interval
 from qlearn.kernels.codes import Trace
 from qlearn.schedules import Schedule, as_schedule
 
@@ -85,7 +85,7 @@ def check_traces(lam: Any, trace: Any) -> None:
     ...
     qlearn.errors.UserError: trace must be one of replacing, accumulating, dutch, got 'sticky'
     """
-    if isinstance(lam, bool) or not isinstance(lam, (int, float, np.number)):
+    if not is_real(lam):
         raise UserError(f"lam must be a number in [0, 1], got {lam!r}")
     unit_interval("lam", lam)
     if trace not in TRACES:
@@ -144,7 +144,7 @@ class RateConfig:
                     raise UserError(f"{name} must be in {interval}, got {_show(value)}") from None
         unit_interval("gamma", self.gamma)
         threshold = self.penalty_threshold
-        if isinstance(threshold, bool) or not isinstance(threshold, (int, float, np.number)):
+        if not is_real(threshold):
             raise UserError(f"penalty_threshold must be a number, got {threshold!r}")
         if not np.isfinite(threshold):
             raise UserError(f"penalty_threshold must be finite, got {threshold}")

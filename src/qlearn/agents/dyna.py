@@ -27,7 +27,7 @@ from qlearn.agents.tabular import (
 )
 from qlearn.envs.adapters import as_problem
 from qlearn.envs.mazes import moving_walls
-from qlearn.errors import ModelFileError, UserError, affordable
+from qlearn.errors import ModelFileError, UserError, affordable, is_real
 from qlearn.evaluate import EvalReport, Optimality, optimality
 from qlearn.kernels.codes import NO_LIMIT, Rule
 from qlearn.kernels.dyna import (
@@ -107,7 +107,7 @@ class DynaConfig(TabularConfig):
             )
         for name in ("kappa", "theta"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            if not is_real(v):
                 raise UserError(f"{name} must be a number >= 0, got {v!r}")
             if not (math.isfinite(v) and v >= 0):
                 raise UserError(f"{name} must be a finite number >= 0, got {v!r}")

@@ -18,7 +18,7 @@ from qlearn.agents.config import TRACES, TabularConfig, TrainResult, check_trace
 from qlearn.agents.loop import StepLearner
 from qlearn.agents.registry import declare_learner
 from qlearn.agents.tabular import TabularAgent, check_trainable, kernel_episodes
-from qlearn.errors import UserError, affordable, unit_interval
+from qlearn.errors import UserError, affordable, is_integer, unit_interval
 from qlearn.kernels import nstep, traces
 from qlearn.kernels.codes import NO_LIMIT, Multistep, Rule, Trace
 from qlearn.kernels.greedy import greedy_cache
@@ -71,7 +71,7 @@ class MultistepConfig(TabularConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         n = self.n
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_N:
+        if not is_integer(n) or not 1 <= n <= MAX_N:
             raise UserError(f"n must be a whole number in 1..{MAX_N:,}, got {n!r}")
         check_traces(self.lam, self.trace)
         if self.target_epsilon is not None:

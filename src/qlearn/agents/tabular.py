@@ -23,7 +23,7 @@ from qlearn.agents.loop import StepLearner, fit_env
 from qlearn.agents.registry import declare_learner
 from qlearn.envs.adapters import as_problem, origin, spaces_of
 from qlearn.envs.mazes import moving_walls
-from qlearn.errors import ModelFileError, UserError, affordable, positive_int
+from qlearn.errors import ModelFileError, UserError, affordable, is_integer, positive_int
 from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import Q_TABLE_FORMAT, atomic_write_bytes
@@ -673,7 +673,7 @@ def check_fit_args(episodes: int, first_episode: int) -> int:
     10
     """
     episodes = positive_int("episodes", episodes)
-    if isinstance(first_episode, bool) or not isinstance(first_episode, int) or first_episode < 0:
+    if not is_integer(first_episode) or first_episode < 0:
         raise UserError(f"first_episode must be a whole number >= 0, got {first_episode!r}")
     affordable(32.0 * episodes, f"a log of {episodes:,} episodes")
     return episodes

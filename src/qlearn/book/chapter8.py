@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 from qlearn.agents.dyna import DynaAgent, DynaQ, DynaQPlus, PrioritizedSweeping
 from qlearn.agents.tabular import TrainingRun
 from qlearn.envs.mazes import DYNA_MAZE, MAZES, maze_mdp, scaled
-from qlearn.errors import UserError
+from qlearn.errors import UserError, is_integer
 from qlearn.mdp import FiniteMDP
 from qlearn.progress import TrialBar
 
@@ -112,9 +112,9 @@ def run_seeds(runs: int, seed: int) -> list[int]:
     >>> run_seeds(3, 10)
     [10, 11, 12]
     """
-    if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= 10_000:
+    if not is_integer(runs) or not 1 <= runs <= 10_000:
         raise UserError(f"runs must be a whole number in 1..10,000, got {runs!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63 - 10_000:
+    if not is_integer(seed) or not 0 <= seed < 2**63 - 10_000:
         raise UserError(f"seed must be a whole number >= 0, got {seed!r}")
     return list(range(seed, seed + runs))
 

@@ -18,7 +18,7 @@ from qlearn.envs.grids import Grid, register_grid
 from qlearn.envs.modelenv import ModelEnv
 from qlearn.envs.registry import register
 from qlearn.envs.toytext import grid_frame
-from qlearn.errors import UserError
+from qlearn.errors import UserError, is_integer
 from qlearn.mdp import FiniteMDP
 
 # The book's action order (chapter08/maze.py): up, down, left, right.
@@ -80,7 +80,7 @@ def scaled(layout: Sequence[str], scale: int) -> tuple[str, ...]:
     >>> scaled(("S#", ".G"), 2)
     ('S.##', '..##', '..G.', '....')
     """
-    if isinstance(scale, bool) or not isinstance(scale, (int, np.integer)) or scale < 1:
+    if not is_integer(scale) or scale < 1:
         raise UserError(f"scale must be a whole number of at least 1, got {scale!r}")
     cells = len(layout) * max((len(r) for r in layout), default=0) * int(scale) ** 2
     if cells > MOST_CELLS:

@@ -44,7 +44,7 @@ import numpy as np
 
 from qlearn.agents.registry import Learner, learner, learners
 from qlearn.envs.registry import resolve
-from qlearn.errors import UserError, shown
+from qlearn.errors import UserError, is_integer, is_real, shown
 from qlearn.schedules import as_schedule
 
 if sys.version_info >= (3, 11):
@@ -156,7 +156,7 @@ def _value(name: str, v: Any) -> Any:
 
 
 def _whole(key: str, v: Any, low: int = 1) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < low:
+    if not is_integer(v) or v < low:
         raise UserError(f"{key} must be a whole number >= {low}, got {shown(v)}")
     return v
 
@@ -389,7 +389,7 @@ def _random(
                 raise UserError(f"[random.{name}] choices must be a non-empty list")
             continue
         bounds = (r.get("low"), r.get("high"))
-        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in bounds):
+        if not all(is_real(x) for x in bounds):
             raise UserError(f"[random.{name}] needs low and high numbers, or choices")
         lo, hi = float(bounds[0]), float(bounds[1])  # type: ignore[arg-type]
         if not (math.isfinite(lo) and math.isfinite(hi)):

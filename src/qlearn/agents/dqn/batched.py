@@ -37,7 +37,7 @@ from qlearn.agents.dqn.vector import (
     reset_vector,
     vector_env,
 )
-from qlearn.errors import UserError, affordable
+from qlearn.errors import UserError, affordable, is_integer
 from qlearn.seeding import streams
 
 DRAW_BLOCK = 1024  # steps of exploration draws (two a step) each seed draws at once
@@ -85,7 +85,7 @@ def seed_list(seeds: Any) -> tuple[int, ...]:
         )
     seen: set[int] = set()
     for s in out:
-        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
+        if not is_integer(s) or s < 0:
             raise UserError(f"seeds must be non-negative integers, got {s!r}")
         if int(s) in seen:
             raise UserError(f"seeds must be distinct: {int(s)} is given twice")

@@ -7,11 +7,11 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, ClassVar
 
 from qlearn.agents.config import document_fields, known_fields
-from qlearn.errors import UserError, unit_interval, whole_number
+from qlearn.errors import UserError, is_real, unit_interval, whole_number
 
 
 def _is_real(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+    return is_real(v)
 
 
 PRIORITY_BETA = 0.4  # prioritized replay's importance exponent at the start (to 1)

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.errors import UserError
+from qlearn.errors import UserError, is_integer
 from qlearn.mdp import FiniteMDP
 
 SEGMENTS = ("sports fans", "politics readers", "casual readers")
@@ -104,7 +104,7 @@ class NewsProblem:
             raise UserError(f"segment_weights must be {G} non-negative numbers adding to 1")
         if len(self.bait) != M:
             raise UserError(f"bait needs one flag per article ({M}), got {len(self.bait)}")
-        if isinstance(self.levels, bool) or not isinstance(self.levels, int) or self.levels < 2:
+        if not is_integer(self.levels) or self.levels < 2:
             raise UserError(f"levels must be a whole number of at least 2, got {self.levels!r}")
         for name in ("interest_factor", "stay"):
             a = _array(name, getattr(self, name), (self.levels,))

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.apps.tictactoe.game import Game, game
-from qlearn.errors import UserError
+from qlearn.errors import UserError, is_real
 
 OPPONENTS = ("random", "perfect", "mixed:P (P = the share of random moves, in [0, 1])")
 
@@ -22,7 +22,7 @@ def parse_opponent(spec: str | float) -> float:
     >>> parse_opponent("perfect"), parse_opponent("mixed:0.25")
     (0.0, 0.25)
     """
-    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+    if is_real(spec):
         share = float(spec)
     elif spec == "random":
         share = 1.0

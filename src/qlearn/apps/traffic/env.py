@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from qlearn.apps.traffic.model import EAST_WEST, PHASES, Intersection
 from qlearn.envs.modelenv import ModelEnv
-from qlearn.errors import UserError, discrete_action
+from qlearn.errors import UserError, discrete_action, is_integer
 from qlearn.mdp import FiniteMDP
 
 ENV_ID = "qlearn/Traffic-v0"
@@ -239,7 +239,7 @@ class TrafficCorridorEnv(gym.Env):
         reward_scale: float = 1.0,
         **settings: Any,
     ) -> None:
-        if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 6:
+        if not is_integer(n) or not 2 <= n <= 6:
             raise UserError(f"a corridor has 2 to 6 intersections, got {n!r}")
         self.n = n
         self.signal = Intersection(

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.errors import UserError
+from qlearn.errors import UserError, is_integer, is_real
 from qlearn.mdp import FiniteMDP
 
 KEEP, SWITCH = 0, 1
@@ -41,7 +41,7 @@ TAIL = 1e-4  # arrivals past the count whose tail is below this are counted as i
 
 
 def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+    if not is_real(value) or not value > 0:
         raise UserError(f"{name} must be a positive number, got {value!r}")
     if not math.isfinite(value):
         raise UserError(f"{name} must be finite, got {value!r}")
@@ -127,7 +127,7 @@ class Intersection:
             )
         if self.turned_away_penalty < 0:
             raise UserError(f"turned_away_penalty must be >= 0, got {self.turned_away_penalty!r}")
-        if isinstance(self.queue_cap, bool) or not isinstance(self.queue_cap, int):
+        if not is_integer(self.queue_cap):
             raise UserError(f"queue_cap must be a whole number, got {self.queue_cap!r}")
         if not 1 <= self.queue_cap <= 200:
             raise UserError(f"queue_cap must be in 1..200, got {self.queue_cap}")

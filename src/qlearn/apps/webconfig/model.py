@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.errors import UserError
+from qlearn.errors import UserError, is_integer
 from qlearn.mdp import FiniteMDP
 
 MOVES = (-1, 0, 1)  # lower, keep, raise
@@ -128,7 +128,7 @@ class WebConfigProblem:
                 raise UserError(f"{name} must be positive numbers, got {levels!r}")
             if list(levels) != sorted(set(levels)):
                 raise UserError(f"{name} must be increasing, got {levels!r}")
-        if any(isinstance(c, bool) or not isinstance(c, int) for c in self.workers):
+        if any(not is_integer(c) for c in self.workers):
             raise UserError(f"workers must be whole numbers, got {self.workers!r}")
         L = len(self.load_levels)
         P = np.asarray(self.load_transitions, dtype=np.float64)
