@@ -116,3 +116,29 @@ def test_learn_draws_double_qs_coin_first_then_its_argmax():
     assert (hi, lo) == (after[0], after[1])
     assert Q[table, 0] == [4.0, -1.0][table]  # alpha 1, r 0, gamma 1: Q becomes v(s')
     assert Q[1 - table, 0] == 0.0
+
+
+def test_one_spec_a_rule_and_no_rule_tested_outside_its_unit():
+    """kernels.codes.SPECS says, once, what the code around a unit needs (its name,
+    whether it picks a' first, how many tables); no module but the units' compares
+    rule codes."""
+    import re
+    from pathlib import Path
+
+    import qlearn
+    from qlearn.kernels.codes import SPECS
+
+    assert set(SPECS) == set(Rule)
+    assert [s.name for s in SPECS.values()] == list(qlearn.agents.tabular.ALGORITHMS)
+    for spec in SPECS.values():
+        cls = qlearn.agents.tabular.ALGORITHMS[spec.name]
+        assert (cls.rule, cls.n_tables) == (spec.code, spec.tables)
+    assert [s.name for s in SPECS.values() if s.picks_next] == ["sarsa"]
+    src = Path(qlearn.__file__).parent
+    tests = re.compile(r"[!=]= Rule\.|is Rule\.")
+    found = [
+        str(p.relative_to(src))
+        for p in src.rglob("*.py")
+        if p.name != "rules.py" and tests.search(p.read_text())
+    ]
+    assert not found, found

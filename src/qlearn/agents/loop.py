@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.agents.config import RateConfig, TrainResult
-from qlearn.kernels.codes import Rule
+from qlearn.kernels.codes import SPECS, Rule
 from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
 from qlearn.kernels.td import act_step, learn_step, refresh_step
@@ -53,7 +53,7 @@ class StepLearner:
             raise ValueError("StepLearner needs C-contiguous tables")
         self.rule, self.rng = rule, agent_rng
         self.n_actions = Q.shape[2]
-        self.double = rule == Rule.DOUBLE_Q
+        self.double = SPECS[rule].tables == 2
         self.flat_q = Q.reshape(Q.shape[0], -1)  # a view: updates land in Q
         self.allowed = np.ascontiguousarray(allowed, dtype=bool).reshape(-1)
         self.cache = greedy_cache(Q.shape[1], self.n_actions)
@@ -64,7 +64,7 @@ class StepLearner:
     def picks_next(self) -> bool:
         """Whether ``learn`` picks the next action (SARSA's a', before its update): the
         loop then acts on it instead of asking ``act``."""
-        return self.rule == Rule.SARSA
+        return SPECS[self.rule].picks_next
 
     def act(self, s: int, epsilon: float) -> int:
         """The epsilon-greedy action in state s, ties broken at random."""
@@ -88,7 +88,7 @@ class StepLearner:
         epsilon-greedy action in s', returned; 0 for the other rules). ``ended``: the
         episode ends here (terminated or cut), which a one-step rule need not know."""
         a_next = 0
-        if self.rule == Rule.SARSA and not terminated:
+        if SPECS[self.rule].picks_next and not terminated:
             a_next = self.act(s_next, epsilon)
         learn_step(
             self.rule,

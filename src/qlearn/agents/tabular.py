@@ -27,7 +27,7 @@ from qlearn.errors import ModelFileError, UserError, affordable, is_integer, pos
 from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import Q_TABLE_FORMAT, atomic_write_bytes
-from qlearn.kernels.codes import NO_LIMIT, Rule
+from qlearn.kernels.codes import NO_LIMIT, SPECS, Rule
 from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import NO_STEPS, FlatMDP, episode_log, log_slice, step_table
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
@@ -940,8 +940,8 @@ class QLearning(TabularAgent):
     True
     """
 
-    algorithm = "q"
     rule = Rule.Q_LEARNING
+    algorithm = SPECS[rule].name
 
 
 class Sarsa(TabularAgent):
@@ -961,8 +961,8 @@ class Sarsa(TabularAgent):
     1000
     """
 
-    algorithm = "sarsa"
     rule = Rule.SARSA
+    algorithm = SPECS[rule].name
 
 
 class ExpectedSarsa(TabularAgent):
@@ -981,8 +981,8 @@ class ExpectedSarsa(TabularAgent):
     True
     """
 
-    algorithm = "expected-sarsa"
     rule = Rule.EXPECTED_SARSA
+    algorithm = SPECS[rule].name
 
 
 class DoubleQLearning(TabularAgent):
@@ -1003,9 +1003,9 @@ class DoubleQLearning(TabularAgent):
     ((2, 500, 6), (500, 6))
     """
 
-    algorithm = "double-q"
     rule = Rule.DOUBLE_Q
-    n_tables = 2
+    algorithm = SPECS[rule].name
+    n_tables = SPECS[rule].tables
 
 
 # The one-step TD rules, by name (the kernels' rules; every surface offers the

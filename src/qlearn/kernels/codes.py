@@ -7,6 +7,7 @@ for one TD rule keeps only that rule's branches.
 from __future__ import annotations
 
 from enum import IntEnum
+from typing import NamedTuple
 
 # "No limit" for a count of steps or episodes: the largest int64, so it fits the
 # kernels' int64 counters and compares above every real count.
@@ -20,6 +21,32 @@ class Rule(IntEnum):
     SARSA = 1
     EXPECTED_SARSA = 2
     DOUBLE_Q = 3
+
+
+class RuleSpec(NamedTuple):
+    """What the code outside a rule's unit needs to know of it, written once.
+
+    Examples
+    --------
+    >>> SPECS[Rule.SARSA].picks_next, SPECS[Rule.DOUBLE_Q].tables
+    (True, 2)
+    """
+
+    code: Rule
+    name: str  # the command line's (qlearn train --algo)
+    picks_next: bool  # a' is chosen before the update, and is the next step's action
+    tables: int  # the Q-tables it keeps (Double Q: two)
+
+
+SPECS = {
+    spec.code: spec
+    for spec in (
+        RuleSpec(Rule.Q_LEARNING, "q", picks_next=False, tables=1),
+        RuleSpec(Rule.SARSA, "sarsa", picks_next=True, tables=1),
+        RuleSpec(Rule.EXPECTED_SARSA, "expected-sarsa", picks_next=False, tables=1),
+        RuleSpec(Rule.DOUBLE_Q, "double-q", picks_next=False, tables=2),
+    )
+}
 
 
 class Trace(IntEnum):

@@ -22,7 +22,9 @@ epsilon, rng) -> (v, hi, lo)``: Q is (tables, S*A), ``table`` the one being upda
 of the greedy cache (``kernels.greedy``: its ``best`` and ``n_allowed``), ``a_next``
 the action taken in s' (SARSA's), and ``rng`` = (hi, lo, inc_hi, inc_lo) the agent's
 stream, whose state after the unit's draws comes back. A new rule is a new unit of
-that signature, a ``Rule`` code (``kernels.codes``) and its line in ``bootstrap``.
+that signature, a ``Rule`` code and its ``RuleSpec`` (``kernels.codes.SPECS``: its
+name, whether it picks a' first, its tables, which is all the code around the units
+asks of a rule) and its line in ``bootstrap``.
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from qlearn.kernels.codes import NO_LIMIT, Ending, Rule, ScheduleKind
+from qlearn.kernels.codes import NO_LIMIT, SPECS, Ending, Rule, ScheduleKind
 from qlearn.kernels.greedy import choose, refresh_all
 from qlearn.kernels.jit import jit
 from qlearn.kernels.model import (
@@ -59,11 +59,11 @@ class Layout(NamedTuple):
 def _make_train(rule: Rule, layout: Layout) -> Any:
     """The episode loop compiled for one TD rule and layout: both are constants
     inside, so each kernel keeps only its own branches."""
-    double = rule == Rule.DOUBLE_Q
+    double = SPECS[rule].tables == 2
     compact = layout.steps
     prefetching = layout.prefetch
     switching = layout.switch
-    sarsa = rule == Rule.SARSA
+    sarsa = SPECS[rule].picks_next
 
     # Longer than a screen on purpose: the streams' states live in locals across the
     # whole loop (in arrays they were stored and reloaded around every write to Q), and

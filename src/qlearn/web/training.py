@@ -76,15 +76,20 @@ def step_work(settings: dict[str, Any], mdp: FiniteMDP) -> int:
     >>> mdp = problem("frozenlake")
     >>> step_work({"gamma": 0.9}, mdp), step_work({"gamma": 0.9, "planning_steps": 5}, mdp)
     (1, 6)
-    >>> step_work({"gamma": 0.99, "lam": 0.9}, mdp)
-    64
+    >>> step_work({"gamma": 0.99, "lam": 0.9}, mdp), step_work({"gamma": 0.99, "lam": 0.0}, mdp)
+    (64, 1)
     """
     work = (1 + int(settings.get("planning_steps", 0))) * int(settings.get("n", 1))
     lam = settings.get("lam")
     if lam is not None:
         decay = float(settings["gamma"]) * float(lam)
         pairs = mdp.n_states * mdp.n_actions
-        lives = pairs if decay >= 1 else math.ceil(math.log(TRACE_FLOOR) / math.log(decay or 0.5))
+        if decay <= 0:
+            lives = 1  # lambda 0: the one-step update
+        elif decay >= 1:
+            lives = pairs
+        else:
+            lives = math.ceil(math.log(TRACE_FLOOR) / math.log(decay))
         work *= max(1, min(pairs, lives))
     if "theta" in settings:  # prioritized sweeping queues the predecessors of each update
         work *= 1 + most_predecessors(mdp)
