@@ -142,3 +142,31 @@ def test_one_spec_a_rule_and_no_rule_tested_outside_its_unit():
         if p.name != "rules.py" and tests.search(p.read_text())
     ]
     assert not found, found
+
+
+@pytest.mark.parametrize("double", [False, True])
+def test_the_dqn_target_is_the_table_units_target_on_their_fixture(double):
+    """DQN's ``td_target`` is the torch mirror of the units: over the same next-state
+    rows, its DQN target is Q-learning's (the max over the allowed actions) and its
+    Double DQN target is Double Q's (one table picks, the other rates), and a
+    terminal s' bootstraps nothing in both."""
+    torch = pytest.importorskip("torch")
+    from qlearn.agents.dqn.learner import td_target
+
+    Q, cache = _fixture(TWO_TABLES if double else ONE_TABLE)
+    rng = _rng()
+    mask = torch.as_tensor(ALLOWED[3:])[None]
+    rows = [torch.as_tensor(Q[t, 3:])[None] for t in range(len(Q))]
+    R, d = torch.tensor([1.5], dtype=torch.float64), torch.tensor([0.9], dtype=torch.float64)
+    args = (BASE_NEXT, A, ALLOWED, cache[1], np.uint64(0), 0.1, rng)
+    if double:  # table 0 picks (the online net), table 1 rates (the target net)
+        v = double_q(Q, 0, *args)[0]
+        y = td_target(R, d, rows[1], rows[0], mask)
+        assert v == 4.0  # (the units' own test: argmax {2, -1} = 0, rated 4)
+    else:  # one table: the target net's max
+        v = q_learning(Q, 0, *args)[0]
+        y = td_target(R, d, rows[0], None, mask)
+        assert v == 2.0  # (the max over the allowed {2, -1}; the disallowed 5 unseen)
+    assert float(y) == 1.5 + 0.9 * v
+    ended = td_target(R, torch.zeros(1, dtype=torch.float64), rows[-1], rows[0], mask)
+    assert float(ended) == 1.5  # the units' v(s') = 0 where s' terminates
