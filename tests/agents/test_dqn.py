@@ -2,6 +2,7 @@
 it resumes exactly, and its files are safe."""
 
 import dataclasses
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -156,6 +157,30 @@ def test_checkpoint_of_other_hyperparameters_is_refused(tmp_path):
         DQN(learning_starts=100, lr=1e-4).fit(
             "CartPole-v1", steps=600, seed=0, progress=False, checkpoint=ck, resume=True
         )
+
+
+@pytest.mark.parametrize(
+    "key, forge, says",
+    [
+        ("online.body.0.weight", lambda a: a.astype(np.int32), "online.body.0.weight is int32"),
+        ("target.body.2.bias", lambda a: a[:1], "target.body.2.bias is float32 (1,)"),
+        ("adam.0.exp_avg", lambda a: a.astype(np.float64), "adam.0.exp_avg is float64"),
+    ],
+)
+def test_a_checkpoint_tensor_of_another_dtype_or_shape_is_refused(tmp_path, key, forge, says):
+    """torch would cast a relabelled tensor in silently: resuming refuses it by name,
+    and the checkpoint is left as it was."""
+    ck = tmp_path / "ck.safetensors"
+    cfg = dict(hidden=(8,), learning_starts=50, select_every=0)
+    DQN(**cfg).fit("CartPole-v1", steps=300, seed=0, progress=False, checkpoint=ck)
+    arrays, meta = load_safetensors(ck, kind="dqn-checkpoint")
+    arrays[key] = forge(arrays[key])
+    save_safetensors(ck, arrays, meta)
+    before = ck.read_bytes()
+    with pytest.raises(ModelFileError, match=re.escape(says)):
+        DQN(**cfg).fit("CartPole-v1", steps=300, seed=0, progress=False, checkpoint=ck,
+                       resume=True)  # fmt: skip
+    assert ck.read_bytes() == before
 
 
 def test_save_load_round_trip_and_refusals(tmp_path):

@@ -77,6 +77,7 @@ def load_checkpoint(
         raise ModelFileError(
             f"{path}: the checkpoint is of {meta.get('env_id')}, not {agent.env_id}"
         )
+    _check_tensors(path, arrays, learner)
     try:
         learner.load_state_arrays(arrays, gradient_steps=int(meta["gradient_steps"]))
         buffer.restore(
@@ -94,6 +95,24 @@ def load_checkpoint(
         return int(meta["step"]), float(meta["elapsed"]), curves
     except (KeyError, TypeError, ValueError, RuntimeError) as e:
         raise ModelFileError(f"{path}: corrupt qlearn checkpoint ({e})") from None
+
+
+def _check_tensors(path: str | os.PathLike[str], arrays: dict[str, Any], learner: Any) -> None:
+    """Every network and Adam tensor of the checkpoint has the run's dtype and shape
+    (torch's ``load_state_dict`` would cast an int32 weight in silently): a
+    ModelFileError naming the first that does not."""
+    want = {k: (v.dtype, v.shape) for k, v in learner.state_arrays().items()}
+    for i, p in enumerate(learner.online.parameters()):
+        for moment in ("exp_avg", "exp_avg_sq"):
+            want[f"adam.{i}.{moment}"] = (np.dtype(np.float32), tuple(p.shape))
+    for key, (dtype, shape) in want.items():
+        if key in arrays:
+            got = np.asarray(arrays[key])
+            if got.dtype != dtype or tuple(got.shape) != tuple(shape):
+                raise ModelFileError(
+                    f"{path}: corrupt qlearn checkpoint ({key} is {got.dtype} "
+                    f"{tuple(got.shape)}, the run's is {dtype} {tuple(shape)})"
+                )
 
 
 def _config_of(path: str | os.PathLike[str], meta: dict[str, Any]) -> dict[str, Any]:
