@@ -160,7 +160,7 @@ class BatchedTraining:
         """Every seed's buffer and networks, checked before anything is allocated."""
         c, A = self.config, spec["n_actions"]
         obs_bytes = int(np.prod(spec["shape"], dtype=np.int64)) * np.dtype(spec["dtype"]).itemsize
-        per_transition = 2 * obs_bytes + 16 + A
+        per_transition = 2 * obs_bytes + 16 + A + 32 * c.prioritized_replay  # + its tree's
         sizes = (int(spec["n_inputs"]), *c.hidden, int(A))
         params = sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
         # window and buffer per seed; weights, gradients, Adam's two moments, the target;

@@ -124,6 +124,7 @@ class Training:
         c = self.agent.config
         shape, dtype, A = spec["shape"], np.dtype(spec["dtype"]), spec["n_actions"]
         per_step = 2 * int(np.prod(shape, dtype=np.int64)) * dtype.itemsize + 16 + A
+        per_step += 32 * c.prioritized_replay  # its sum tree: two float64 nodes a leaf, x2
         affordable(c.buffer_size * per_step, f"a replay buffer of {c.buffer_size:,} transitions")
         return ReplayBuffer(
             c.buffer_size, shape, dtype, A, gamma=c.gamma, n_step=c.n_step,
