@@ -270,8 +270,8 @@ def stream(
             f"{episodes:,} episodes in pieces of {piece:,} are more than {MOST_EVENTS:,} "
             "events: ask for bigger pieces"
         )
-    if episodes > r.most_episodes():
-        raise UserError(f"at most {r.most_episodes():,} episodes of this run a request")
+    if episodes > r.most_episodes:
+        raise UserError(f"at most {r.most_episodes:,} episodes of this run a request")
 
     limits = request.app.state.store.limits
     cadence = FullStates(limits.full_state_seconds)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -187,13 +187,15 @@ class Run:
     last: dict[str, Any] | None = None  # the last single update, for the page
     partial: float = 0.0  # the return so far of an episode single updates began
 
+    @cached_property
     def most_episodes(self) -> int:
         """The episodes one request may train this run: ``most_episodes`` of its problem
-        over what a step of its learner costs (``step_work``)."""
+        over what a step of its learner costs (``step_work``; both fixed for a run, so
+        found once: the predecessor count reads every outcome of the model)."""
         return max(1, most_episodes(self.name) // step_work(self.settings, self.training.problem))
 
     def train(self, episodes: int) -> None:
-        most = self.most_episodes()
+        most = self.most_episodes
         if episodes > most:
             raise UserError(
                 f"{episodes:,} episodes of {self.name} are more than one request may ask "
@@ -261,7 +263,7 @@ class Run:
             "rule": self.rule,
             **self.settings,
             "seed": self.seed,
-            "most_episodes": self.most_episodes(),
+            "most_episodes": self.most_episodes,
             "episodes": self.training.done,
             "steps": self.steps,
             "q": _finite(q),
