@@ -21,6 +21,12 @@ RENAMED = {
 }
 
 
+def _linear(start: float, end: float, step: int, span: float) -> float:
+    """From ``start`` to ``end`` over ``span`` steps, then ``end``: every schedule of
+    a run (epsilon, the learning rate, prioritized replay's beta)."""
+    return start + min(1.0, step / span) * (end - start)
+
+
 def split_target_update(value: Any) -> dict[str, Any]:
     """The older ``target_update`` as the two fields that replace it: below 1 a soft
     rate applied every gradient step, at 1 or more a hard copy every that many.
@@ -260,8 +266,7 @@ class DQNConfig:
         (1.0, 0.02)
         """
         span = max(1.0, self.exploration_fraction * total)
-        frac = min(1.0, step / span)
-        return self.epsilon_start + frac * (self.epsilon_end - self.epsilon_start)
+        return _linear(self.epsilon_start, self.epsilon_end, step, span)
 
     def beta_at(self, step: int, total: int) -> float:
         """Prioritized replay's importance-sampling exponent: from 0.4 at the start to
@@ -281,8 +286,7 @@ class DQNConfig:
         >>> DQNConfig().beta_at(0, 1000), DQNConfig().beta_at(500, 1000)
         (0.4, 0.7)
         """
-        frac = min(1.0, step / max(1, total))
-        return PRIORITY_BETA + frac * (1.0 - PRIORITY_BETA)
+        return _linear(PRIORITY_BETA, 1.0, step, max(1, total))
 
     def lr_at(self, step: int, total: int) -> float:
         """Linear decay from lr to lr_final over the run (constant without lr_final).
@@ -303,5 +307,4 @@ class DQNConfig:
         """
         if self.lr_final is None:
             return self.lr
-        frac = min(1.0, step / max(1, total))
-        return self.lr + frac * (self.lr_final - self.lr)
+        return _linear(self.lr, self.lr_final, step, max(1, total))

@@ -83,7 +83,7 @@ class Training:
         self.rng = self.rs.agent_rng
         gen = torch.Generator().manual_seed(int(self.rng.integers(2**63)))
         masks = np.ones((spec["n_inputs"], spec["n_actions"]), bool) if spec["one_hot"] else None
-        agent.adopt(agent.build_network(spec, gen), spec, mask_table=masks)
+        agent.adopt(agent.build_network(spec, gen), spec, seed=self.rs.seed, mask_table=masks)
         assert agent.online is not None
         self.learner = Learner(
             agent.online,
@@ -105,7 +105,6 @@ class Training:
         if resume_from is not None and Path(resume_from).is_file():
             self.step, elapsed, self.curves = load_checkpoint(resume_from, self.parts)
             self.obs, self.info = env.reset()
-        agent.adopt(agent.online, spec, seed=self.rs.seed)
         show = progress if progress is not None else (steps - self.step) > 2_000
         self.log = RunLog(
             total_steps=steps,
