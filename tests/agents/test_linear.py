@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import qlearn
-from qlearn.agents.linear import classic_world
-from qlearn.kernels.linear import World
+from qlearn.agents.linear import classic_env
+from qlearn.kernels.classic import Classic
 from qlearn.kernels.traces import TRACE_FLOOR
 from qlearn.seeding import streams
 
@@ -152,15 +152,15 @@ def test_save_load_and_warm_start(tmp_path):
 
 
 def test_which_envs_run_in_the_kernel():
-    assert classic_world(gym.make("MountainCar-v0")) == (World.MOUNTAIN_CAR, 200)
-    assert classic_world(gym.make("CartPole-v1").unwrapped) == (World.CARTPOLE, 0)
-    assert classic_world(gym.make("MountainCar-v0", goal_velocity=0.1)) is None
-    assert classic_world(Wrapped(gym.make("CartPole-v1"))) is None
-    assert classic_world(gym.make("Acrobot-v1")) is None
+    assert classic_env(gym.make("MountainCar-v0")) == (Classic.MOUNTAIN_CAR, 200)
+    assert classic_env(gym.make("CartPole-v1").unwrapped) == (Classic.CARTPOLE, 0)
+    assert classic_env(gym.make("MountainCar-v0", goal_velocity=0.1)) is None
+    assert classic_env(Wrapped(gym.make("CartPole-v1"))) is None
+    assert classic_env(gym.make("Acrobot-v1")) is None
     # the book's reward (0 a step, -1 at the end) is not the kernel's CartPole
-    assert classic_world(gym.make("CartPole-v1", sutton_barto_reward=True)) is None
+    assert classic_env(gym.make("CartPole-v1", sutton_barto_reward=True)) is None
     env = gym.make("CartPole-v1")
-    assert classic_world(env) == (World.CARTPOLE, 500)
+    assert classic_env(env) == (Classic.CARTPOLE, 500)
     first = env.reset(seed=3)[0]
     assert np.array_equal(env.reset(seed=3)[0], first)  # the probe left the env alone
 

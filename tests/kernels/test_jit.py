@@ -85,6 +85,7 @@ def test_the_numba_internals_kernels_jit_uses_are_where_it_expects():
         (caching, "dumps"),
         (caching.CompileResultCacheImpl, "_locator_classes"),
         (caching.FunctionCache, "_impl_class"),
+        (caching.FunctionCache, "_index_key"),
         (inline_closurecall.InlineWorker, "inline_ir"),
     ]:
         if not hasattr(owner, name):
@@ -95,6 +96,7 @@ def test_the_numba_internals_kernels_jit_uses_are_where_it_expects():
     assert not missing, f"numba {numba.__version__} moved: {', '.join(missing)}"
     kernel = learn_step
     assert isinstance(kernel, CPUDispatcher) and isinstance(kernel._cache, jit.KernelCache)
+    assert kernel._cache._py_func is kernel.py_func  # what _index_key reads
     assert kernel.targetoptions.get("_nrt") is False  # the option numba still reads
     assert jit.one_copy() is not None
 

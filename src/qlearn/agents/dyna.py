@@ -36,15 +36,17 @@ from qlearn.kernels.dyna import (
     OUTCOMES_FULL,
     RECORDED,
     UPDATES,
+    DynaLearner,
     DynaParams,
     LearnedModel,
     Planner,
     dyna_step,
     grown,
     learned_model,
-    train,
+    train_kernel,
 )
 from qlearn.kernels.greedy import greedy_cache
+from qlearn.kernels.model import NO_STEPS
 from qlearn.mdp import FiniteMDP
 from qlearn.planning import value_iteration
 from qlearn.schedules import as_schedule
@@ -201,6 +203,8 @@ class DynaAgent(TabularAgent):
             c.model == "last",
             c.signed_gamma,
             float(c.penalty_threshold),
+            as_schedule(c.alpha).args,
+            as_schedule(c.epsilon).args,
         )
 
     # -------------------------------------------------------------------- fit
@@ -347,19 +351,20 @@ class DynaAgent(TabularAgent):
         K = mdp.n_outcomes + (after.n_outcomes if after is not mdp else 0)
         m = self.reserve_model(S, A, K)
         self.max_steps = mdp.max_steps
-        c = self.config
         mask = self.allowed.reshape(-1)
         worlds = (mdp.flat._replace(allowed=mask), after.flat._replace(allowed=mask))
         change_at = NO_LIMIT if change_in == NO_LIMIT else int(m.counters[NOW]) + change_in
-        alphas, epsilons = as_schedule(c.alpha).args, as_schedule(c.epsilon).args
         self.tables = np.ascontiguousarray(self.tables)
         Q = self.tables.reshape(1, -1)
         cache = greedy_cache(S, A)
-        params = self.params()
+        L = DynaLearner(self.params(), m, Q, cache, mask)
+        train = train_kernel(L.params)
 
         def piece(lo: int, total: int, log: Any, env_st: Any, agent_st: Any) -> tuple[int, int]:
-            ran, n = train(*worlds, change_at, m, params, alphas, epsilons, Q, cache, first + lo,
-                           env_st, agent_st, log, steps - total)  # fmt: skip
+            # the world switches on the model's clock: the steps from now until then
+            now = int(m.counters[NOW])
+            W = (*worlds, NO_LIMIT if change_at == NO_LIMIT else max(0, change_at - now), NO_STEPS)
+            ran, n = train(W, L, first + lo, env_st, agent_st, log, steps - total)
             return int(ran), int(n)
 
         label = f"{self.algorithm} on {mdp.env_id or 'MDP'}"

@@ -44,15 +44,16 @@ from qlearn.errors import (
 )
 from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
-from qlearn.kernels.codes import Trace
+from qlearn.kernels.classic import Classic, ClassicArrays
+from qlearn.kernels.codes import NO_LIMIT, Trace
 from qlearn.kernels.linear import (
-    TRAIN,
+    LinearLearner,
     LinearParams,
-    World,
     begin_step,
     greedy_values,
     learn_step,
     linear_work,
+    train_kernel,
     value_grid,
 )
 from qlearn.kernels.pcg import pcg_state
@@ -377,7 +378,7 @@ class LinearAgent(SavedAgent):
             )
         A = self._setup(problem, warm_start)
         rs = streams(seed)
-        world = classic_world(problem)
+        world = classic_env(problem)
         if world is not None:
             result = self._fit_kernel(world, episodes, rs, progress, first_episode)
         else:
@@ -432,12 +433,8 @@ class LinearAgent(SavedAgent):
         c = self.config
         return TileCoder(low, high, c.tilings, c.tiles_per_dim, c.hashed_size)
 
-    def params(self, max_steps: int = 0) -> LinearParams:
-        """The kernels' parameters (``max_steps``: the time limit, 0 for none).
-
-        Parameters
-        ----------
-        max_steps : int, default 0
+    def params(self) -> LinearParams:
+        """The kernels' parameters.
 
         Returns
         -------
@@ -456,13 +453,12 @@ class LinearAgent(SavedAgent):
             float(c.lam),
             int(Trace[c.trace.upper()]),
             self.watkins,
-            int(max_steps),
             float(c.penalty_threshold),
         )
 
     def _fit_kernel(
         self,
-        world: tuple[World, int],
+        world: tuple[Classic, int],
         episodes: int,
         rs: Streams,
         progress: bool | None,
@@ -470,13 +466,15 @@ class LinearAgent(SavedAgent):
     ) -> TrainResult:
         w, coder = self._trained()
         kind, max_steps = world
-        params = self.params(max_steps)
         tr, wk = sparse_trace(len(w)), linear_work(coder.dims, self.n_actions, coder.tilings)
+        W = ClassicArrays(wk.state, wk.x, wk.x_next, max_steps)
+
+        params = self.params()
+        train = train_kernel(kind, params)
 
         def piece(lo: int, steps: int, log: Any, env_st: Any, agent_st: Any) -> tuple[int, int]:
-            ran = TRAIN[kind](params, coder.spec, coder.table, w, tr, wk, first + lo, env_st,
-                              agent_st, log)  # fmt: skip
-            return ran, len(log.returns)
+            L = LinearLearner(params, coder.spec, coder.table, w, tr, wk, agent_st)
+            return train(W, L, first + lo, env_st, agent_st, log, NO_LIMIT)
 
         label = f"{self.algorithm} on {kind.name.replace('_', ' ').title()}"
         return kernel_episodes(piece, episodes, progress, label, rs)
@@ -651,8 +649,8 @@ def _fresh(coder: TileCoder) -> TileCoder:
     )
 
 
-def classic_world(env: Any) -> tuple[World, int] | None:
-    """(the kernel's World, its time limit or 0) where ``env`` is Gymnasium's Mountain
+def classic_env(env: Any) -> tuple[Classic, int] | None:
+    """(the kernel's world, its time limit or 0) where ``env`` is Gymnasium's Mountain
     Car or CartPole with their own settings under plain wrappers only, else None.
 
     Parameters
@@ -661,13 +659,13 @@ def classic_world(env: Any) -> tuple[World, int] | None:
 
     Returns
     -------
-    tuple of (World, int) or None
+    tuple of (Classic, int) or None
 
     Examples
     --------
-    >>> classic_world(gym.make("MountainCar-v0"))
-    (<World.MOUNTAIN_CAR: 0>, 200)
-    >>> classic_world(gym.make("Acrobot-v1")) is None
+    >>> classic_env(gym.make("MountainCar-v0"))
+    (<Classic.MOUNTAIN_CAR: 0>, 200)
+    >>> classic_env(gym.make("Acrobot-v1")) is None
     True
     """
     limit, inner = 0, env
@@ -682,9 +680,9 @@ def classic_world(env: Any) -> tuple[World, int] | None:
             limit = int(spec.max_episode_steps)
         inner = inner.env
     if type(inner) is MountainCarEnv and inner.goal_velocity == 0:
-        return World.MOUNTAIN_CAR, limit
+        return Classic.MOUNTAIN_CAR, limit
     if type(inner) is CartPoleEnv and _stock_cartpole(inner):
-        return World.CARTPOLE, limit
+        return Classic.CARTPOLE, limit
     return None
 
 

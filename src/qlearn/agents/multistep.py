@@ -22,6 +22,7 @@ from qlearn.errors import UserError, affordable, is_integer, unit_interval
 from qlearn.kernels import nstep, traces
 from qlearn.kernels.codes import NO_LIMIT, Multistep, Rule, Trace
 from qlearn.kernels.greedy import greedy_cache
+from qlearn.kernels.model import NO_STEPS
 from qlearn.mdp import FiniteMDP
 from qlearn.schedules import as_schedule
 from qlearn.seeding import Streams
@@ -179,12 +180,15 @@ class MultistepAgent(TabularAgent):
         self.tables = np.ascontiguousarray(self.tables)
         Q = self.tables.reshape(1, -1)
         cache = greedy_cache(S, A)
+        arrays = (
+            traces.TracesLearner if isinstance(scratch, traces.SparseTrace) else nstep.NStepLearner
+        )
+        L = arrays(params, Q, cache, mask, scratch)
 
         def piece(lo: int, steps: int, log: Any, env_st: Any, agent_st: Any) -> tuple[int, int]:
             change_at = max(0, change_in - steps) if after is not None else NO_LIMIT
-            ran = kernel(model, world, change_at, params, Q, cache, scratch, first + lo,
-                         env_st, agent_st, log)  # fmt: skip
-            return ran, len(log.returns)
+            W = (model, world, change_at, NO_STEPS)
+            return kernel(W, L, first + lo, env_st, agent_st, log, NO_LIMIT)
 
         label = f"{self.algorithm} on {mdp.env_id or 'MDP'}"
         return kernel_episodes(piece, episodes, progress, label, rs)
@@ -215,12 +219,13 @@ class MultistepAgent(TabularAgent):
             params: Any = traces.TracesParams(
                 alphas, epsilons, c.signed_gamma, float(c.lam), kind, c.penalty_threshold
             )
-            return traces.TRAIN[self.method], params, traces.sparse_trace(n_pairs)
+            return traces.train_kernel(self.method, params), params, traces.sparse_trace(n_pairs)
         target = -1.0 if c.target_epsilon is None else float(c.target_epsilon)
         params = nstep.NStepParams(
             alphas, epsilons, c.signed_gamma, int(c.n), target, c.penalty_threshold
         )
-        return nstep.TRAIN[self.method, self.target_rule()], params, nstep.rings(int(c.n))
+        kernel = nstep.train_kernel(self.method, self.target_rule(), params)
+        return kernel, params, nstep.rings(int(c.n))
 
     def target_rule(self) -> Rule:
         """The one-step unit an n-step target bootstraps from: SARSA's for n-step SARSA;

@@ -32,7 +32,7 @@ from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import NO_STEPS, FlatMDP, episode_log, log_slice, step_table
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
 from qlearn.kernels.prefetch import worth_prefetching
-from qlearn.kernels.td import TRAIN, Layout, TDParams, env_step, reset_step
+from qlearn.kernels.td import Layout, TDLearner, TDParams, env_step, reset_step, train_kernel
 from qlearn.mdp import FiniteMDP
 from qlearn.progress import run_in_chunks
 from qlearn.protocol import TableAgent
@@ -435,13 +435,13 @@ class TabularAgent(SavedAgent):
         self.tables = np.ascontiguousarray(self.tables)
         Q = self.tables.reshape(self.n_tables, -1)  # a view: updates land in place
         cache = greedy_cache(mdp.n_states, mdp.n_actions)
-        train = TRAIN[self.rule, layout_]
+        train = train_kernel(self.rule, layout_, params)
+        L = TDLearner(params, Q, cache, model.allowed)
 
         def piece(lo: int, steps: int, log: Any, env_st: Any, agent_st: Any) -> tuple[int, int]:
             change_at = max(0, change_in - steps)  # (this call's steps until the change)
-            ran = train(model, world, change_at, records, params, Q, cache, first + lo,
-                        env_st, agent_st, log)  # fmt: skip
-            return ran, len(log.returns)
+            W = (model, world, change_at, records)
+            return train(W, L, first + lo, env_st, agent_st, log, NO_LIMIT)
 
         label = f"{self.algorithm} on {mdp.env_id or 'MDP'}"
         return kernel_episodes(piece, episodes, progress, label, rs)

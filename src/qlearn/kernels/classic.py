@@ -10,15 +10,22 @@ math.sin are; a NumPy built with its own vectorized float64 sine would differ in
 the last bit, and the test would say so.)
 
 The time limits are Gymnasium's TimeLimit wrappers' (``truncated`` at the step the
-limit is reached, even where the episode also terminates there); the kernels leave
-them to their callers.
+limit is reached, even where the episode also terminates there). ``classic_world``
+makes each a world of the episode engine (``kernels.engine``).
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from enum import IntEnum
+from typing import Any, NamedTuple
 
-from qlearn.kernels.jit import jit
+import numpy as np
+
+from qlearn.kernels.codes import NO_LIMIT
+from qlearn.kernels.engine import WorldUnits
+from qlearn.kernels.jit import U, inline, jit
 from qlearn.kernels.pcg import advance, as_double
 
 # Gymnasium's MountainCarEnv constants (goal_velocity 0)
@@ -101,3 +108,73 @@ def cartpole_step(state, action):  # type: ignore[no-untyped-def]
         or theta > POLE_THETA_LIMIT
     )
     return 1.0, terminated
+
+
+class Classic(IntEnum):
+    """The envs whose dynamics run in the kernel."""
+
+    MOUNTAIN_CAR = 0
+    CARTPOLE = 1
+
+
+class ClassicArrays(NamedTuple):
+    """A classic world's arrays as the engine takes them (its ``W``): the float64
+    state, the observation now and after the step (float32 values, as the env
+    returns them), and the time limit (0: none)."""
+
+    state: Any  # (4,): CartPole's state, Mountain Car's (position, velocity) first
+    x: Any  # (D,)
+    x_next: Any  # (D,)
+    max_steps: int
+
+
+@inline
+def observe(x, values):  # type: ignore[no-untyped-def]
+    """x <- the env's float32 observation of its float64 state ``values``."""
+    for i in range(x.shape[0]):
+        x[i] = np.float64(np.float32(values[i]))
+
+
+@functools.cache
+def classic_world(kind: Classic) -> WorldUnits:
+    """Mountain Car or CartPole as a world of the episode engine: its reset draws
+    from the env's stream as the env's ``np_random`` would, its steps draw nothing;
+    the state is in the arrays (``s`` is always 0), written at each reset and step.
+
+    Examples
+    --------
+    >>> classic_world(Classic.CARTPOLE) is classic_world(Classic.CARTPOLE)
+    True
+    """
+    mountain_car = kind == Classic.MOUNTAIN_CAR
+    n_actions = 3 if mountain_car else 2
+
+    @inline
+    def setup(W):  # type: ignore[no-untyped-def]
+        return U(n_actions), False, 0
+
+    @inline
+    def limit(W, total):  # type: ignore[no-untyped-def]
+        return W.max_steps if W.max_steps > 0 else NO_LIMIT
+
+    @inline
+    def reset(W, ws, total, skipped, env_st, rng):  # type: ignore[no-untyped-def]
+        env_st[0], env_st[1] = rng[0], rng[1]  # (the reset draws from the array)
+        if mountain_car:
+            W.state[0], W.state[1] = mountain_car_reset(env_st)
+        else:
+            cartpole_reset(env_st, W.state)
+        observe(W.x, W.state)
+        return U(0), env_st[0], env_st[1]
+
+    @inline
+    def step(W, A, s, a, clock, one_outcome, env_st, rng):  # type: ignore[no-untyped-def]
+        car = W.state
+        if mountain_car:
+            car[0], car[1], r, terminated = mountain_car_step(car[0], car[1], np.int64(a))
+        else:
+            r, terminated = cartpole_step(W.state, np.int64(a))
+        observe(W.x_next, W.state)
+        return U(0), r, terminated, rng[0], rng[1]
+
+    return WorldUnits(setup, limit, reset, step)

@@ -38,13 +38,13 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.kernels.codes import Ending, Rule
+from qlearn.kernels.codes import Rule
+from qlearn.kernels.engine import Layout, LearnerUnits, flat_world, kernel_for
 from qlearn.kernels.greedy import choose, refresh_all
 from qlearn.kernels.jit import U, inline, jit
-from qlearn.kernels.model import bucket_shift, record_episode, start_state, step_outcome
-from qlearn.kernels.pcg import advance, as_double, below53, skip, top53
+from qlearn.kernels.pcg import advance, as_double
 from qlearn.kernels.rules import bootstrap, learn, move_toward
-from qlearn.kernels.schedule import value_at
+from qlearn.kernels.schedule import ScheduleArgs
 
 
 class Planner(IntEnum):
@@ -169,6 +169,8 @@ class DynaParams(NamedTuple):
     last_only: bool  # the model keeps each (s, a)'s latest outcome only (the book's)
     gamma: float
     penalty_threshold: float
+    alpha: ScheduleArgs
+    epsilon: ScheduleArgs
 
 
 # ------------------------------------------------------------------ the model
@@ -446,82 +448,61 @@ def dyna_update(m, p, Q, cache, A, allowed, s, a, r, s_next, terminated, alpha, 
     return status, hi, lo
 
 
-# ------------------------------------------------------------------- the loop
-@jit
-def train(  # type: ignore[no-untyped-def]
-    model, after, change_at, m, p, alphas, epsilons, Q, cache, first_episode, env_st,
-    agent_st, log, step_budget,
-):  # fmt: skip
-    """Run up to ``len(log.returns)`` episodes of Dyna on ``model`` (a FlatMDP), or
-    until ``step_budget`` real steps (the episode then cut is logged, truncated);
-    from real step ``change_at`` of the model's clock (NOW) on, the world is
-    ``after`` (a maze whose wall moves; NOW never reaching it: no change). Returns
-    (real steps, episodes run).
+# ---------------------------------------------------------------- the learner
+class DynaLearner(NamedTuple):
+    """A Dyna learner's arrays as the engine takes them (its ``L``)."""
 
-    The real step is the TD kernel's (``kernels.td``: the same choice, the same draws
-    from both streams), and everything after it is ``dyna_update``: with no planning
-    steps Dyna-Q is Q-learning bit for bit.
+    params: DynaParams
+    model: LearnedModel
+    Q: Any  # (1, S*A)
+    cache: Any
+    allowed: Any
+
+
+@inline
+def _prepare(L, A):  # type: ignore[no-untyped-def]
+    refresh_all(L.Q, A, L.allowed, False, L.cache)
+
+
+@inline
+def _start(L, s):  # type: ignore[no-untyped-def]
+    L.model.starts[s] += 1
+
+
+@inline
+def _act(L, A, s, epsilon, below, rng):  # type: ignore[no-untyped-def]
+    return choose(L.Q, s, A, L.allowed, False, below, rng, L.cache)
+
+
+@inline
+def _step(L, A, t, s, a, r, s_next, terminated, ended, alpha, epsilon, below, rng):  # type: ignore[no-untyped-def]
+    status, hi, lo = dyna_update(
+        L.model, L.params, L.Q, L.cache, np.int64(A), L.allowed, np.int64(s), np.int64(a), r,
+        np.int64(s_next), terminated, alpha, epsilon, rng,
+    )  # fmt: skip
+    if status != RECORDED:
+        raise ValueError("the learned model's arrays are full")
+    return U(0), hi, lo
+
+
+# The engine's learner: the real step is the TD learner's (the same choice, the same
+# draws from both streams), everything after it ``dyna_update``: with no planning
+# steps Dyna-Q is Q-learning bit for bit. Its world switches on the model's clock
+# (NOW): the caller gives the steps left until the change.
+DYNA = LearnerUnits(_prepare, _start, _act, _step, picks_in_step=False, budgeted=True)
+
+
+def train_kernel(params: DynaParams) -> Any:
+    """The engine's kernel for Dyna and its schedules, on a model that may switch
+    (``engine.kernel_for``).
+
+    Examples
+    --------
+    >>> from qlearn.kernels.schedule import ScheduleArgs
+    >>> fixed = ScheduleArgs(0, 0.1, 0.1, 0.0)
+    >>> kernel = train_kernel(DynaParams(0, 5, 0.0, 0.0, True, 0.95, -10.0, fixed, fixed))
     """
-    A = U(model.n_actions)
-    n_actions = model.n_actions  # (the model's own arithmetic is signed: A as int64)
-    allowed = model.allowed
-    threshold = p.penalty_threshold
-    one_outcome = model.prob.shape[1] == 1 and after.prob.shape[1] == 1
-    refresh_all(Q, A, allowed, False, cache)
-    e_inc_hi, e_inc_lo = env_st[2], env_st[3]
-    a_inc_hi, a_inc_lo = agent_st[2], agent_st[3]
-    e_hi, e_lo = env_st[0], env_st[1]
-    a_hi, a_lo = agent_st[0], agent_st[1]
-    skipped = 0
-    total = 0
-    done = 0
-    for i in range(log.returns.shape[0]):
-        if total >= step_budget:
-            break
-        e = first_episode + i
-        alpha = value_at(alphas, e)
-        below = below53(value_at(epsilons, e))
-        epsilon = value_at(epsilons, e)
-        world = after if m.counters[NOW] >= change_at else model
-        limit = world.max_steps if world.max_steps > 0 else step_budget
-        e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped + 1)
-        s = start_state(world, top53(e_hi, e_lo), bucket_shift(world))
-        m.starts[s] += 1
-        G = 0.0
-        n_penalties = 0
-        t = 0
-        terminated = False
-        while True:
-            world = after if m.counters[NOW] >= change_at else model
-            rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
-            a, a_hi, a_lo = choose(Q, s, A, allowed, False, below, rng, cache)
-            sa = s * A + a
-            env = (e_hi, e_lo, e_inc_hi, e_inc_lo)
-            s_next, r, terminated, e_hi, e_lo = step_outcome(world, sa, one_outcome, env)
-            t += 1
-            rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
-            status, a_hi, a_lo = dyna_update(
-                m, p, Q, cache, n_actions, allowed, np.int64(s), np.int64(a), r,
-                np.int64(s_next), terminated, alpha, epsilon, rng,
-            )  # fmt: skip
-            if status != RECORDED:
-                raise ValueError("the learned model's arrays are full")
-            G += r
-            n_penalties += r <= threshold
-            if terminated or t >= limit or total + t >= step_budget:
-                break
-            s = s_next
-        if one_outcome:
-            skipped = t
-        record_episode(
-            log, i, G, t, n_penalties, Ending.TERMINATED if terminated else Ending.TRUNCATED
-        )
-        total += t
-        done += 1
-    e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped)
-    env_st[0], env_st[1] = e_hi, e_lo
-    agent_st[0], agent_st[1] = a_hi, a_lo
-    return total, done
+    return kernel_for(flat_world(Layout(switch=True)), DYNA, params)
 
 
 @jit

@@ -3,9 +3,10 @@ all use, where their machine code is cached, and a faster copy of the IR that
 numba's inliner makes while they compile.
 
 This is the one module that touches numba's internals (its cache's locator and
-implementation classes, a dispatcher's ``_cache``, the ``_nrt`` option, the inliner's
-``inline_ir``): numba has no public way to put the cache outside the source tree,
-stamp it with the package, or skip the copies that made compiling slow.
+implementation classes, a dispatcher's ``_cache``, the cache's ``_index_key``, the
+``_nrt`` option, the inliner's ``inline_ir``): numba has no public way to put the
+cache outside the source tree, stamp it with the package, key a closure's compiled
+cells by name, or skip the copies that made compiling slow.
 tests/kernels/test_jit.py names each one and fails loudly when an upgrade moves it."""
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import contextlib
 import functools
 import hashlib
 import inspect
+import marshal
 import os
 import textwrap
 from collections.abc import Callable, Iterator
@@ -24,6 +26,7 @@ import numpy as np
 from numba import njit
 from numba.core import caching, config
 from numba.core.compiler_lock import global_compiler_lock
+from numba.core.registry import CPUDispatcher as Dispatcher
 
 # nogil: independent runs go in parallel on threads.
 # error_model="numpy": no division checks that would block inlining.
@@ -101,8 +104,7 @@ class KernelCacheLocator(caching._CacheLocator):
         # processes compiling two of them at once each rewrote it without the other's).
         self._closure = ""
         if py_func.__closure__ is not None:
-            cells = tuple(c.cell_contents for c in py_func.__closure__)
-            self._closure = "-" + hashlib.sha256(caching.dumps(cells)).hexdigest()[:12]
+            self._closure = "-" + hashlib.sha256(closure_key(py_func)).hexdigest()[:12]
 
     def get_cache_path(self) -> str:
         return str(self._folder)
@@ -130,9 +132,50 @@ class _KernelCacheImpl(caching.CompileResultCacheImpl):
 
 
 class KernelCache(caching.FunctionCache):
-    """numba's function cache, located by ``KernelCacheLocator`` first."""
+    """numba's function cache, located by ``KernelCacheLocator`` first, its entries
+    keyed as numba keys them but with the closure's cells by ``closure_key``."""
 
     _impl_class = _KernelCacheImpl
+
+    def _index_key(self, sig: Any, codegen: Any) -> Any:
+        def sha(data: bytes) -> str:
+            return hashlib.sha256(data).hexdigest()
+
+        code = self._py_func.__code__.co_code
+        return (sig, codegen.magic_tuple(), (sha(code), sha(closure_key(self._py_func))))
+
+
+def closure_key(func: Callable[..., Any]) -> bytes:
+    """The cells of ``func``'s closure as bytes that name the same kernel in every
+    process. numba pickles the cells, and a compiled function (the engine's world and
+    learner units, ``kernels.engine``) pickles with an id made afresh each process:
+    every load would miss. Here a compiled function is its module, name, code (a
+    learner defined outside the package, which the stamp does not cover, is
+    compiled again when it changes) and, in turn, its own closure's key.
+
+    Examples
+    --------
+    >>> def make(k):
+    ...     def f():
+    ...         return k
+    ...     return f
+    >>> closure_key(make(1)) == closure_key(make(1)) != closure_key(make(2))
+    True
+    """
+    if func.__closure__ is None:
+        return b""
+    return caching.dumps(tuple(_stable(cell.cell_contents) for cell in func.__closure__))
+
+
+def _stable(value: Any) -> Any:
+    if isinstance(value, Dispatcher):
+        # its code too: the stamp covers only this package, a learner may come from outside
+        f = value.py_func
+        code = hashlib.sha256(marshal.dumps(f.__code__)).hexdigest()
+        return ("compiled", f.__module__, f.__qualname__, code, closure_key(f))
+    if type(value) is tuple:
+        return tuple(_stable(v) for v in value)
+    return value
 
 
 U = np.uint64  # the kernels' index type: unsigned, so no wrap-around code on each access

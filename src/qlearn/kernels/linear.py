@@ -1,7 +1,7 @@
 """Semi-gradient control with linear function approximation over binary features
 (Sutton and Barto, 2nd edition, sections 10.1 and 12.7): Sarsa(lambda) and Watkins's
-Q(lambda) with tile-coded states, and their episode loops on Mountain Car and
-CartPole (``kernels.classic``).
+Q(lambda) with tile-coded states, a learner of the episode engine
+(``kernels.engine``) on Mountain Car and CartPole (``kernels.classic``).
 
 q(s, a) = sum_{i in F(s, a)} w_i, F the tile coder's features (``kernels.tiles``).
 A step is the book's boxed "Sarsa(lambda) with binary features" with the trace
@@ -12,8 +12,8 @@ Watkins's: one-step semi-gradient Q-learning)::
     mark z over F(S, A); w <- w + alpha delta z; z <- gamma lambda z (one pass)
                                             (Watkins: then cut where A' is not greedy)
 
-The step is one set of inline units, ``begin`` and ``learn``: the episode loops
-here inline them, and ``begin_step`` / ``learn_step`` run them compiled for the
+The step is one set of inline units, ``begin`` and ``learn``: the engine's learner
+here inlines them, and ``begin_step`` / ``learn_step`` run them compiled for the
 plain-Python loop on any other Box env, so both paths make the same updates from
 the same draws. The agent sees what the env returns: observations rounded to
 float32, as Gymnasium's classic-control envs give them.
@@ -21,23 +21,17 @@ float32, as Gymnasium's classic-control envs give them.
 
 from __future__ import annotations
 
-from enum import IntEnum
 from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.kernels.classic import (
-    cartpole_reset,
-    cartpole_step,
-    mountain_car_reset,
-    mountain_car_step,
-)
-from qlearn.kernels.codes import NO_LIMIT, Ending, ScheduleKind, Trace
-from qlearn.kernels.jit import inline, jit
-from qlearn.kernels.model import record_episode
+from qlearn.kernels.classic import Classic, classic_world
+from qlearn.kernels.codes import Trace
+from qlearn.kernels.engine import LearnerUnits, kernel_for
+from qlearn.kernels.jit import U, inline, jit
 from qlearn.kernels.pcg import advance, as_double, below53, top53
-from qlearn.kernels.schedule import ScheduleArgs, value_at
+from qlearn.kernels.schedule import ScheduleArgs
 from qlearn.kernels.tiles import action_features
 from qlearn.kernels.traces import (
     dutch_coefficient,
@@ -45,13 +39,6 @@ from qlearn.kernels.traces import (
     trace_clear,
     trace_mark,
 )
-
-
-class World(IntEnum):
-    """The envs whose dynamics run in the kernel."""
-
-    MOUNTAIN_CAR = 0
-    CARTPOLE = 1
 
 
 class LinearParams(NamedTuple):
@@ -63,7 +50,6 @@ class LinearParams(NamedTuple):
     lam: float
     trace: int  # a Trace code
     watkins: bool  # Q(lambda)'s target and cut, else Sarsa(lambda)'s
-    max_steps: int  # 0: no time limit
     penalty_threshold: float
 
 
@@ -239,60 +225,63 @@ def value_grid(spec, iht, w, wk, xs, ys, out):  # type: ignore[no-untyped-def]
             out[j, i] = highest(wk.q)
 
 
+class LinearLearner(NamedTuple):
+    """A linear learner's arrays as the engine takes them (its ``L``); ``agent_st`` is
+    the kernel's agent stream, which ``choose_value`` reads in its array."""
+
+    params: LinearParams
+    spec: Any  # the tile coder's (kernels.tiles)
+    iht: Any
+    w: Any
+    trace: Any  # traces.SparseTrace
+    work: LinearWork
+    agent_st: Any
+
+
 @inline
-def observe(x, values):  # type: ignore[no-untyped-def]
-    """x <- the env's float32 observation of its float64 state ``values``."""
-    for i in range(x.shape[0]):
-        x[i] = np.float64(np.float32(values[i]))
+def _prepare(L, A):  # type: ignore[no-untyped-def]
+    pass
 
 
-def _make_train(world: World) -> Any:
-    mountain_car = world == World.MOUNTAIN_CAR
-
-    @jit
-    def train(params, spec, iht, w, tr, wk, first_episode, env_st, agent_st, log):  # type: ignore[no-untyped-def]
-        """Run ``len(log.returns)`` episodes of the env, learning w in place; returns the
-        steps. The env's draws come from ``env_st`` as its ``np_random``'s would."""
-        limit = params.max_steps if params.max_steps > 0 else NO_LIMIT
-        constant = params.alpha.kind == ScheduleKind.CONSTANT
-        constant &= params.epsilon.kind == ScheduleKind.CONSTANT
-        alpha = value_at(params.alpha, first_episode)
-        below = below53(value_at(params.epsilon, first_episode))
-        car = wk.state  # (position, velocity) in its first two
-        total = 0
-        for i in range(log.returns.shape[0]):
-            if not constant:
-                alpha = value_at(params.alpha, first_episode + i)
-                below = below53(value_at(params.epsilon, first_episode + i))
-            if mountain_car:
-                car[0], car[1] = mountain_car_reset(env_st)
-                observe(wk.x, car)
-            else:
-                cartpole_reset(env_st, wk.state)
-                observe(wk.x, wk.state)
-            a = begin(spec, iht, w, tr, wk, below, agent_st)
-            G, n_penalties, t = 0.0, 0, 0
-            while True:
-                if mountain_car:
-                    car[0], car[1], r, terminated = mountain_car_step(car[0], car[1], a)
-                    observe(wk.x_next, car)
-                else:
-                    r, terminated = cartpole_step(wk.state, a)
-                    observe(wk.x_next, wk.state)
-                t += 1
-                ended = terminated or t >= limit
-                a = learn(params, spec, iht, w, tr, wk, a, r, terminated, ended, alpha, below,
-                          agent_st)  # fmt: skip
-                G += r
-                n_penalties += r <= params.penalty_threshold
-                if ended:
-                    break
-            ending = Ending.TERMINATED if terminated else Ending.TRUNCATED
-            record_episode(log, i, G, t, n_penalties, ending)
-            total += t
-        return total
-
-    return train
+@inline
+def _start(L, s):  # type: ignore[no-untyped-def]
+    trace_clear(L.trace)
+    point_values(L.spec, L.iht, L.w, L.work, L.work.x, False, L.work.F, L.work.q)
 
 
-TRAIN = {world: _make_train(world) for world in World}
+@inline
+def _act(L, A, s, epsilon, below, rng):  # type: ignore[no-untyped-def]
+    st = L.agent_st
+    st[0], st[1] = rng[0], rng[1]
+    a = choose_value(L.work.q, below, st)
+    return U(a), st[0], st[1]
+
+
+@inline
+def _step(L, A, t, s, a, r, s_next, terminated, ended, alpha, epsilon, below, rng):  # type: ignore[no-untyped-def]
+    st = L.agent_st
+    st[0], st[1] = rng[0], rng[1]
+    a_next = learn(
+        L.params, L.spec, L.iht, L.w, L.trace, L.work, np.int64(a), r, terminated, ended,
+        alpha, below, st,
+    )  # fmt: skip
+    return U(a_next), st[0], st[1]
+
+
+# The engine's learner over a classic world (kernels/classic.py), whose arrays are the
+# learner's own: W = ClassicArrays(work.state, work.x, work.x_next, time limit).
+LINEAR = LearnerUnits(_prepare, _start, _act, _step, True)
+
+
+def train_kernel(kind: Classic, params: LinearParams) -> Any:
+    """The engine's kernel for the linear learner on a classic world and its schedules
+    (``engine.kernel_for``).
+
+    Examples
+    --------
+    >>> from qlearn.kernels.schedule import ScheduleArgs
+    >>> fixed = ScheduleArgs(0, 0.1, 0.1, 0.0)
+    >>> p = LinearParams(fixed, fixed, 1.0, 0.9, int(Trace.REPLACING), False, -10.0)
+    >>> kernel = train_kernel(Classic.CARTPOLE, p)
+    """
+    return kernel_for(classic_world(kind), LINEAR, params)

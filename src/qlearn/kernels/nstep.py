@@ -1,5 +1,6 @@
-"""n-step returns (Sutton and Barto, 2nd edition, chapter 7): the episode loop of
-n-step SARSA (section 7.2) and of the n-step tree backup (section 7.5), on a model.
+"""n-step returns (Sutton and Barto, 2nd edition, chapter 7): n-step SARSA (section
+7.2) and the n-step tree backup (section 7.5), learners of the episode engine
+(``kernels.engine``) on a model.
 
 Both keep the last n + 1 states, actions and rewards in rings and update
 Q(S_tau, A_tau) at tau = t + 1 - n toward an n-step target G, with the one-step
@@ -23,18 +24,20 @@ SARSA.
 
 from __future__ import annotations
 
+import functools
 from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.kernels.codes import NO_LIMIT, Ending, Multistep, Rule
+from qlearn.kernels.codes import NO_LIMIT, Multistep, Rule
+from qlearn.kernels.engine import Layout, LearnerUnits, flat_world, kernel_for
 from qlearn.kernels.greedy import choose, refresh_all
 from qlearn.kernels.jit import inline, jit
-from qlearn.kernels.model import U, bucket_shift, record_episode, start_state, step_outcome
-from qlearn.kernels.pcg import below53, skip, top53
+from qlearn.kernels.model import U
+from qlearn.kernels.pcg import below53
 from qlearn.kernels.rules import bootstrap, move_toward
-from qlearn.kernels.schedule import ScheduleArgs, value_at
+from qlearn.kernels.schedule import ScheduleArgs
 
 
 class NStepParams(NamedTuple):
@@ -161,76 +164,76 @@ def nstep_step(  # type: ignore[no-untyped-def]
     return a, hi, lo
 
 
-def _make_train(method: Multistep, rule: Rule) -> Any:
-    """The episode loop of n-step SARSA (rule SARSA) or the tree backup (its target's
-    rule: Q_LEARNING, greedy, or EXPECTED_SARSA)."""
+class NStepLearner(NamedTuple):
+    """An n-step learner's arrays as the engine takes them (its ``L``)."""
+
+    params: NStepParams
+    Q: Any  # (1, S*A)
+    cache: Any
+    allowed: Any
+    ring: Rings
+
+
+@functools.cache
+def nstep_learner(method: Multistep, rule: Rule) -> LearnerUnits:
+    """The engine's learner for n-step SARSA (rule SARSA) or the tree backup (its
+    target's rule: Q_LEARNING, greedy, or EXPECTED_SARSA). Its draws are the one-step
+    learner's: SARSA picks A_t+1 before the update, the tree backup after it.
+
+    Examples
+    --------
+    >>> nstep_learner(Multistep.TREE_BACKUP, Rule.Q_LEARNING).picks_in_step
+    True
+    """
     tree = method == Multistep.TREE_BACKUP
 
-    @jit
-    def train(  # type: ignore[no-untyped-def]
-        model, after, change_at, params, Q, cache, ring, first_episode, env_st, agent_st, log
-    ):
-        """Run ``len(log.returns)`` episodes on ``model`` (``after`` from this call's step
-        ``change_at`` on), updating Q (1, S*A) in place; returns the steps. Draws as the
-        one-step kernel's: SARSA picks A_t+1 before the update, the tree backup after."""
-        A = U(model.n_actions)
-        allowed = model.allowed
-        limit = model.max_steps if model.max_steps > 0 else NO_LIMIT
-        one_outcome = model.prob.shape[1] == 1 and after.prob.shape[1] == 1
-        refresh_all(Q, A, allowed, False, cache)
-        e_hi, e_lo, e_inc_hi, e_inc_lo = env_st[0], env_st[1], env_st[2], env_st[3]
-        a_hi, a_lo, a_inc_hi, a_inc_lo = agent_st[0], agent_st[1], agent_st[2], agent_st[3]
-        skipped = 0
-        total = 0
-        for i in range(log.returns.shape[0]):
-            alpha = value_at(params.alpha, first_episode + i)
-            epsilon = value_at(params.epsilon, first_episode + i)
-            below = below53(epsilon)
-            target_eps = params.target_epsilon if params.target_epsilon >= 0.0 else epsilon
-            e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped + 1)
-            world = after if total >= change_at else model
-            s = start_state(world, top53(e_hi, e_lo), bucket_shift(world))
-            rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
-            a, a_hi, a_lo = choose(Q, s, A, allowed, False, below, rng, cache)
-            ring.states[0], ring.actions[0] = s, a
-            G, n_penalties, t = 0.0, 0, 0
-            while True:
-                sa = s * A + a
-                if total + t >= change_at:
-                    world = after
-                env = (e_hi, e_lo, e_inc_hi, e_inc_lo)
-                s, r, terminated, e_hi, e_lo = step_outcome(world, sa, one_outcome, env)
-                ended = terminated or t + 1 >= limit
-                rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
-                a, a_hi, a_lo = nstep_step(
-                    tree, rule, params, Q, cache, A, allowed, ring, t, s, r, terminated, ended,
-                    alpha, target_eps, below, rng,
-                )  # fmt: skip
-                G += r
-                n_penalties += r <= params.penalty_threshold
-                t += 1
-                if ended:
-                    break
-            if one_outcome:
-                skipped = t
-            ending = Ending.TERMINATED if terminated else Ending.TRUNCATED
-            record_episode(log, i, G, t, n_penalties, ending)
-            total += t
-        e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped)
-        env_st[0], env_st[1] = e_hi, e_lo
-        agent_st[0], agent_st[1] = a_hi, a_lo
-        return total
+    @inline
+    def prepare(L, A):  # type: ignore[no-untyped-def]
+        refresh_all(L.Q, A, L.allowed, False, L.cache)
 
-    return train
+    @inline
+    def start(L, s):  # type: ignore[no-untyped-def]
+        L.ring.states[0] = s
+
+    @inline
+    def act(L, A, s, epsilon, below, rng):  # type: ignore[no-untyped-def]
+        a, hi, lo = choose(L.Q, s, A, L.allowed, False, below, rng, L.cache)
+        L.ring.actions[0] = a  # (called at an episode's first step only)
+        return a, hi, lo
+
+    @inline
+    def step(L, A, t, s, a, r, s_next, terminated, ended, alpha, epsilon, below, rng):  # type: ignore[no-untyped-def]
+        p = L.params
+        target_eps = p.target_epsilon if p.target_epsilon >= 0.0 else epsilon
+        return nstep_step(
+            tree, rule, p, L.Q, L.cache, A, L.allowed, L.ring, t, s_next, r, terminated, ended,
+            alpha, target_eps, below, rng,
+        )  # fmt: skip
+
+    return LearnerUnits(prepare, start, act, step, True)
 
 
-TRAIN = {
-    (Multistep.N_STEP_SARSA, Rule.SARSA): _make_train(Multistep.N_STEP_SARSA, Rule.SARSA),
-    **{
-        (Multistep.TREE_BACKUP, rule): _make_train(Multistep.TREE_BACKUP, rule)
-        for rule in (Rule.Q_LEARNING, Rule.EXPECTED_SARSA)
-    },
+# The rules each method bootstraps from (the tree backup: its target policy's).
+RULES = {
+    Multistep.N_STEP_SARSA: (Rule.SARSA,),
+    Multistep.TREE_BACKUP: (Rule.Q_LEARNING, Rule.EXPECTED_SARSA),
 }
+
+
+def train_kernel(method: Multistep, rule: Rule, params: NStepParams) -> Any:
+    """The engine's kernel for an n-step method, the rule it bootstraps from and its
+    schedules, on a model that may switch (``engine.kernel_for``).
+
+    Examples
+    --------
+    >>> from qlearn.kernels.schedule import ScheduleArgs
+    >>> fixed = ScheduleArgs(0, 0.1, 0.1, 0.0)
+    >>> p = NStepParams(fixed, fixed, 0.9, 3, -1.0, -10.0)
+    >>> kernel = train_kernel(Multistep.N_STEP_SARSA, Rule.SARSA, p)
+    """
+    if rule not in RULES[method]:
+        raise ValueError(f"{method.name} bootstraps from {RULES[method]}, not {rule.name}")
+    return kernel_for(flat_world(Layout(switch=True)), nstep_learner(method, rule), params)
 
 
 @jit

@@ -1,5 +1,6 @@
 """Eligibility traces (Sutton and Barto, 2nd edition, chapter 12): the trace's units,
-one each, and the tabular episode loop of Sarsa(lambda) and Watkins's Q(lambda).
+one each, and the tabular learners Sarsa(lambda) and Watkins's Q(lambda) of the
+episode engine (``kernels.engine``).
 
 The trace z is sparse: only the weights it holds (the (s, a) pairs, or tile
 features, met since it was last cut), so a step costs what it holds, not S x A.
@@ -22,18 +23,20 @@ after its step and the update is the one-step rule's, bit for bit.
 
 from __future__ import annotations
 
+import functools
 from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.kernels.codes import NO_LIMIT, Ending, Multistep, Rule, ScheduleKind, Trace
+from qlearn.kernels.codes import Multistep, Rule, Trace
+from qlearn.kernels.engine import Layout, LearnerUnits, flat_world, kernel_for
 from qlearn.kernels.greedy import action_value, choose, recache, refresh_all
 from qlearn.kernels.jit import inline, jit
-from qlearn.kernels.model import U, bucket_shift, record_episode, start_state, step_outcome
-from qlearn.kernels.pcg import below53, skip, top53
+from qlearn.kernels.model import U
+from qlearn.kernels.pcg import below53
 from qlearn.kernels.rules import bootstrap
-from qlearn.kernels.schedule import ScheduleArgs, value_at
+from qlearn.kernels.schedule import ScheduleArgs
 
 TRACE_FLOOR = 1e-6
 
@@ -233,78 +236,65 @@ def lambda_step(  # type: ignore[no-untyped-def]
     return a_next, hi, lo
 
 
-def _make_train(method: Multistep) -> Any:
-    """The episode loop of Sarsa(lambda) or Watkins's Q(lambda) on a model."""
+class TracesLearner(NamedTuple):
+    """A trace learner's arrays as the engine takes them (its ``L``)."""
+
+    params: TracesParams
+    Q: Any  # (1, S*A)
+    cache: Any
+    allowed: Any
+    trace: SparseTrace
+
+
+@functools.cache
+def traces_learner(method: Multistep) -> LearnerUnits:
+    """The engine's learner for Sarsa(lambda) or Watkins's Q(lambda) on a table, Q
+    updated through the trace. The draws are the one-step learner's, in its order:
+    Sarsa(lambda) picks A' before the update, Watkins's Q(lambda) after it.
+
+    Examples
+    --------
+    >>> traces_learner(Multistep.SARSA_LAMBDA).picks_in_step
+    True
+    """
     watkins = method == Multistep.WATKINS_Q_LAMBDA
 
-    # One loop, longer than a screen, as the TD kernel's (kernels/td.py) and for its
-    # reason: the streams live in locals and every helper is inlined.
-    @jit
-    def train(  # type: ignore[no-untyped-def]
-        model, after, change_at, params, Q, cache, tr, first_episode, env_st, agent_st, log
-    ):
-        """Run ``len(log.returns)`` episodes on ``model`` (``after`` from this call's
-        step ``change_at`` on), updating Q (1, S*A) in place through the trace ``tr``;
-        returns the steps. The draws are the one-step kernel's (kernels/td.py), in its
-        order: Sarsa(lambda) picks A' before the update, Watkins's Q(lambda) after it."""
-        A = U(model.n_actions)
-        allowed = model.allowed
-        limit = model.max_steps if model.max_steps > 0 else NO_LIMIT
-        one_outcome = model.prob.shape[1] == 1 and after.prob.shape[1] == 1
-        refresh_all(Q, A, allowed, False, cache)
-        e_hi, e_lo, e_inc_hi, e_inc_lo = env_st[0], env_st[1], env_st[2], env_st[3]
-        a_hi, a_lo, a_inc_hi, a_inc_lo = agent_st[0], agent_st[1], agent_st[2], agent_st[3]
-        constant = params.alpha.kind == ScheduleKind.CONSTANT
-        constant &= params.epsilon.kind == ScheduleKind.CONSTANT
-        alpha = value_at(params.alpha, first_episode)
-        epsilon = value_at(params.epsilon, first_episode)
-        below = below53(epsilon)
-        skipped = 0
-        total = 0
-        for i in range(log.returns.shape[0]):
-            if not constant:
-                alpha = value_at(params.alpha, first_episode + i)
-                epsilon = value_at(params.epsilon, first_episode + i)
-                below = below53(epsilon)
-            e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped + 1)
-            world = after if total >= change_at else model
-            s = start_state(world, top53(e_hi, e_lo), bucket_shift(world))
-            trace_clear(tr)
-            G, n_penalties, t = 0.0, 0, 0
-            rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
-            a, a_hi, a_lo = choose(Q, s, A, allowed, False, below, rng, cache)
-            while True:
-                sa = s * A + a
-                if total + t >= change_at:
-                    world = after
-                env = (e_hi, e_lo, e_inc_hi, e_inc_lo)
-                s_next, r, terminated, e_hi, e_lo = step_outcome(world, sa, one_outcome, env)
-                t += 1
-                ended = terminated or t >= limit
-                rng = (a_hi, a_lo, a_inc_hi, a_inc_lo)
-                a_next, a_hi, a_lo = lambda_step(
-                    watkins, params, Q, cache, A, allowed, tr, s, a, r, s_next, terminated,
-                    ended, alpha, epsilon, below, rng,
-                )  # fmt: skip
-                G += r
-                n_penalties += r <= params.penalty_threshold
-                if ended:
-                    break
-                a, s = a_next, s_next
-            if one_outcome:
-                skipped = t
-            ending = Ending.TERMINATED if terminated else Ending.TRUNCATED
-            record_episode(log, i, G, t, n_penalties, ending)
-            total += t
-        e_hi, e_lo = skip(e_hi, e_lo, e_inc_hi, e_inc_lo, skipped)
-        env_st[0], env_st[1] = e_hi, e_lo
-        agent_st[0], agent_st[1] = a_hi, a_lo
-        return total
+    @inline
+    def prepare(L, A):  # type: ignore[no-untyped-def]
+        refresh_all(L.Q, A, L.allowed, False, L.cache)
 
-    return train
+    @inline
+    def start(L, s):  # type: ignore[no-untyped-def]
+        trace_clear(L.trace)
+
+    @inline
+    def act(L, A, s, epsilon, below, rng):  # type: ignore[no-untyped-def]
+        return choose(L.Q, s, A, L.allowed, False, below, rng, L.cache)
+
+    @inline
+    def step(L, A, t, s, a, r, s_next, terminated, ended, alpha, epsilon, below, rng):  # type: ignore[no-untyped-def]
+        return lambda_step(
+            watkins, L.params, L.Q, L.cache, A, L.allowed, L.trace, s, a, r, s_next,
+            terminated, ended, alpha, epsilon, below, rng,
+        )  # fmt: skip
+
+    return LearnerUnits(prepare, start, act, step, True)
 
 
-TRAIN = {m: _make_train(m) for m in (Multistep.SARSA_LAMBDA, Multistep.WATKINS_Q_LAMBDA)}
+def train_kernel(method: Multistep, params: TracesParams) -> Any:
+    """The engine's kernel for Sarsa(lambda) or Watkins's Q(lambda) and its schedules,
+    on a model that may switch (``engine.kernel_for``).
+
+    Examples
+    --------
+    >>> from qlearn.kernels.schedule import ScheduleArgs
+    >>> fixed = ScheduleArgs(0, 0.1, 0.1, 0.0)
+    >>> p = TracesParams(fixed, fixed, 0.9, 0.8, int(Trace.REPLACING), -10.0)
+    >>> kernel = train_kernel(Multistep.SARSA_LAMBDA, p)
+    """
+    if method not in (Multistep.SARSA_LAMBDA, Multistep.WATKINS_Q_LAMBDA):
+        raise ValueError(f"{method.name} is not a trace method")
+    return kernel_for(flat_world(Layout(switch=True)), traces_learner(method), params)
 
 
 @jit
