@@ -25,7 +25,6 @@ from qlearn.kernels.dyna import (
     push,
 )
 from qlearn.kernels.greedy import greedy_cache
-from qlearn.kernels.schedule import ScheduleArgs
 from qlearn.kernels.td import refresh_step
 
 ALL = np.ones(3 * 2, bool)  # 3 states x 2 actions, all allowed
@@ -99,8 +98,7 @@ def _chain():
 
 
 def _params(planner, n, kappa=0.0, theta=0.0):
-    none = ScheduleArgs(0, 0.1, 0.1, 0.0)  # (the engine's; dyna_step takes alpha itself)
-    return DynaParams(int(planner), n, kappa, theta, False, 0.9, -10.0, none, none)
+    return DynaParams(int(planner), n, kappa, theta, False, 0.9, -10.0)
 
 
 def test_prioritized_sweeping_backs_the_goal_up_the_chain():

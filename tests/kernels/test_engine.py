@@ -160,13 +160,14 @@ from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import NO_STEPS, episode_log, flat_mdp
 from qlearn.kernels.pcg import pcg_state
 from qlearn.kernels.schedule import ScheduleArgs
-from qlearn.kernels.td import TDLearner, TDParams, train_kernel
+from qlearn.kernels.engine import flat_world, kernel_for
+from qlearn.kernels.td import TDLearner, TDParams, td_learner
 p = np.ones((2, 2, 1))
 m = flat_mdp(p, np.ones((2, 2, 1), np.int64), p, p > 0, np.ones((2, 2), bool),
              np.array([1.0, 0.0]), None)
 fixed = ScheduleArgs(0, 0.1, 0.1, 0.0)
 params = TDParams(fixed, fixed, 0.9, -10.0)
-kernel = train_kernel(Rule.EXPECTED_SARSA, Layout(prefetch=True), params)
+kernel = kernel_for(flat_world(Layout(prefetch=True)), td_learner(Rule.EXPECTED_SARSA), params)
 st = pcg_state(np.random.default_rng(0))
 L = TDLearner(params, np.zeros((1, 4)), greedy_cache(2, 2), m.allowed)
 kernel((m, m, NO_LIMIT, NO_STEPS), L, 0, st.copy(), st.copy(), episode_log(3), NO_LIMIT)

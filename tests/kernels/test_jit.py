@@ -15,10 +15,17 @@ from numba import njit
 from numba.core import inline_closurecall
 
 from qlearn.kernels import jit
+from qlearn.kernels.codes import Rule
+from qlearn.kernels.engine import step_by_step
 from qlearn.kernels.greedy import greedy_cache, refresh_all
 from qlearn.kernels.pcg import pcg_state
 from qlearn.kernels.rules import learn
-from qlearn.kernels.td import learn_step
+from qlearn.kernels.schedule import ScheduleArgs
+from qlearn.kernels.td import TDLearner, TDParams, td_learner
+
+# Double Q-learning's step one at a time: the choice, the coin, the argmax and the
+# update inlined, helpers inside helpers (a closure over the engine's units)
+learn_step = step_by_step(td_learner(Rule.DOUBLE_Q)).step
 
 _SYMBOL = re.compile(r"_ZN[\w$.]+|@\"[^\"]+\"|@[\w$.]+")
 
@@ -45,7 +52,9 @@ def _learn_step_args():
     cache = greedy_cache(S, A)
     refresh_all(Q, np.uint64(A), allowed, True, cache)
     agent_st = pcg_state(np.random.default_rng(0))
-    return (3, Q, cache, A, allowed, 1, 2, -1.0, 2, 0, False, 0.9, 0.5, 0.1, agent_st)
+    fixed = ScheduleArgs(0, 0.5, 0.5, 0.0)
+    L = TDLearner(TDParams(fixed, fixed, 0.9, -10.0), Q, cache, allowed)
+    return (L, A, 0, 1, 2, -1.0, 2, False, False, 0.5, 0.1, agent_st)
 
 
 def _compile(one_copy: bool) -> list[str]:

@@ -6,6 +6,7 @@ from numba import njit
 
 import qlearn
 from qlearn.kernels.codes import NO_LIMIT, Rule
+from qlearn.kernels.engine import Layout, flat_world, kernel_for
 from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import NO_STEPS, episode_log, step_table
 from qlearn.kernels.pcg import (
@@ -19,7 +20,7 @@ from qlearn.kernels.pcg import (
     top53,
 )
 from qlearn.kernels.schedule import ScheduleArgs
-from qlearn.kernels.td import Layout, TDLearner, TDParams, train_kernel
+from qlearn.kernels.td import TDLearner, TDParams, td_learner
 from qlearn.seeding import streams
 
 
@@ -68,7 +69,7 @@ def test_kernel_draws_once_per_reset_and_step_from_the_env_stream(compact):
     cache = greedy_cache(taxi.n_states)
     steps_table = step_table(taxi.flat) if compact else NO_STEPS
     assert len(steps_table) == (taxi.n_states * taxi.n_actions if compact else 0)
-    train = train_kernel(Rule.Q_LEARNING, Layout(steps=compact), params)
+    train = kernel_for(flat_world(Layout(steps=compact)), td_learner(Rule.Q_LEARNING), params)
     W = (taxi.flat, taxi.flat, NO_LIMIT, steps_table)
     L = TDLearner(params, Q, cache, taxi.flat.allowed)
     steps, episodes = train(W, L, 0, env_st, agent_st, log, NO_LIMIT)

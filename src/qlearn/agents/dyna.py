@@ -31,6 +31,7 @@ from qlearn.errors import ModelFileError, UserError, affordable, is_real
 from qlearn.evaluate import EvalReport, Optimality, optimality
 from qlearn.kernels.codes import NO_LIMIT, Rule
 from qlearn.kernels.dyna import (
+    DYNA,
     N_EDGES,
     NOW,
     OUTCOMES_FULL,
@@ -38,14 +39,14 @@ from qlearn.kernels.dyna import (
     UPDATES,
     DynaLearner,
     DynaParams,
+    DynaRates,
     LearnedModel,
     Planner,
     dyna_step,
     grown,
     learned_model,
-    train_kernel,
 )
-from qlearn.kernels.greedy import greedy_cache
+from qlearn.kernels.engine import Layout, LearnerUnits, flat_world, kernel_for
 from qlearn.kernels.model import NO_STEPS
 from qlearn.mdp import FiniteMDP
 from qlearn.planning import value_iteration
@@ -203,8 +204,6 @@ class DynaAgent(TabularAgent):
             c.model == "last",
             c.signed_gamma,
             float(c.penalty_threshold),
-            as_schedule(c.alpha).args,
-            as_schedule(c.epsilon).args,
         )
 
     # -------------------------------------------------------------------- fit
@@ -259,6 +258,32 @@ class DynaAgent(TabularAgent):
             m = grown(m, False)
         self.learned = m
         return m
+
+    def learner_units(self) -> tuple[LearnerUnits, Any]:
+        """Dyna's units in the episode engine (``kernels.dyna.DYNA``) and their arrays:
+        the parameters, the learned model (reserved where there is none), the table
+        and a greedy cache (``TabularAgent.learner_units``).
+
+        Returns
+        -------
+        tuple of (LearnerUnits, DynaLearner)
+
+        Examples
+        --------
+        >>> agent = DynaQ(planning_steps=5)
+        >>> agent.setup_tables(3, 2, np.ones((3, 2), bool), False)
+        >>> units, arrays = agent.learner_units()
+        >>> units.budgeted, arrays.params.planning_steps
+        (True, 5)
+        """
+        assert self.tables is not None and self.allowed is not None
+        _, S, A = self.tables.shape
+        m = self.learned if self.learned is not None else self.reserve_model(S, A, 1)
+        Q, cache = self._table_arrays()
+        c = self.config
+        rates = DynaRates(as_schedule(c.alpha).args, as_schedule(c.epsilon).args,
+                          float(c.penalty_threshold))  # fmt: skip
+        return DYNA, DynaLearner(rates, self.params(), m, Q, cache, self.allowed.reshape(-1))
 
     def step_learner(self, agent_rng: np.random.Generator) -> StepLearner:
         """A ``ModelLearner``: the Dyna update one real step at a time.
@@ -354,11 +379,8 @@ class DynaAgent(TabularAgent):
         mask = self.allowed.reshape(-1)
         worlds = (mdp.flat._replace(allowed=mask), after.flat._replace(allowed=mask))
         change_at = NO_LIMIT if change_in == NO_LIMIT else int(m.counters[NOW]) + change_in
-        self.tables = np.ascontiguousarray(self.tables)
-        Q = self.tables.reshape(1, -1)
-        cache = greedy_cache(S, A)
-        L = DynaLearner(self.params(), m, Q, cache, mask)
-        train = train_kernel(L.params)
+        units, L = self.learner_units()
+        train = kernel_for(flat_world(Layout(switch=True)), units, L.rates)
 
         def piece(lo: int, total: int, log: Any, env_st: Any, agent_st: Any) -> tuple[int, int]:
             # the world switches on the model's clock: the steps from now until then
@@ -680,8 +702,9 @@ def _model_inconsistency(m: LearnedModel, heap_size: int, n_seen: int) -> str | 
 
 
 class ModelLearner(StepLearner):
-    """A Dyna agent's step in the plain-Python loop: ``kernels.dyna.dyna_step``, the
-    kernel's own update (the model, the direct update, the planning), growing the
+    """A Dyna agent's step in the plain-Python loop: its engine units (the choice, an
+    episode's start counted) and, after each real step, ``kernels.dyna.dyna_step``,
+    the kernel's own update (the model, the direct update, the planning), growing the
     model's arrays where an env shows more outcomes than they hold.
 
     Parameters
@@ -696,51 +719,36 @@ class ModelLearner(StepLearner):
     >>> agent = DynaQ()
     >>> agent.setup_tables(2, 2, np.ones((2, 2), bool), False)
     >>> learner = ModelLearner(agent, np.random.default_rng(0))
-    >>> learner.learn(0, 1, 1.0, 1, True, gamma=0.9, alpha=0.5, epsilon=0.1)
+    >>> learner.learn(0, 1, 1.0, 1, True, alpha=0.5, epsilon=0.1)
     0
     """
 
     def __init__(self, agent: DynaAgent, agent_rng: np.random.Generator) -> None:
-        assert agent.tables is not None and agent.allowed is not None
-        super().__init__(agent.tables, agent.allowed, Rule.Q_LEARNING, agent_rng)
-        self.agent, self.params = agent, agent.params()
+        assert agent.tables is not None
+        super().__init__(*agent.learner_units(), agent.tables.shape[2], agent_rng)
+        self.agent = agent
         self.n_states = agent.tables.shape[1]
-        agent.reserve_model(self.n_states, self.n_actions, 1)  # (kept as it is where there is one)
 
-    def begin(self, s: int) -> None:
-        assert self.agent.learned is not None
-        self.agent.learned.starts[int(s)] += 1
+    def index(self, s: Any, after: bool = False) -> int:
+        """s itself, refused where it is not a state of the model's space."""
+        if not (isinstance(s, (int, np.integer)) and 0 <= s < self.n_states):
+            raise UserError(f"the env gave state {s!r}, out of its space 0..{self.n_states - 1}")
+        return int(s)
 
-    def learn(
-        self,
-        s: int,
-        a: int,
-        r: float,
-        s_next: int,
-        terminated: bool,
-        *,
-        gamma: float,
-        alpha: float,
-        epsilon: float,
-        ended: bool = False,
-    ) -> int:
-        if not (isinstance(s_next, (int, np.integer)) and 0 <= s_next < self.n_states):
-            raise UserError(
-                f"the env gave state {s_next!r}, out of its space 0..{self.n_states - 1}"
-            )
+    def update(self, *step: Any) -> int:
+        """The Dyna update of (s, a, r, s', terminated, ended, alpha, epsilon), the model
+        grown where it is full; 0 (the next action is ``act``'s)."""
+        s, a, r, s_next, terminated, _, alpha, epsilon = step
         if not math.isfinite(r):
             raise UserError(f"the env gave the reward {r!r}: a Dyna model needs finite rewards")
+        L = self.arrays
         while True:
-            m = self.agent.learned
-            assert m is not None
-            status = dyna_step(
-                m, self.params, self.flat_q, self.cache, self.n_actions, self.allowed,
-                int(s), int(a), float(r), int(s_next), bool(terminated), float(alpha),
-                float(epsilon), self.state,
-            )  # fmt: skip
+            status = dyna_step(L.model, L.params, L.Q, L.cache, self.n_actions, L.allowed, s, a,
+                               r, s_next, terminated, alpha, epsilon, self.state)  # fmt: skip
             if status == RECORDED:
                 return 0
-            self.agent.learned = grown(m, status == OUTCOMES_FULL)
+            L = self.arrays = L._replace(model=grown(L.model, status == OUTCOMES_FULL))
+            self.agent.learned = L.model
 
 
 class DynaQ(DynaAgent):

@@ -44,19 +44,17 @@ from qlearn.errors import (
 )
 from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
-from qlearn.kernels.classic import Classic, ClassicArrays
+from qlearn.kernels.classic import Classic, ClassicArrays, classic_world
 from qlearn.kernels.codes import NO_LIMIT, Trace
+from qlearn.kernels.engine import kernel_for
 from qlearn.kernels.linear import (
+    LINEAR,
     LinearLearner,
     LinearParams,
-    begin_step,
     greedy_values,
-    learn_step,
     linear_work,
-    train_kernel,
     value_grid,
 )
-from qlearn.kernels.pcg import pcg_state
 from qlearn.kernels.traces import sparse_trace
 from qlearn.mdp import FiniteMDP
 from qlearn.schedules import Schedule, as_schedule
@@ -470,10 +468,11 @@ class LinearAgent(SavedAgent):
         W = ClassicArrays(wk.state, wk.x, wk.x_next, max_steps)
 
         params = self.params()
-        train = train_kernel(kind, params)
+        train = kernel_for(classic_world(kind), LINEAR, params)
+
+        L = LinearLearner(params, coder.spec, coder.table, w, tr, wk)
 
         def piece(lo: int, steps: int, log: Any, env_st: Any, agent_st: Any) -> tuple[int, int]:
-            L = LinearLearner(params, coder.spec, coder.table, w, tr, wk, agent_st)
             return train(W, L, first + lo, env_st, agent_st, log, NO_LIMIT)
 
         label = f"{self.algorithm} on {kind.name.replace('_', ' ').title()}"
@@ -574,7 +573,7 @@ class LinearAgent(SavedAgent):
 
 class FeatureLearner(StepLearner):
     """A linear agent's weights learning one transition at a time in the shared Python
-    loop (``loop.fit_env``), through the kernel's own compiled ``begin`` and ``learn``
+    loop (``loop.fit_env``), through the kernel's own units (``kernels.linear.LINEAR``)
     over the tile coder's features, so it makes the kernel's choices and updates from
     the same draws. It always picks a' itself (``picks_next``); the agent's stream
     lives in an array while it works and goes back with ``close``.
@@ -594,8 +593,6 @@ class FeatureLearner(StepLearner):
     True
     """
 
-    picks_next = True
-
     def __init__(
         self,
         coder: TileCoder,
@@ -604,42 +601,17 @@ class FeatureLearner(StepLearner):
         n_actions: int,
         agent_rng: np.random.Generator,
     ) -> None:
-        self.coder, self.w, self.params, self.rng = coder, w, params, agent_rng
-        self.trace = sparse_trace(len(w))
-        self.work = linear_work(coder.dims, n_actions, coder.tilings)
-        self.state = pcg_state(agent_rng)
+        self.coder = coder
+        work = linear_work(coder.dims, n_actions, coder.tilings)
+        arrays = LinearLearner(params, coder.spec, coder.table, w, sparse_trace(len(w)), work)
+        super().__init__(LINEAR, arrays, n_actions, agent_rng)
 
-    def begin(self, s: Any) -> None:
-        """An episode starts at observation ``s``: its features."""
-        self.work.x[:] = self.coder.point(s)
-
-    def act(self, s: Any, epsilon: float) -> int:
-        """The episode's first action, epsilon-greedy on the features ``begin`` read,
-        its trace cleared (each a' after it comes from ``learn``)."""
-        c = self.coder
-        return int(begin_step(c.spec, c.table, self.w, self.trace, self.work, float(epsilon),
-                              self.state))  # fmt: skip
-
-    def learn(
-        self,
-        s: Any,
-        a: int,
-        r: float,
-        s_next: Any,
-        terminated: bool,
-        *,
-        gamma: float,
-        alpha: float,
-        epsilon: float,
-        ended: bool = False,
-    ) -> int:
-        """One update from (s, a, r, s'); returns a', chosen from s' (gamma is the
-        kernel's own, in ``params``)."""
-        self.work.x_next[:] = self.coder.point(s_next)
-        c = self.coder
-        a_next = learn_step(self.params, c.spec, c.table, self.w, self.trace, self.work, a, r,
-                            bool(terminated), bool(ended), alpha, epsilon, self.state)  # fmt: skip
-        return int(a_next)
+    def index(self, s: Any, after: bool = False) -> int:
+        """The units read the observation's point, not an index: it is written where
+        they read it (``work.x``, or ``work.x_next`` for the step's next state)."""
+        work = self.arrays.work
+        (work.x_next if after else work.x)[:] = self.coder.point(s)
+        return 0
 
 
 def _fresh(coder: TileCoder) -> TileCoder:

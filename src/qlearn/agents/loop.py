@@ -1,6 +1,6 @@
 """The plain-Python training loop, for Gymnasium envs whose dynamics are not in a table.
 
-Each step runs the episode loop's own compiled step (``StepLearner``: the same
+Each step runs the episode engine's own learner units (``StepLearner``: the same
 choice, the rule's one unit, the same draws), so on an env where both paths apply
 it gives the same Q-table bit for bit. The loop around it reads like the book's
 boxed pseudo-code; the env is whatever Gymnasium env the user has.
@@ -12,105 +12,96 @@ import time
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from qlearn.agents.config import RateConfig, TrainResult
-from qlearn.kernels.codes import SPECS, Rule
-from qlearn.kernels.greedy import greedy_cache
+from qlearn.kernels.engine import LearnerUnits, step_by_step
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
-from qlearn.kernels.td import act_step, learn_step, refresh_step
 from qlearn.progress import run_in_chunks
 from qlearn.schedules import as_schedule
 from qlearn.seeding import Streams
 
 
 class StepLearner:
-    """A tabular agent's tables learning one transition at a time, through the episode
-    loop's own compiled step (``kernels.td.act_step``, ``learn_step``: the rule's unit
-    in ``kernels.rules``), so every path makes the same choices and the same updates
-    from the same draws. ``Q`` (tables, S, A) is updated in place; the agent's stream
-    lives in an array while the learner works and goes back with ``close``.
+    """A learner's engine units (``kernels.engine.LearnerUnits``) learning one
+    transition at a time, compiled (``engine.step_by_step``), so every path makes the
+    kernel's choices and updates from the same draws. The arrays ``L`` are updated
+    in place; the agent's stream lives in an array while the learner works and goes
+    back with ``close``.
+
+    Parameters
+    ----------
+    units : LearnerUnits
+    arrays : NamedTuple
+        The units' ``L``.
+    n_actions : int
+    agent_rng : numpy.random.Generator
 
     Examples
     --------
-    >>> Q, allowed = np.zeros((1, 2, 2)), np.ones((2, 2), bool)
-    >>> rng = np.random.default_rng(0)
-    >>> learner = StepLearner(Q, allowed, Rule.Q_LEARNING, rng)
-    >>> a = learner.act(0, 0.1)
-    >>> _ = learner.learn(0, a, 1.0, 1, True, gamma=0.9, alpha=0.5, epsilon=0.1)
-    >>> learner.close(); float(Q[0, 0, a])
+    >>> from qlearn.agents.tabular import QLearning
+    >>> agent = QLearning(alpha=0.5, gamma=0.9)
+    >>> agent.setup_tables(2, 2, np.ones((2, 2), bool), False)
+    >>> learner = agent.step_learner(np.random.default_rng(0))
+    >>> learner.begin(0); a = learner.act(0, 0.1)
+    >>> _ = learner.learn(0, a, 1.0, 1, True, alpha=0.5, epsilon=0.1)
+    >>> learner.close(); float(agent.q[0, a])
     0.5
     """
 
     def __init__(
-        self,
-        Q: NDArray[np.float64],
-        allowed: NDArray[np.bool_],
-        rule: Rule,
-        agent_rng: np.random.Generator,
+        self, units: LearnerUnits, arrays: Any, n_actions: int, agent_rng: np.random.Generator
     ) -> None:
-        if not Q.flags.c_contiguous:  # reshape would copy, and updates would be lost
-            raise ValueError("StepLearner needs C-contiguous tables")
-        self.rule, self.rng = rule, agent_rng
-        self.n_actions = Q.shape[2]
-        self.double = SPECS[rule].tables == 2
-        self.flat_q = Q.reshape(Q.shape[0], -1)  # a view: updates land in Q
-        self.allowed = np.ascontiguousarray(allowed, dtype=bool).reshape(-1)
-        self.cache = greedy_cache(Q.shape[1], self.n_actions)
-        refresh_step(self.flat_q, self.n_actions, self.allowed, self.double, self.cache)
+        self.units, self.arrays, self.n_actions, self.rng = units, arrays, n_actions, agent_rng
+        self.compiled = step_by_step(units)
+        self.compiled.prepare(arrays, n_actions)
         self.state = pcg_state(agent_rng)
+        self.t = 0  # the step's index in its episode
 
     @property
     def picks_next(self) -> bool:
-        """Whether ``learn`` picks the next action (SARSA's a', before its update): the
-        loop then acts on it instead of asking ``act``."""
-        return SPECS[self.rule].picks_next
+        """Whether ``learn`` picks the next action (SARSA's a', before its update; the
+        traces' and n-step returns'): the loop then acts on it instead of asking ``act``."""
+        return bool(self.units.picks_in_step)
 
-    def act(self, s: int, epsilon: float) -> int:
+    def index(self, s: Any, after: bool = False) -> int:
+        """The units' index of the env's state s (``after``: the step's next state): a
+        table's is s itself; a learner over features writes their point instead."""
+        return int(s)
+
+    def begin(self, s: Any) -> None:
+        """An episode starts in state s (the units' ``start``)."""
+        self.t = 0
+        self.compiled.start(self.arrays, self.index(s))
+
+    def act(self, s: Any, epsilon: float) -> int:
         """The epsilon-greedy action in state s, ties broken at random."""
-        args = (self.flat_q, self.cache, self.n_actions, self.allowed, int(s), self.double)
-        return int(act_step(*args, float(epsilon), self.state))
+        i = self.index(s)
+        return int(self.compiled.act(self.arrays, self.n_actions, i, float(epsilon), self.state))
 
     def learn(
         self,
-        s: int,
+        s: Any,
         a: int,
         r: float,
-        s_next: int,
+        s_next: Any,
         terminated: bool,
         *,
-        gamma: float,
         alpha: float,
         epsilon: float,
         ended: bool = False,
     ) -> int:
-        """The TD update of Q(s, a) from (s, a, r, s'), after SARSA's pick of a' (its
-        epsilon-greedy action in s', returned; 0 for the other rules). ``ended``: the
-        episode ends here (terminated or cut), which a one-step rule need not know."""
-        a_next = 0
-        if SPECS[self.rule].picks_next and not terminated:
-            a_next = self.act(s_next, epsilon)
-        learn_step(
-            self.rule,
-            self.flat_q,
-            self.cache,
-            self.n_actions,
-            self.allowed,
-            int(s),
-            int(a),
-            float(r),
-            int(s_next),
-            a_next,
-            bool(terminated),
-            float(gamma),
-            float(alpha),
-            float(epsilon),
-            self.state,
-        )
+        """The units' step after (s, a) -> (r, s'): the update, and where the learner
+        picks it (``picks_next``) the next action, returned (else 0). ``ended``: the
+        episode ends here (terminated or cut)."""
+        step = (float(r), self.index(s_next, True), bool(terminated), bool(ended))
+        a_next = self.update(self.index(s), int(a), *step, float(alpha), float(epsilon))
+        self.t += 1
         return a_next
 
-    def begin(self, s: int) -> None:
-        """An episode starts in state s (a learner that keeps a model counts it)."""
+    def update(self, *step: Any) -> int:
+        """The units' compiled step of (s, a, r, s', terminated, ended, alpha, epsilon),
+        the states as ``index`` gives them; the next action (or 0)."""
+        return int(self.compiled.step(self.arrays, self.n_actions, self.t, *step, self.state))
 
     def close(self) -> None:
         """Hand the agent's stream back to its Generator."""
@@ -158,14 +149,16 @@ def fit_env(
     >>> import gymnasium as gym
     >>> from qlearn.agents.config import TabularConfig
     >>> from qlearn.seeding import streams
-    >>> Q, allowed, rs = np.zeros((1, 16, 4)), np.ones((16, 4), bool), streams(0)
-    >>> learner = StepLearner(Q, allowed, Rule.Q_LEARNING, rs.agent_rng)
+    >>> from qlearn.agents.tabular import QLearning
+    >>> agent, rs = QLearning(), streams(0)
+    >>> agent.setup_tables(16, 4, np.ones((16, 4), bool), False)
+    >>> learner = agent.step_learner(rs.agent_rng)
     >>> env = gym.make("FrozenLake-v1")
     >>> fit_env(TabularConfig(), env, 20, rs, False, "demo", learner=learner).episodes
     20
     """
     alpha_s, eps_s = as_schedule(config.alpha), as_schedule(config.epsilon)
-    gamma, threshold = config.signed_gamma, config.penalty_threshold
+    threshold = config.penalty_threshold
     returns, lengths, penalties = np.zeros(episodes), *np.zeros((2, episodes), np.int64)
     budget = step_budget if step_budget is not None else np.iinfo(np.int64).max
     steps, done = 0, 0
@@ -187,9 +180,8 @@ def fit_env(
                 r, t = float(r), t + 1
                 ended = bool(terminated or truncated or steps + t >= budget)
                 a_next = learner.learn(
-                    s, a, r, s_next, terminated, gamma=gamma, alpha=alpha, epsilon=epsilon,
-                    ended=ended,
-                )  # fmt: skip
+                    s, a, r, s_next, terminated, alpha=alpha, epsilon=epsilon, ended=ended
+                )
                 G += r
                 n_pen += r <= threshold
                 if ended:

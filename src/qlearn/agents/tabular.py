@@ -28,11 +28,12 @@ from qlearn.errors import action_mask as action_mask_of
 from qlearn.evaluate import EvalReport, evaluate
 from qlearn.io import Q_TABLE_FORMAT, atomic_write_bytes
 from qlearn.kernels.codes import NO_LIMIT, SPECS, Rule
+from qlearn.kernels.engine import Layout, LearnerUnits, flat_world, kernel_for
 from qlearn.kernels.greedy import greedy_cache
 from qlearn.kernels.model import NO_STEPS, FlatMDP, episode_log, log_slice, step_table
 from qlearn.kernels.pcg import pcg_state, set_pcg_state
 from qlearn.kernels.prefetch import worth_prefetching
-from qlearn.kernels.td import Layout, TDLearner, TDParams, env_step, reset_step, train_kernel
+from qlearn.kernels.td import TDLearner, TDParams, env_step, reset_step, td_learner
 from qlearn.mdp import FiniteMDP
 from qlearn.progress import run_in_chunks
 from qlearn.protocol import TableAgent
@@ -332,8 +333,44 @@ class TabularAgent(SavedAgent):
         >>> agent.step_learner(np.random.default_rng(0)).act(0, 0.1) in (0, 1)
         True
         """
+        units, arrays = self.learner_units()
+        assert self.tables is not None
+        return StepLearner(units, arrays, self.tables.shape[2], agent_rng)
+
+    def learner_units(self) -> tuple[LearnerUnits, Any]:
+        """This learner's units in the episode engine (``kernels.engine``) and their
+        arrays over its tables (a view: updates land in them), a fresh greedy cache
+        among them: what its kernel (``learn_model``) and its step-by-step learner
+        (``step_learner``) both run.
+
+        Returns
+        -------
+        tuple of (LearnerUnits, NamedTuple)
+
+        Examples
+        --------
+        >>> agent = Sarsa()
+        >>> agent.setup_tables(3, 2, np.ones((3, 2), bool), False)
+        >>> units, arrays = agent.learner_units()
+        >>> units.picks_in_step, arrays.Q.shape
+        (True, (1, 6))
+        """
         assert self.tables is not None and self.allowed is not None
-        return StepLearner(self.tables, self.allowed, self.rule, agent_rng)
+        c = self.config
+        params = TDParams(
+            as_schedule(c.alpha).args, as_schedule(c.epsilon).args, c.signed_gamma,
+            c.penalty_threshold,
+        )  # fmt: skip
+        Q, cache = self._table_arrays()
+        return td_learner(self.rule), TDLearner(params, Q, cache, self.allowed.reshape(-1))
+
+    def _table_arrays(self) -> tuple[NDArray[np.float64], Any]:
+        """The tables as the kernels read them, (tables, S*A), a view (made C-contiguous
+        first, so updates land in them), and a greedy cache of their size."""
+        assert self.tables is not None
+        self.tables = np.ascontiguousarray(self.tables)
+        _, S, A = self.tables.shape
+        return self.tables.reshape(self.tables.shape[0], -1), greedy_cache(S, A)
 
     def setup_tables(self, S: int, A: int, allowed: NDArray[np.bool_], warm_start: bool) -> None:
         """``fit``'s setup: tables of zeros for S states x A actions (or, with
@@ -416,13 +453,7 @@ class TabularAgent(SavedAgent):
         """
         check_trainable(mdp, self.config.gamma)
         assert self.tables is not None and self.allowed is not None
-        c = self.config
-        params = TDParams(
-            as_schedule(c.alpha).args,
-            as_schedule(c.epsilon).args,
-            c.signed_gamma,
-            c.penalty_threshold,
-        )
+        units, L = self.learner_units()
         # The agent's own mask (a warm start keeps the one it was trained with).
         flat = mdp.flat if layout is None else layout[0]
         model = flat._replace(allowed=self.allowed.reshape(-1))
@@ -432,11 +463,7 @@ class TabularAgent(SavedAgent):
         prefetch = worth_prefetching(read.nbytes) if layout is None else layout[1]
         layout_ = Layout(switch=True) if switch else Layout(len(records) > 0, prefetch)
         world = model if after is None else after.flat._replace(allowed=model.allowed)
-        self.tables = np.ascontiguousarray(self.tables)
-        Q = self.tables.reshape(self.n_tables, -1)  # a view: updates land in place
-        cache = greedy_cache(mdp.n_states, mdp.n_actions)
-        train = train_kernel(self.rule, layout_, params)
-        L = TDLearner(params, Q, cache, model.allowed)
+        train = kernel_for(flat_world(layout_), units, L.params)
 
         def piece(lo: int, steps: int, log: Any, env_st: Any, agent_st: Any) -> tuple[int, int]:
             change_at = max(0, change_in - steps)  # (this call's steps until the change)
@@ -837,9 +864,8 @@ class TrainingRun:
         set_pcg_state(rs.env_rng, env_st)
         truncated = mdp.max_steps is not None and t >= mdp.max_steps
         a_next = learner.learn(
-            s, a, r, s_next, terminated, gamma=c.signed_gamma, alpha=alpha, epsilon=epsilon,
-            ended=terminated or truncated,
-        )  # fmt: skip
+            s, a, r, s_next, terminated, alpha=alpha, epsilon=epsilon, ended=terminated or truncated
+        )
         if terminated or truncated:
             self._episode = None
             self.done += 1

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.kernels.codes import Rule
-from qlearn.kernels.engine import Layout, LearnerUnits, flat_world, kernel_for
+from qlearn.kernels.engine import LearnerUnits
 from qlearn.kernels.greedy import choose, refresh_all
 from qlearn.kernels.jit import U, inline, jit
 from qlearn.kernels.pcg import advance, as_double
@@ -169,8 +169,16 @@ class DynaParams(NamedTuple):
     last_only: bool  # the model keeps each (s, a)'s latest outcome only (the book's)
     gamma: float
     penalty_threshold: float
+
+
+class DynaRates(NamedTuple):
+    """The engine's reading of a Dyna learner (its ``L[0]``), apart from ``DynaParams``:
+    in them, passed to the planners' call at each real step, the two schedules cost
+    Dyna-Q 12% of its updates a second."""
+
     alpha: ScheduleArgs
     epsilon: ScheduleArgs
+    penalty_threshold: float
 
 
 # ------------------------------------------------------------------ the model
@@ -452,6 +460,7 @@ def dyna_update(m, p, Q, cache, A, allowed, s, a, r, s_next, terminated, alpha, 
 class DynaLearner(NamedTuple):
     """A Dyna learner's arrays as the engine takes them (its ``L``)."""
 
+    rates: DynaRates
     params: DynaParams
     model: LearnedModel
     Q: Any  # (1, S*A)
@@ -490,19 +499,6 @@ def _step(L, A, t, s, a, r, s_next, terminated, ended, alpha, epsilon, below, rn
 # steps Dyna-Q is Q-learning bit for bit. Its world switches on the model's clock
 # (NOW): the caller gives the steps left until the change.
 DYNA = LearnerUnits(_prepare, _start, _act, _step, picks_in_step=False, budgeted=True)
-
-
-def train_kernel(params: DynaParams) -> Any:
-    """The engine's kernel for Dyna and its schedules, on a model that may switch
-    (``engine.kernel_for``).
-
-    Examples
-    --------
-    >>> from qlearn.kernels.schedule import ScheduleArgs
-    >>> fixed = ScheduleArgs(0, 0.1, 0.1, 0.0)
-    >>> kernel = train_kernel(DynaParams(0, 5, 0.0, 0.0, True, 0.95, -10.0, fixed, fixed))
-    """
-    return kernel_for(flat_world(Layout(switch=True)), DYNA, params)
 
 
 @jit

@@ -324,3 +324,62 @@ def kernel_for(world: WorldUnits, learner: LearnerUnits, params: Any) -> Any:
     True
     """
     return make_engine(world, learner, fixed_schedules(params))
+
+
+class StepUnits(NamedTuple):
+    """A learner's units compiled to be called one at a time, from Python: the
+    plain-Python loop on a live env and a web run's single steps make the kernel's
+    choices and updates from the same draws (``step_by_step``)."""
+
+    prepare: Any  # (L, A)
+    start: Any  # (L, s)
+    act: Any  # (L, A, s, epsilon, agent_st) -> a
+    step: Any  # (L, A, t, s, a, r, s', terminated, ended, alpha, epsilon, agent_st) -> a'
+
+
+@functools.cache
+def step_by_step(units: LearnerUnits) -> StepUnits:
+    """``units`` compiled one at a time: each call reads the agent's stream from its
+    state array (``pcg.pcg_state``) and writes it back.
+
+    Parameters
+    ----------
+    units : LearnerUnits
+
+    Returns
+    -------
+    StepUnits
+
+    Examples
+    --------
+    >>> from qlearn.kernels.td import td_learner
+    >>> from qlearn.kernels.codes import Rule
+    >>> step_by_step(td_learner(Rule.SARSA)) is step_by_step(td_learner(Rule.SARSA))
+    True
+    """
+    prepare, start, act, learner_step = units.prepare, units.start, units.act, units.step
+
+    @jit
+    def prepare_one(L, A):  # type: ignore[no-untyped-def]
+        prepare(L, U(A))
+
+    @jit
+    def start_one(L, s):  # type: ignore[no-untyped-def]
+        start(L, U(s))
+
+    @jit
+    def act_one(L, A, s, epsilon, agent_st):  # type: ignore[no-untyped-def]
+        rng = (agent_st[0], agent_st[1], agent_st[2], agent_st[3])
+        a, agent_st[0], agent_st[1] = act(L, U(A), U(s), epsilon, below53(epsilon), rng)
+        return a
+
+    @jit
+    def step_one(L, A, t, s, a, r, s_next, terminated, ended, alpha, epsilon, agent_st):  # type: ignore[no-untyped-def]
+        rng = (agent_st[0], agent_st[1], agent_st[2], agent_st[3])
+        a_next, agent_st[0], agent_st[1] = learner_step(
+            L, U(A), t, U(s), U(a), r, U(s_next), terminated, ended, alpha, epsilon,
+            below53(epsilon), rng,
+        )  # fmt: skip
+        return a_next
+
+    return StepUnits(prepare_one, start_one, act_one, step_one)

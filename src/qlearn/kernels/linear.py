@@ -12,10 +12,10 @@ Watkins's: one-step semi-gradient Q-learning)::
     mark z over F(S, A); w <- w + alpha delta z; z <- gamma lambda z (one pass)
                                             (Watkins: then cut where A' is not greedy)
 
-The step is one set of inline units, ``begin`` and ``learn``: the engine's learner
-here inlines them, and ``begin_step`` / ``learn_step`` run them compiled for the
-plain-Python loop on any other Box env, so both paths make the same updates from
-the same draws. The agent sees what the env returns: observations rounded to
+The step is one set of inline units, the engine's learner ``LINEAR`` (``learn``
+its step): the kernel inlines them, and ``engine.step_by_step`` runs them compiled
+for the plain-Python loop on any other Box env, so both paths make the same updates
+from the same draws. The agent sees what the env returns: observations rounded to
 float32, as Gymnasium's classic-control envs give them.
 """
 
@@ -26,11 +26,10 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.kernels.classic import Classic, classic_world
 from qlearn.kernels.codes import Trace
-from qlearn.kernels.engine import LearnerUnits, kernel_for
+from qlearn.kernels.engine import LearnerUnits
 from qlearn.kernels.jit import U, inline, jit
-from qlearn.kernels.pcg import advance, as_double, below53, top53
+from qlearn.kernels.pcg import advance, as_double, top53
 from qlearn.kernels.schedule import ScheduleArgs
 from qlearn.kernels.tiles import action_features
 from qlearn.kernels.traces import (
@@ -111,17 +110,18 @@ def highest(q):  # type: ignore[no-untyped-def]
 
 
 @inline
-def choose_value(q, below, st):  # type: ignore[no-untyped-def]
-    """Epsilon-greedy over the values q with two draws u, v from the stream ``st`` (as
-    ``greedy.choose`` draws them): u < epsilon, the int(v A)-th action; else the
-    int(v m)-th of the m tied for the best."""
-    hi, lo = advance(st[0], st[1], st[2], st[3])
+def choose_value(q, below, rng):  # type: ignore[no-untyped-def]
+    """Epsilon-greedy over the values q with two draws u, v from the stream rng = (hi,
+    lo, inc_hi, inc_lo) (as ``greedy.choose`` draws them): u < epsilon, the
+    int(v A)-th action; else the int(v m)-th of the m tied for the best. Returns
+    (action, hi, lo)."""
+    hi, lo, inc_hi, inc_lo = rng
+    hi, lo = advance(hi, lo, inc_hi, inc_lo)
     explore = top53(hi, lo) < below
-    hi, lo = advance(hi, lo, st[2], st[3])
-    st[0], st[1] = hi, lo
+    hi, lo = advance(hi, lo, inc_hi, inc_lo)
     A = q.shape[0]
     if explore:
-        return int(as_double(hi, lo) * A)
+        return int(as_double(hi, lo) * A), hi, lo
     best = highest(q)
     ties = 0
     for a in range(A):
@@ -130,9 +130,9 @@ def choose_value(q, below, st):  # type: ignore[no-untyped-def]
     for a in range(A):
         if q[a] == best:
             if n == 0:
-                return a
+                return a, hi, lo
             n -= 1
-    return 0
+    return 0, hi, lo
 
 
 @inline
@@ -144,21 +144,14 @@ def point_values(spec, iht, w, wk, x, readonly, F, q):  # type: ignore[no-untype
 
 
 @inline
-def begin(spec, iht, w, tr, wk, below, agent_st):  # type: ignore[no-untyped-def]
-    """An episode starts at wk.x: the trace cut, A chosen; returns A."""
-    trace_clear(tr)
-    point_values(spec, iht, w, wk, wk.x, False, wk.F, wk.q)
-    return choose_value(wk.q, below, agent_st)
-
-
-@inline
 def learn(  # type: ignore[no-untyped-def]
-    params, spec, iht, w, tr, wk, a, r, terminated, ended, alpha, below, agent_st
+    params, spec, iht, w, tr, wk, a, r, terminated, ended, alpha, below, rng
 ):
     """The step from (wk.x, a) with reward r to wk.x_next (``ended``: terminated or cut
-    by the time limit); returns A' (where the episode goes on, the next step's state
-    and values are in wk.x, wk.F and wk.q)."""
+    by the time limit); returns (A', hi, lo), the agent stream's state after (where
+    the episode goes on, the next step's state and values are in wk.x, wk.F and wk.q)."""
     A = wk.q.shape[0]
+    hi, lo, inc_hi, inc_lo = rng
     a_next = 0
     v_next = 0.0
     if not terminated:
@@ -166,7 +159,7 @@ def learn(  # type: ignore[no-untyped-def]
         if params.watkins:
             v_next = highest(wk.q_next)
         else:  # Sarsa(lambda) picks A' before the update, as the boxed algorithm
-            a_next = choose_value(wk.q_next, below, agent_st)
+            a_next, hi, lo = choose_value(wk.q_next, below, (hi, lo, inc_hi, inc_lo))
             v_next = wk.q_next[a_next]
     delta = r + params.gamma * v_next - wk.q[a]
     coef = 1.0
@@ -178,10 +171,10 @@ def learn(  # type: ignore[no-untyped-def]
     # trace is cut at the next start, so its decay changes nothing)
     trace_apply_decay(w, tr, alpha * delta, params.gamma * params.lam)
     if ended:
-        return a_next
+        return a_next, hi, lo
     feature_values(w, wk.F_next, wk.q_next)  # q(S', .) under the new weights
     if params.watkins:
-        a_next = choose_value(wk.q_next, below, agent_st)
+        a_next, hi, lo = choose_value(wk.q_next, below, (hi, lo, inc_hi, inc_lo))
         if wk.q_next[a_next] != highest(wk.q_next):
             trace_clear(tr)  # an exploratory action: the greedy return ends here
     for a in range(A):  # (elementwise: a slice copy would allocate)
@@ -190,23 +183,7 @@ def learn(  # type: ignore[no-untyped-def]
             wk.F[a, t] = wk.F_next[a, t]
     for d in range(wk.x.shape[0]):
         wk.x[d] = wk.x_next[d]
-    return a_next
-
-
-@jit
-def begin_step(spec, iht, w, tr, wk, epsilon, agent_st):  # type: ignore[no-untyped-def]
-    """``begin``, compiled for the Python loop."""
-    return begin(spec, iht, w, tr, wk, below53(epsilon), agent_st)
-
-
-@jit
-def learn_step(  # type: ignore[no-untyped-def]
-    params, spec, iht, w, tr, wk, a, r, terminated, ended, alpha, epsilon, agent_st
-):
-    """``learn``, compiled for the Python loop."""
-    return learn(
-        params, spec, iht, w, tr, wk, a, r, terminated, ended, alpha, below53(epsilon), agent_st
-    )
+    return a_next, hi, lo
 
 
 @jit
@@ -226,8 +203,7 @@ def value_grid(spec, iht, w, wk, xs, ys, out):  # type: ignore[no-untyped-def]
 
 
 class LinearLearner(NamedTuple):
-    """A linear learner's arrays as the engine takes them (its ``L``); ``agent_st`` is
-    the kernel's agent stream, which ``choose_value`` reads in its array."""
+    """A linear learner's arrays as the engine takes them (its ``L``)."""
 
     params: LinearParams
     spec: Any  # the tile coder's (kernels.tiles)
@@ -235,7 +211,6 @@ class LinearLearner(NamedTuple):
     w: Any
     trace: Any  # traces.SparseTrace
     work: LinearWork
-    agent_st: Any
 
 
 @inline
@@ -251,37 +226,21 @@ def _start(L, s):  # type: ignore[no-untyped-def]
 
 @inline
 def _act(L, A, s, epsilon, below, rng):  # type: ignore[no-untyped-def]
-    st = L.agent_st
-    st[0], st[1] = rng[0], rng[1]
-    a = choose_value(L.work.q, below, st)
-    return U(a), st[0], st[1]
+    a, hi, lo = choose_value(L.work.q, below, rng)
+    return U(a), hi, lo
 
 
 @inline
 def _step(L, A, t, s, a, r, s_next, terminated, ended, alpha, epsilon, below, rng):  # type: ignore[no-untyped-def]
-    st = L.agent_st
-    st[0], st[1] = rng[0], rng[1]
-    a_next = learn(
+    # (the stream in locals: kept in an array, read and written around each step, it
+    # cost Sarsa(lambda) on Mountain Car 15%)
+    a_next, hi, lo = learn(
         L.params, L.spec, L.iht, L.w, L.trace, L.work, np.int64(a), r, terminated, ended,
-        alpha, below, st,
+        alpha, below, rng,
     )  # fmt: skip
-    return U(a_next), st[0], st[1]
+    return U(a_next), hi, lo
 
 
 # The engine's learner over a classic world (kernels/classic.py), whose arrays are the
 # learner's own: W = ClassicArrays(work.state, work.x, work.x_next, time limit).
 LINEAR = LearnerUnits(_prepare, _start, _act, _step, True)
-
-
-def train_kernel(kind: Classic, params: LinearParams) -> Any:
-    """The engine's kernel for the linear learner on a classic world and its schedules
-    (``engine.kernel_for``).
-
-    Examples
-    --------
-    >>> from qlearn.kernels.schedule import ScheduleArgs
-    >>> fixed = ScheduleArgs(0, 0.1, 0.1, 0.0)
-    >>> p = LinearParams(fixed, fixed, 1.0, 0.9, int(Trace.REPLACING), False, -10.0)
-    >>> kernel = train_kernel(Classic.CARTPOLE, p)
-    """
-    return kernel_for(classic_world(kind), LINEAR, params)

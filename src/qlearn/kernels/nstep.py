@@ -31,11 +31,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.kernels.codes import NO_LIMIT, Multistep, Rule
-from qlearn.kernels.engine import Layout, LearnerUnits, flat_world, kernel_for
+from qlearn.kernels.engine import LearnerUnits
 from qlearn.kernels.greedy import choose, refresh_all
-from qlearn.kernels.jit import inline, jit
+from qlearn.kernels.jit import inline
 from qlearn.kernels.model import U
-from qlearn.kernels.pcg import below53
 from qlearn.kernels.rules import bootstrap, move_toward
 from qlearn.kernels.schedule import ScheduleArgs
 
@@ -211,56 +210,3 @@ def nstep_learner(method: Multistep, rule: Rule) -> LearnerUnits:
         )  # fmt: skip
 
     return LearnerUnits(prepare, start, act, step, True)
-
-
-# The rules each method bootstraps from (the tree backup: its target policy's).
-RULES = {
-    Multistep.N_STEP_SARSA: (Rule.SARSA,),
-    Multistep.TREE_BACKUP: (Rule.Q_LEARNING, Rule.EXPECTED_SARSA),
-}
-
-
-def train_kernel(method: Multistep, rule: Rule, params: NStepParams) -> Any:
-    """The engine's kernel for an n-step method, the rule it bootstraps from and its
-    schedules, on a model that may switch (``engine.kernel_for``).
-
-    Examples
-    --------
-    >>> from qlearn.kernels.schedule import ScheduleArgs
-    >>> fixed = ScheduleArgs(0, 0.1, 0.1, 0.0)
-    >>> p = NStepParams(fixed, fixed, 0.9, 3, -1.0, -10.0)
-    >>> kernel = train_kernel(Multistep.N_STEP_SARSA, Rule.SARSA, p)
-    """
-    if rule not in RULES[method]:
-        raise ValueError(f"{method.name} bootstraps from {RULES[method]}, not {rule.name}")
-    return kernel_for(flat_world(Layout(switch=True)), nstep_learner(method, rule), params)
-
-
-@jit
-def nstep_learn_step(  # type: ignore[no-untyped-def]
-    tree,
-    rule,
-    params,
-    Q,
-    cache,
-    A,
-    allowed,
-    ring,
-    t,
-    s_next,
-    r,
-    terminated,
-    ended,
-    alpha,
-    epsilon,
-    agent_st,
-):
-    """``nstep_step``, compiled, for the plain-Python loop on a live env (the rings'
-    first state and action set by the caller at the episode's start); returns A_t+1."""
-    target_eps = params.target_epsilon if params.target_epsilon >= 0.0 else epsilon
-    rng = (agent_st[0], agent_st[1], agent_st[2], agent_st[3])
-    a, agent_st[0], agent_st[1] = nstep_step(
-        tree, rule, params, Q, cache, U(A), allowed, ring, t, U(s_next), r, terminated, ended,
-        alpha, target_eps, below53(epsilon), rng,
-    )  # fmt: skip
-    return a

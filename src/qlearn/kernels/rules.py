@@ -13,7 +13,8 @@ A rule is what the target bootstraps from: the value ``v(s')`` of the next state
 
 Every path that learns a Q-table runs these units: the TD kernel (``kernels.td``)
 inlines ``learn`` into its episode loop; the plain-Python loop for envs without a
-model and ``TrainingRun.step`` call it through ``kernels.td.learn_step``, compiled,
+model and ``TrainingRun.step`` call it through the TD learner's units one at a
+time (``engine.step_by_step``), compiled,
 so a rule is written once.
 
 Each unit has one signature, ``(Q, table, base, A, allowed, greedy, a_next,

@@ -1,6 +1,6 @@
 """The temporal-difference learner, one for every TD rule (its update and the rules'
 units are in ``kernels.rules``), plugged into the episode engine
-(``kernels.engine``), and the same step one at a time.
+(``kernels.engine``), and the model's reset and step one at a time.
 
 Randomness comes from two explicit PCG64 streams, passed as state arrays
 (``kernels.pcg``): ``env_st`` samples the MDP exactly as Gymnasium's
@@ -16,11 +16,11 @@ import functools
 from typing import Any, NamedTuple
 
 from qlearn.kernels.codes import SPECS, Rule
-from qlearn.kernels.engine import Layout, LearnerUnits, flat_world, kernel_for
+from qlearn.kernels.engine import LearnerUnits
 from qlearn.kernels.greedy import choose, refresh_all
 from qlearn.kernels.jit import inline, jit
 from qlearn.kernels.model import U, bucket_shift, sample, start_state
-from qlearn.kernels.pcg import advance, as_double, below53, top53
+from qlearn.kernels.pcg import advance, as_double, top53
 from qlearn.kernels.rules import learn
 from qlearn.kernels.schedule import ScheduleArgs
 
@@ -93,44 +93,9 @@ def td_learner(rule: Rule) -> LearnerUnits:
     return LearnerUnits(prepare, start, act, step, picks_next)
 
 
-def train_kernel(rule: Rule, layout: Layout, params: TDParams) -> Any:
-    """The engine's kernel for one TD rule, layout and schedules (``engine.kernel_for``):
-    compiled at its first call, cached on disk.
-
-    Examples
-    --------
-    >>> from qlearn.kernels.schedule import ScheduleArgs
-    >>> fixed = ScheduleArgs(0, 0.1, 0.1, 0.0)
-    >>> kernel = train_kernel(Rule.SARSA, Layout(), TDParams(fixed, fixed, 0.9, -10.0))
-    """
-    return kernel_for(flat_world(layout), td_learner(rule), params)
-
-
-# The same step, one at a time, for the paths the episode loop does not serve: the
-# plain-Python loop on a live env and TrainingRun's single updates. Each call reads
-# and writes a stream's state in its array (``pcg.pcg_state``).
-
-
-@jit
-def act_step(Q, cache, A, allowed, s, double, epsilon, agent_st):  # type: ignore[no-untyped-def]
-    """The episode loop's epsilon-greedy choice in state s (``greedy.choose``)."""
-    rng = (agent_st[0], agent_st[1], agent_st[2], agent_st[3])
-    a, agent_st[0], agent_st[1] = choose(
-        Q, U(s), U(A), allowed, double, below53(epsilon), rng, cache
-    )
-    return a
-
-
-@jit
-def learn_step(  # type: ignore[no-untyped-def]
-    rule, Q, cache, A, allowed, s, a, r, s_next, a_next, terminated, gamma, alpha, epsilon, agent_st
-):
-    """The episode loop's update (``rules.learn``) of one transition (s, a, r, s', a')."""
-    rng = (agent_st[0], agent_st[1], agent_st[2], agent_st[3])
-    agent_st[0], agent_st[1] = learn(
-        rule, Q, cache, U(A), allowed, U(s), U(a), r, U(s_next), U(a_next), terminated, gamma,
-        alpha, epsilon, rng,
-    )  # fmt: skip
+# The model's reset and step one at a time, for TrainingRun's single updates (the
+# learner's own, one at a time, are ``engine.step_by_step``'s). Each call reads and
+# writes a stream's state in its array (``pcg.pcg_state``).
 
 
 @jit

@@ -30,11 +30,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qlearn.kernels.codes import Multistep, Rule, Trace
-from qlearn.kernels.engine import Layout, LearnerUnits, flat_world, kernel_for
+from qlearn.kernels.engine import LearnerUnits
 from qlearn.kernels.greedy import action_value, choose, recache, refresh_all
-from qlearn.kernels.jit import inline, jit
+from qlearn.kernels.jit import inline
 from qlearn.kernels.model import U
-from qlearn.kernels.pcg import below53
 from qlearn.kernels.rules import bootstrap
 from qlearn.kernels.schedule import ScheduleArgs
 
@@ -279,54 +278,3 @@ def traces_learner(method: Multistep) -> LearnerUnits:
         )  # fmt: skip
 
     return LearnerUnits(prepare, start, act, step, True)
-
-
-def train_kernel(method: Multistep, params: TracesParams) -> Any:
-    """The engine's kernel for Sarsa(lambda) or Watkins's Q(lambda) and its schedules,
-    on a model that may switch (``engine.kernel_for``).
-
-    Examples
-    --------
-    >>> from qlearn.kernels.schedule import ScheduleArgs
-    >>> fixed = ScheduleArgs(0, 0.1, 0.1, 0.0)
-    >>> p = TracesParams(fixed, fixed, 0.9, 0.8, int(Trace.REPLACING), -10.0)
-    >>> kernel = train_kernel(Multistep.SARSA_LAMBDA, p)
-    """
-    if method not in (Multistep.SARSA_LAMBDA, Multistep.WATKINS_Q_LAMBDA):
-        raise ValueError(f"{method.name} is not a trace method")
-    return kernel_for(flat_world(Layout(switch=True)), traces_learner(method), params)
-
-
-@jit
-def lambda_learn_step(  # type: ignore[no-untyped-def]
-    watkins,
-    params,
-    Q,
-    cache,
-    A,
-    allowed,
-    tr,
-    s,
-    a,
-    r,
-    s_next,
-    terminated,
-    ended,
-    alpha,
-    epsilon,
-    agent_st,
-):
-    """``lambda_step``, compiled, for the plain-Python loop on a live env: the stream's
-    state read from and written back to ``agent_st``; returns A'."""
-    rng = (agent_st[0], agent_st[1], agent_st[2], agent_st[3])
-    a_next, agent_st[0], agent_st[1] = lambda_step(
-        watkins, params, Q, cache, U(A), allowed, tr, U(s), U(a), r, U(s_next), terminated,
-        ended, alpha, epsilon, below53(epsilon), rng,
-    )  # fmt: skip
-    return a_next
-
-
-@jit
-def trace_reset(tr):  # type: ignore[no-untyped-def]
-    """z <- 0, compiled (an episode of the Python loop starts)."""
-    trace_clear(tr)
