@@ -7,14 +7,17 @@ loads from numba's cache in a second process."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 import pytest
 from numba import njit
 
+from qlearn.kernels import engine
 from qlearn.kernels.codes import NO_LIMIT, Ending
 from qlearn.kernels.engine import Layout, LearnerUnits, flat_world, make_engine
 from qlearn.kernels.jit import U, closure_key
@@ -149,10 +152,15 @@ def test_a_closure_s_key_names_its_units_by_code_not_by_identity():
     )  # the same code, another dispatcher: one kernel
 
 
-# A process that calls one engine kernel (the TD learner's) and prints numba's cache
-# hits and misses for it: its closure holds compiled units, which numba's own key
-# (a pickle of the cells) named afresh in every process.
+# A process that loads only the kernels package at the path it is given, calls one
+# engine kernel (the TD learner's) and prints numba's cache hits and misses for it:
+# its closure holds compiled units, which numba's own key (a pickle of the cells) named
+# afresh in every process.
 _CALL_ENGINE = """
+import sys, types
+package = types.ModuleType("qlearn")
+package.__path__ = [sys.argv[1]]
+sys.modules["qlearn"] = package
 import numpy as np
 from qlearn.kernels.codes import NO_LIMIT, Rule
 from qlearn.kernels.engine import Layout
@@ -175,13 +183,21 @@ print(sum(kernel.stats.cache_hits.values()), sum(kernel.stats.cache_misses.value
 """
 
 
-def test_an_engine_kernel_compiled_in_one_process_loads_in_the_next(tmp_path):
-    env = {**os.environ, "QLEARN_CACHE_DIR": str(tmp_path)}
+def test_an_engine_kernel_compiled_in_one_tree_loads_in_another(tmp_path):
+    """Two copies of the kernels package at two paths, one cache: the second loads what
+    the first compiled (a unit's code is keyed without the path of its file)."""
+    env = {**os.environ, "QLEARN_CACHE_DIR": str(tmp_path / "cache")}
+    kernels = Path(engine.__file__).parent
 
-    def hits_and_misses():
-        out = subprocess.run([sys.executable, "-c", _CALL_ENGINE], capture_output=True,
-                             text=True, env=env, check=True)  # fmt: skip
+    def hits_and_misses(tree):
+        package = tree / "qlearn"
+        if not package.exists():
+            shutil.copytree(kernels, package / "kernels",
+                            ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+        out = subprocess.run([sys.executable, "-c", _CALL_ENGINE, str(package)],
+                             capture_output=True, text=True, env=env, check=True)  # fmt: skip
         return tuple(int(n) for n in out.stdout.split())
 
-    assert hits_and_misses() == (0, 1)
-    assert hits_and_misses() == (1, 0)
+    assert hits_and_misses(tmp_path / "a") == (0, 1)
+    assert hits_and_misses(tmp_path / "a") == (1, 0)  # the next process
+    assert hits_and_misses(tmp_path / "b") == (1, 0)  # another tree

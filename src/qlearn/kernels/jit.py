@@ -167,11 +167,18 @@ def closure_key(func: Callable[..., Any]) -> bytes:
     return caching.dumps(tuple(_stable(cell.cell_contents) for cell in func.__closure__))
 
 
+def _placeless(code: Any) -> Any:
+    """``code`` without the path of its file (a code object holds it, and its nested
+    ones too): a second clone at another path loads what the first compiled."""
+    consts = tuple(_placeless(c) if isinstance(c, type(code)) else c for c in code.co_consts)
+    return code.replace(co_filename="", co_consts=consts)
+
+
 def _stable(value: Any) -> Any:
     if isinstance(value, Dispatcher):
         # its code too: the stamp covers only this package, a learner may come from outside
         f = value.py_func
-        code = hashlib.sha256(marshal.dumps(f.__code__)).hexdigest()
+        code = hashlib.sha256(marshal.dumps(_placeless(f.__code__))).hexdigest()
         return ("compiled", f.__module__, f.__qualname__, code, closure_key(f))
     if type(value) is tuple:
         return tuple(_stable(v) for v in value)
