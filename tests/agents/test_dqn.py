@@ -15,8 +15,9 @@ from qlearn import ModelFileError, UserError, evaluate  # noqa: E402
 from qlearn.agents.dqn import DQN  # noqa: E402
 from qlearn.agents.dqn.config import DQNConfig  # noqa: E402
 from qlearn.agents.dqn.replay import ReplayBuffer  # noqa: E402
-from qlearn.agents.dqn.selection import selection_seed  # noqa: E402
-from qlearn.evaluate import evaluate_live  # noqa: E402
+from qlearn.agents.dqn.selection import Selection  # noqa: E402
+from qlearn.agents.dqn.training import stacked_greedy  # noqa: E402
+from qlearn.agents.dqn.vector import copies_of  # noqa: E402
 from qlearn.io import load_safetensors, save_safetensors  # noqa: E402
 
 
@@ -44,13 +45,12 @@ def test_fit_keeps_the_weights_of_the_best_evaluation():
     assert list(result.eval_steps) == [1000, 2000, 3000, 4000, 5000, 6000]
     best = int(np.flatnonzero(result.eval_returns == result.eval_returns.max())[-1])
     assert result.best_step == result.eval_steps[best]  # equal means: the later one
-    replay = evaluate_live(
-        lambda obs, info: agent.act(obs),
-        gym.make("CartPole-v1"),
-        episodes=4,
-        seed=selection_seed(result.seed),
-    )
-    assert replay.mean_return == result.eval_returns.max()
+    # the selection's own episodes (copies of the env reset from the run's selection
+    # seeds), played again by the agent fit left
+    again = Selection(lambda k: copies_of(gym.spec("CartPole-v1"), k), [result.seed], 4, None)
+    cpu = torch.device("cpu")
+    again.evaluate(np.array([0]), 0, lambda x, m: stacked_greedy(agent.online, x, m, cpu), None)
+    assert again.returns[0] == [result.eval_returns.max()]
     last = DQN(learning_starts=300, select_every=0)
     plain = last.fit("CartPole-v1", steps=6000, seed=5, progress=False)
     assert plain.best_step is None and plain.eval_episodes == 0 and len(plain.eval_steps) == 0
@@ -162,8 +162,8 @@ def test_checkpoint_of_other_hyperparameters_is_refused(tmp_path):
 @pytest.mark.parametrize(
     "key, forge, says",
     [
-        ("online.body.0.weight", lambda a: a.astype(np.int32), "online.body.0.weight is int32"),
-        ("target.body.2.bias", lambda a: a[:1], "target.body.2.bias is float32 (1,)"),
+        ("online.weights.0", lambda a: a.astype(np.int32), "online.weights.0 is int32"),
+        ("target.biases.1", lambda a: a[..., :1], "target.biases.1 is float32 (1, 1, 1)"),
         ("adam.0.exp_avg", lambda a: a.astype(np.float64), "adam.0.exp_avg is float64"),
     ],
 )
@@ -248,18 +248,25 @@ def test_fast_acting_path_matches_the_network():
     agent.fit("CartPole-v1", steps=300, seed=0, progress=False)
     obs = np.random.default_rng(1).normal(size=(20, 4)).astype(np.float32)
     with torch.inference_mode():
-        ref = agent.online(torch.from_numpy(obs)).numpy()
+        ref = agent.online(torch.from_numpy(obs)[None])[0].numpy()
     assert [agent.act(o) for o in obs] == list(ref.argmax(axis=1))
 
 
 def test_nstep_returns_and_truncation_in_the_buffer():
-    buf = ReplayBuffer(10, (), np.int64, 2, gamma=0.5, n_step=3)
+    """The same stores whether a step comes one at a time (``push_one``, a seed alone)
+    or as a batch's row (``push``)."""
+    one = ReplayBuffer(1, 10, (), np.int64, 2, gamma=0.5, n_step=3)
+    row = ReplayBuffer(1, 10, (), np.int64, 2, gamma=0.5, n_step=3)
+    live, no = np.ones(1, bool), np.zeros(1, bool)
     for t in range(4):
-        buf.push(t, 0, 1.0, t + 1, None, terminated=False, truncated=t == 3)
-    # two full windows of 3, then the truncated tail bootstraps from s' = 4
-    assert list(buf.reward[: buf.size]) == [1.75, 1.75, 1.5, 1.0]
-    assert list(buf.discount[: buf.size]) == [0.125, 0.125, 0.25, 0.5]
-    assert list(buf.next_obs[: buf.size]) == [3, 4, 4, 4]
+        one.push_one(t, 0, 1.0, t + 1, None, False, t == 3)
+        row.push(live, np.array([t]), np.array([0]), np.array([1.0]), np.array([t + 1]), None,
+                 no, np.array([t == 3]))  # fmt: skip
+    for buf in (one, row):  # two full windows of 3, then the truncated tail from s' = 4
+        n = int(buf.size[0])
+        assert list(buf.reward[0, :n]) == [1.75, 1.75, 1.5, 1.0]
+        assert list(buf.discount[0, :n]) == [0.125, 0.125, 0.25, 0.5]
+        assert list(buf.next_obs[0, :n]) == [3, 4, 4, 4]
 
 
 @pytest.mark.parametrize(

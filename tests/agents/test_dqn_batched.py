@@ -14,8 +14,8 @@ stats = pytest.importorskip("scipy.stats")
 import qlearn  # noqa: E402
 from qlearn.agents.dqn import DQN  # noqa: E402
 from qlearn.agents.dqn.learner import Learner  # noqa: E402
-from qlearn.agents.dqn.network import QNetwork, StackedQNetwork  # noqa: E402
-from qlearn.agents.dqn.replay import ReplayBuffer, StackedReplay  # noqa: E402
+from qlearn.agents.dqn.network import QNetwork  # noqa: E402
+from qlearn.agents.dqn.replay import ReplayBuffer  # noqa: E402
 
 # A short pole: 60 steps an episode, solved at 50 in every selection episode; a net
 # of 32 units learns it in about half the seeds in 1,500 steps, which gives a
@@ -61,15 +61,15 @@ def test_each_seed_starts_from_the_weights_its_fit_draws():
 
 
 def _learners(n, max_grad_norm):
+    """n Learners of one network each, and one Learner of the n stacked."""
     g = torch.Generator().manual_seed(1)
-    nets = [QNetwork(4, 3, (8,), generator=g) for _ in range(n)]
+    nets = [QNetwork(4, 3, (8,), generators=[g]) for _ in range(n)]
     kw = dict(lr=0.01, double_dqn=True, max_grad_norm=max_grad_norm, tau=0.5,
               target_update_interval=1, device=torch.device("cpu"))  # fmt: skip
-    copies = [QNetwork(4, 3, (8,), generator=g) for _ in range(n)]
-    for net, copy in zip(nets, copies, strict=True):
-        copy.load_state_dict(net.state_dict())
-    singles = [Learner(net, QNetwork(4, 3, (8,), generator=g), **kw) for net in nets]
-    stacked = Learner(StackedQNetwork(copies), StackedQNetwork(copies), **kw)
+    states = [net.state_of(0) for net in nets]
+    singles = [Learner(net, QNetwork(4, 3, (8,)), **kw) for net in nets]
+    stacked = Learner(*(QNetwork.from_states(states, one_hot=False, dueling=False)
+                        for _ in range(2)), **kw)  # fmt: skip
     return singles, stacked
 
 
@@ -88,24 +88,25 @@ def test_a_stacked_step_is_each_seed_s_own_step():
         mask[..., 0] = True
         losses = stacked.step((s, a, R, s2, d, mask), 0.01)
         for i, single in enumerate(singles):
-            one = single.step((s[i], a[i], R[i], s2[i], d[i], mask[i]), 0.01)
-            assert float(losses[i]) == pytest.approx(float(one), rel=1e-5)
+            rows = slice(i, i + 1)
+            one = single.step(tuple(x[rows] for x in (s, a, R, s2, d, mask)), 0.01)
+            assert float(losses[i]) == pytest.approx(float(one[0]), rel=1e-5)
     for i, single in enumerate(singles):
-        for k, linear in enumerate(single.online.linears):
-            w, b = stacked.online.layers[k]
-            assert torch.allclose(w[i].T, linear.weight, atol=1e-5)
-            assert torch.allclose(b[i, 0], linear.bias, atol=1e-5)
+        for (w1, b1), (w, b) in zip(single.online.layers, stacked.online.layers, strict=True):
+            assert torch.allclose(w[i], w1[0], atol=1e-5)
+            assert torch.allclose(b[i], b1[0], atol=1e-5)
         target = stacked.target.state_of(i)
-        for name, value in single.target.state_dict().items():
+        for name, value in single.target.state_of(0).items():
             assert torch.allclose(target[name], value, atol=1e-5)
 
 
 def test_stacked_replay_is_one_buffer_per_seed():
     """n-step windows, terminations, truncations and the steps on which an env
-    restarts (no transition), against one ReplayBuffer per seed."""
+    restarts (no transition), against one buffer per seed fed one step at a time
+    (``push_one``, a seed's own path)."""
     n, rng = 3, np.random.default_rng(2)
-    stacked = StackedReplay(n, 200, (2,), np.float32, 2, gamma=0.9, n_step=3)
-    singles = [ReplayBuffer(200, (2,), np.float32, 2, gamma=0.9, n_step=3) for _ in range(n)]
+    stacked = ReplayBuffer(n, 200, (2,), np.float32, 2, gamma=0.9, n_step=3)
+    singles = [ReplayBuffer(1, 200, (2,), np.float32, 2, gamma=0.9, n_step=3) for _ in range(n)]
     restarting = np.zeros(n, bool)
     for _ in range(150):
         obs, nxt = rng.normal(size=(2, n, 2)).astype(np.float32)
@@ -116,13 +117,13 @@ def test_stacked_replay_is_one_buffer_per_seed():
         live = ~restarting
         stacked.push(live, obs, a, r, nxt, mask, term, trunc)
         for i in np.flatnonzero(live):
-            singles[i].push(obs[i], a[i], r[i], nxt[i], mask[i],
-                            terminated=bool(term[i]), truncated=bool(trunc[i]))  # fmt: skip
+            singles[i].push_one(obs[i], a[i], r[i], nxt[i], mask[i], bool(term[i]),
+                                bool(trunc[i]))  # fmt: skip
         restarting = live & (term | trunc)
     for i, single in enumerate(singles):
-        assert stacked.size[i] == single.size and stacked.pos[i] == single.pos
-        for name, want in single.arrays().items():
-            got = getattr(stacked, name)[i, : single.size]
+        assert stacked.size[i] == single.size[0] and stacked.pos[i] == single.pos[0]
+        for name in ReplayBuffer.FIELDS + ReplayBuffer.WINDOW:
+            got, want = getattr(stacked, name)[i], getattr(single, name)[0]
             assert np.allclose(got, want, rtol=1e-6), name
 
 
@@ -190,7 +191,7 @@ def test_fit_many_takes_dqn_agents_one_batch_per_config():
     for mine, theirs in zip((agents[0], agents[2]), group, strict=True):
         pairs = zip(_weights(mine), _weights(theirs), strict=True)
         assert all(np.array_equal(u, v) for u, v in pairs)
-    assert agents[1].online.linears[0].out_features == 8
+    assert agents[1].online.weights[0].shape[-1] == 8
 
 
 def test_a_discrete_env_with_action_masks_trains_in_a_batch():

@@ -15,7 +15,6 @@ from qlearn.agents.dqn.config import DQNConfig  # noqa: E402
 from qlearn.agents.dqn.learner import Learner  # noqa: E402
 from qlearn.agents.dqn.network import (  # noqa: E402
     QNetwork,
-    StackedQNetwork,
     dueling_q,
     folded_dueling,
 )
@@ -24,7 +23,6 @@ from qlearn.agents.dqn.replay import (  # noqa: E402
     PRIORITY_EPS,
     Priorities,
     ReplayBuffer,
-    StackedReplay,
     SumTree,
 )
 from qlearn.cli import main  # noqa: E402
@@ -104,15 +102,15 @@ def test_importance_weights_and_new_transitions_by_hand():
 
 
 def test_a_step_stores_into_the_tree_and_a_stacked_buffer_keeps_each_seed_s_own():
-    one = ReplayBuffer(10, (1,), np.float32, 2, gamma=0.9, prioritized=True)
+    one = ReplayBuffer(1, 10, (1,), np.float32, 2, gamma=0.9, prioritized=True)
     s = np.zeros(1, np.float32)
     for t in range(3):
-        one.push(s, 0, 1.0, s, None, terminated=t == 2, truncated=False)
+        one.push_one(s, 0, 1.0, s, None, t == 2, False)
     assert one.priorities.tree.total[0] == 3.0
-    idx, w = one.sample_prioritized(np.random.default_rng(0), 4, beta=0.4)
-    one.update_priorities(idx, np.full(4, 9.0))
+    idx, w = one.sample_prioritized(np.random.default_rng(0).random((1, 4)), beta=0.4)
+    one.update_priorities(idx, np.full((1, 4), 9.0))
     assert one.priorities.most[0] == pytest.approx((9 + 1e-6) ** 0.6)
-    many = StackedReplay(3, 10, (1,), np.float32, 2, gamma=0.9, prioritized=True)
+    many = ReplayBuffer(3, 10, (1,), np.float32, 2, gamma=0.9, prioritized=True)
     both = np.ones(3, bool)
     z = np.zeros((3, 1), np.float32)
     for _ in range(2):
@@ -130,14 +128,13 @@ def test_a_step_stores_into_the_tree_and_a_stacked_buffer_keeps_each_seed_s_own(
 
 def test_a_weighted_stacked_step_is_each_seed_s_own_weighted_step():
     g = torch.Generator().manual_seed(1)
-    nets = [QNetwork(4, 3, (8,), generator=g, dueling=True) for _ in range(2)]
+    nets = [QNetwork(4, 3, (8,), generators=[g], dueling=True) for _ in range(2)]
     kw = dict(lr=0.01, double_dqn=True, max_grad_norm=10.0, tau=0.5,
               target_update_interval=1, device=torch.device("cpu"))  # fmt: skip
-    copies = [QNetwork(4, 3, (8,), generator=g, dueling=True) for _ in range(2)]
-    for net, copy in zip(nets, copies, strict=True):
-        copy.load_state_dict(net.state_dict())
-    singles = [Learner(n, QNetwork(4, 3, (8,), generator=g, dueling=True), **kw) for n in nets]
-    stacked = Learner(StackedQNetwork(copies), StackedQNetwork(copies), **kw)
+    states = [net.state_of(0) for net in nets]
+    singles = [Learner(n, QNetwork(4, 3, (8,), dueling=True), **kw) for n in nets]
+    stacked = Learner(*(QNetwork.from_states(states, one_hot=False, dueling=True)
+                        for _ in range(2)), **kw)  # fmt: skip
     rng = np.random.default_rng(0)
     for _ in range(4):
         s = torch.as_tensor(rng.normal(size=(2, 16, 4)), dtype=torch.float32)
@@ -149,12 +146,14 @@ def test_a_weighted_stacked_step_is_each_seed_s_own_weighted_step():
         w = torch.as_tensor(rng.uniform(0.1, 1.0, (2, 16)), dtype=torch.float32)
         losses = stacked.step((s, a, R, s2, d, mask), 0.01, w)
         for i, single in enumerate(singles):
-            one = single.step((s[i], a[i], R[i], s2[i], d[i], mask[i]), 0.01, w[i])
-            assert float(losses[i]) == pytest.approx(float(one), rel=1e-5)
-            assert np.allclose(stacked.td_error[i], single.td_error, atol=1e-5)
+            rows = slice(i, i + 1)
+            batch = tuple(x[rows] for x in (s, a, R, s2, d, mask))
+            one = single.step(batch, 0.01, w[rows])
+            assert float(losses[i]) == pytest.approx(float(one[0]), rel=1e-5)
+            assert np.allclose(stacked.td_error[i], single.td_error[0], atol=1e-5)
     # the weighted loss, by hand: mean of w_i Huber(delta_i)
-    huber = np.where(np.abs(single.td_error) < 1, 0.5 * single.td_error**2,
-                     np.abs(single.td_error) - 0.5)  # fmt: skip
+    delta = single.td_error[0]
+    huber = np.where(np.abs(delta) < 1, 0.5 * delta**2, np.abs(delta) - 0.5)
     assert huber.shape == (16,)
 
 
@@ -165,31 +164,32 @@ def test_dueling_aggregation_by_hand():
     out = torch.tensor([[10.0, 1.0, 2.0, 6.0], [0.0, -1.0, 1.0, 0.0]])
     assert torch.equal(dueling_q(out), torch.tensor([[8.0, 9.0, 13.0], [-1.0, 1.0, 0.0]]))
     assert np.array_equal(dueling_q(out.numpy()), dueling_q(out).numpy())
-    net = QNetwork(3, 4, (5,), generator=torch.Generator().manual_seed(0), dueling=True)
-    assert net.linears[-1].out_features == 5  # V and four advantages
+    net = QNetwork(3, 4, (5,), generators=[torch.Generator().manual_seed(0)], dueling=True)
+    (w0, b0), (w1, b1) = [(w[0], b[0, 0]) for w, b in net.layers]
+    assert w1.shape == (5, 5)  # five hidden units in, V and four advantages out
     x = torch.randn(6, 3, generator=torch.Generator().manual_seed(1))
-    h = torch.relu(net.linears[0](x))
-    v, adv = net.linears[1](h)[:, :1], net.linears[1](h)[:, 1:]
-    assert torch.allclose(net(x), v + adv - adv.mean(dim=1, keepdim=True), atol=1e-6)
+    h = torch.relu(x @ w0 + b0)
+    out = h @ w1 + b1
+    v, adv = out[:, :1], out[:, 1:]
+    q = net(x[None])[0]
+    assert torch.allclose(q, v + adv - adv.mean(dim=1, keepdim=True), atol=1e-6)
     w, b = net.plain_layers()[-1]
     assert w.shape == (4, 5) and b.shape == (4,)
-    fw, fb = folded_dueling(net.linears[1].weight.detach().numpy(),
-                            net.linears[1].bias.detach().numpy())  # fmt: skip
-    assert np.allclose(h.detach().numpy() @ fw.T + fb, net(x).detach().numpy(), atol=1e-5)
+    fw, fb = folded_dueling(w1.detach().numpy().T, b1.detach().numpy())
+    assert np.allclose(h.detach().numpy() @ fw.T + fb, q.detach().numpy(), atol=1e-5)
 
 
 def test_a_stacked_dueling_network_is_each_seed_s_network():
     g = torch.Generator().manual_seed(0)
-    nets = [QNetwork(4, 3, (8,), generator=g, dueling=True) for _ in range(3)]
-    stacked = StackedQNetwork(nets)
-    assert stacked.n_actions == 3 and stacked.dueling
+    nets = [QNetwork(4, 3, (8,), generators=[g], dueling=True) for _ in range(3)]
+    stacked = QNetwork.from_states([n.state_of(0) for n in nets], one_hot=False, dueling=True)
+    assert stacked.n_actions == 3 and stacked.dueling and stacked.seeds == 3
     x = torch.randn(3, 7, 4, generator=g)
     for i, net in enumerate(nets):
-        assert torch.allclose(stacked(x)[i], net(x[i]), atol=1e-6)
+        assert torch.allclose(stacked(x)[i], net(x[i : i + 1])[0], atol=1e-6)
     assert np.allclose(stacked.q_numpy(x.numpy()), stacked(x).detach().numpy(), atol=1e-6)
-    back = QNetwork(4, 3, (8,), dueling=True)
-    back.load_state_dict(stacked.state_of(1))
-    assert torch.allclose(back(x[1]), nets[1](x[1]))
+    back = QNetwork.from_states([stacked.state_of(1)], one_hot=False, dueling=True)
+    assert torch.allclose(back(x[1:2])[0], nets[1](x[1:2])[0])
 
 
 # ------------------------------------------------------------------ whole runs

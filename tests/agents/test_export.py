@@ -41,7 +41,7 @@ def trained():
     grid = DQN(hidden=(8,))
     grid.spec = {"shape": (2, 3), "dtype": "float32", "n_inputs": 6, "one_hot": False,
                  "n_actions": 5}  # fmt: skip
-    grid.online = grid.build_network(grid.spec, torch.Generator().manual_seed(3))
+    grid.online = grid.build_network(grid.spec, [torch.Generator().manual_seed(3)])
     return {"cartpole": box, "taxi": taxi, "grid": grid}
 
 

@@ -158,4 +158,4 @@ def test_a_model_whose_head_is_not_its_config_s_is_refused(tmp_path):
     save_safetensors(forged, arrays, meta)
     with pytest.raises(ModelFileError, match="corrupt qlearn DQN file"):
         DQN.load(forged)
-    assert torch.is_tensor(DQN.load(path).online.linears[0].weight)
+    assert torch.is_tensor(DQN.load(path).online.weights[0])

@@ -16,6 +16,7 @@ from qlearn.kernels.rules import (
     expected_sarsa,
     learn,
     q_learning,
+    row_value,
     sarsa,
     td_update,
 )
@@ -55,11 +56,26 @@ ONE_TABLE = [[[1.0, 3.0, 3.0], [2.0, -1.0, 5.0]]]
 def test_each_unit_gives_the_value_of_the_next_state(unit, rule, a_next, epsilon, expected):
     Q, cache = _fixture(ONE_TABLE)
     rng = _rng()
-    args = (Q, 0, BASE_NEXT, A, ALLOWED, cache[1], np.uint64(a_next), epsilon, rng)
-    v, hi, lo = unit(*args)
+    q, allowed = Q[0, 3:], ALLOWED[3:]  # s''s row: the units see only it
+    row = (q, q, allowed, 2.0, 2, np.uint64(a_next), epsilon, rng)
+    v, hi, lo = unit(*row)
     assert v == pytest.approx(expected, abs=1e-15)
     assert (hi, lo) == rng[:2]  # these rules draw nothing
-    assert bootstrap(rule, *args)[0] == v  # the registry picks the same unit
+    assert row_value(rule, *row)[0] == v  # the registry picks the same unit
+    table = (Q, 0, BASE_NEXT, A, ALLOWED, cache[1], np.uint64(a_next), epsilon, rng)
+    assert bootstrap(rule, *table)[0] == v  # a table hands it the same row and cache
+
+
+def test_a_row_without_a_table_gets_the_same_values():
+    """What the linear learner gives the units: a plain row of A values, every action
+    allowed, its max scanned."""
+    q = np.array([0.5, 4.0, -2.0])
+    every = np.ones(3, bool)
+    rng = _rng()
+    assert q_learning(q, q, every, q.max(), 3, np.uint64(0), 0.1, rng)[0] == 4.0
+    assert sarsa(q, q, every, q.max(), 3, np.uint64(2), 0.1, rng)[0] == -2.0
+    v = expected_sarsa(q, q, every, q.max(), 3, np.uint64(0), 0.3, rng)[0]
+    assert v == pytest.approx(0.3 * 2.5 / 3 + 0.7 * 4.0, abs=1e-15)
 
 
 TWO_TABLES = [[[0.0] * 3, [2.0, -1.0, 5.0]], [[0.0] * 3, [4.0, 7.0, 0.0]]]
@@ -71,8 +87,11 @@ def test_double_q_lets_one_table_pick_and_the_other_rate(table, expected):
     # argmax {4, 7} = action 1, rated by table 0: -1. The disallowed 5 is never seen.
     Q, cache = _fixture(TWO_TABLES)
     rng = _rng()
-    v, hi, lo = double_q(Q, table, BASE_NEXT, A, ALLOWED, cache[1], np.uint64(0), 0.1, rng)
+    args = (ALLOWED[3:], 0.0, 2, np.uint64(0), 0.1, rng)
+    v, hi, lo = double_q(Q[table, 3:], Q[1 - table, 3:], *args)
     assert v == expected
+    table_args = (Q, table, BASE_NEXT, A, ALLOWED, cache[1], np.uint64(0), 0.1, rng)
+    assert bootstrap(Rule.DOUBLE_Q, *table_args) == (v, hi, lo)
     assert (hi, lo) != rng[:2]  # its argmax draws once, tie or not
 
 
@@ -81,7 +100,7 @@ def test_double_q_breaks_a_tie_with_its_one_draw():
     rng = np.random.default_rng(11)
     st = tuple(np.uint64(x) for x in pcg_state(rng))
     u = rng.random()  # the draw the unit makes
-    v, _, _ = double_q(Q, 0, BASE_NEXT, A, ALLOWED, cache[1], np.uint64(0), 0.1, st)
+    v, _, _ = double_q(Q[0, 3:], Q[1, 3:], ALLOWED[3:], 0.0, 2, np.uint64(0), 0.1, st)
     assert v == [10.0, 20.0][int(u * 2)]
 
 
@@ -158,13 +177,13 @@ def test_the_dqn_target_is_the_table_units_target_on_their_fixture(double):
     mask = torch.as_tensor(ALLOWED[3:])[None]
     rows = [torch.as_tensor(Q[t, 3:])[None] for t in range(len(Q))]
     R, d = torch.tensor([1.5], dtype=torch.float64), torch.tensor([0.9], dtype=torch.float64)
-    args = (BASE_NEXT, A, ALLOWED, cache[1], np.uint64(0), 0.1, rng)
+    args = (ALLOWED[3:], cache[1]["best"], 2, np.uint64(0), 0.1, rng)
     if double:  # table 0 picks (the online net), table 1 rates (the target net)
-        v = double_q(Q, 0, *args)[0]
+        v = double_q(Q[0, 3:], Q[1, 3:], *args)[0]
         y = td_target(R, d, rows[1], rows[0], mask)
         assert v == 4.0  # (the units' own test: argmax {2, -1} = 0, rated 4)
     else:  # one table: the target net's max
-        v = q_learning(Q, 0, *args)[0]
+        v = q_learning(Q[0, 3:], Q[0, 3:], *args)[0]
         y = td_target(R, d, rows[0], None, mask)
         assert v == 2.0  # (the max over the allowed {2, -1}; the disallowed 5 unseen)
     assert float(y) == 1.5 + 0.9 * v

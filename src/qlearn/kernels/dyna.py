@@ -398,7 +398,8 @@ def _sweep(m, p, Q, cache, A, allowed, alpha, epsilon, rng):  # type: ignore[no-
     m.counters[UPDATES] += done
 
 
-@jit
+# Inlined: as a call of its own from the engine's loop, Dyna-Q ran 3 to 5% slower.
+@inline
 def _replay(m, p, Q, cache, A, allowed, alpha, epsilon, rng):  # type: ignore[no-untyped-def]
     """Dyna-Q's (and Dyna-Q+'s) planning: n updates from uniformly drawn seen states
     and their listed actions, two draws each (three where the outcome is drawn);
@@ -441,7 +442,7 @@ def dyna_update(m, p, Q, cache, A, allowed, s, a, r, s_next, terminated, alpha, 
     if p.planner == Planner.PRIORITIZED_SWEEPING:
         v = 0.0
         if not terminated:
-            v = cache[s_next].best  # the Q-learning unit's max_a' Q(s', a')
+            v = _v(Q, cache, A, allowed, s_next, epsilon, rng)
         error = abs(r + p.gamma * v - Q[0, s * A + a])
         if error > p.theta:
             push(m, s * A + a, error)

@@ -26,10 +26,11 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from qlearn.kernels.codes import Trace
+from qlearn.kernels.codes import Rule, Trace
 from qlearn.kernels.engine import LearnerUnits
 from qlearn.kernels.jit import U, inline, jit
 from qlearn.kernels.pcg import advance, as_double, top53
+from qlearn.kernels.rules import row_value
 from qlearn.kernels.schedule import ScheduleArgs
 from qlearn.kernels.tiles import action_features
 from qlearn.kernels.traces import (
@@ -64,6 +65,7 @@ class LinearWork(NamedTuple):
     key: NDArray[np.int64]  # (D + 2,): an IHT key
     ints: NDArray[np.int64]  # (1,)
     state: NDArray[np.float64]  # (4,): CartPole's float64 state
+    allowed: NDArray[np.bool_]  # (A,): every action (the rules' units take a mask row)
 
 
 def linear_work(D: int, A: int, tilings: int) -> LinearWork:
@@ -84,6 +86,7 @@ def linear_work(D: int, A: int, tilings: int) -> LinearWork:
         np.zeros(D + 2, np.int64),
         np.zeros(1, np.int64),
         np.zeros(4),
+        np.ones(A, np.bool_),
     )
 
 
@@ -156,11 +159,15 @@ def learn(  # type: ignore[no-untyped-def]
     v_next = 0.0
     if not terminated:
         point_values(spec, iht, w, wk, wk.x_next, False, wk.F_next, wk.q_next)
-        if params.watkins:
-            v_next = highest(wk.q_next)
-        else:  # Sarsa(lambda) picks A' before the update, as the boxed algorithm
+        if not params.watkins:  # Sarsa(lambda) picks A' before the update, as the box
             a_next, hi, lo = choose_value(wk.q_next, below, (hi, lo, inc_hi, inc_lo))
-            v_next = wk.q_next[a_next]
+        # v(S') by the table's own units (kernels.rules): Q-learning's or SARSA's
+        rule = Rule.Q_LEARNING if params.watkins else Rule.SARSA
+        best = highest(wk.q_next) if params.watkins else 0.0  # (SARSA reads no max)
+        v_next, hi, lo = row_value(
+            rule, wk.q_next, wk.q_next, wk.allowed, best, A, U(a_next), 0.0,
+            (hi, lo, inc_hi, inc_lo),
+        )  # fmt: skip
     delta = r + params.gamma * v_next - wk.q[a]
     coef = 1.0
     if params.trace == Trace.DUTCH:

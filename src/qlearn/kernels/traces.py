@@ -78,6 +78,18 @@ class TracesParams(NamedTuple):
 
 
 @inline
+def _drop(tr, j, n):  # type: ignore[no-untyped-def]
+    """Entry j out of a trace of n entries, the last one in its place; returns n - 1."""
+    tr.where[tr.index[j]] = 0
+    n -= 1
+    if j < n:
+        tr.index[j] = tr.index[n]
+        tr.value[j] = tr.value[n]
+        tr.where[tr.index[j]] = j + 1
+    return n
+
+
+@inline
 def trace_decay(tr, factor):  # type: ignore[no-untyped-def]
     """z <- factor z, dropping the entries that fall under TRACE_FLOOR (every one
     when factor is 0); a dropped entry's place takes the last one's."""
@@ -86,12 +98,7 @@ def trace_decay(tr, factor):  # type: ignore[no-untyped-def]
     while j < n:
         v = tr.value[j] * factor
         if abs(v) < TRACE_FLOOR:
-            tr.where[tr.index[j]] = 0
-            n -= 1
-            if j < n:
-                tr.index[j] = tr.index[n]
-                tr.value[j] = tr.value[n]
-                tr.where[tr.index[j]] = j + 1
+            n = _drop(tr, j, n)
         else:
             tr.value[j] = v
             j += 1
@@ -154,12 +161,7 @@ def trace_apply_decay(w, tr, step, factor):  # type: ignore[no-untyped-def]
         w[tr.index[j]] += step * z
         v = z * factor
         if abs(v) < TRACE_FLOOR:
-            tr.where[tr.index[j]] = 0
-            n -= 1
-            if j < n:  # the last entry, not yet applied, takes this place
-                tr.index[j] = tr.index[n]
-                tr.value[j] = tr.value[n]
-                tr.where[tr.index[j]] = j + 1
+            n = _drop(tr, j, n)  # the last entry, not yet applied, takes this place
         else:
             tr.value[j] = v
             j += 1

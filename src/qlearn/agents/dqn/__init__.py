@@ -1,11 +1,13 @@
 """The Deep Q-Network (PyTorch, the ``dqn`` extra); torch is imported nowhere else.
 
-network.py the Q-network, replay.py the buffer, learner.py the training step,
-agent.py the DQN with fit/act/evaluate/save/load, training.py the steps of its fit,
-checkpoint.py and logger.py what a long run needs. ``config.py`` and ``logger.py``
-need no torch, so the CLI can read the hyperparameters' help without loading it:
-``DQN``, ``DQNResult`` and ``fit_batch`` (batched.py: many seeds at once, on
-vector.py's envs) load on first use, here and nowhere else.
+network.py the Q-networks (N >= 1 stacked), replay.py the buffers, learner.py the
+training step, agent.py the DQN with fit/act/evaluate/save/load, training.py the one
+training loop of N >= 1 seeds (fit's N = 1, fit_many's N), selection.py the best
+weights each seed keeps, checkpoint.py and logger.py what a long run needs.
+``config.py`` and ``logger.py`` need no torch, so the CLI can read the
+hyperparameters' help without loading it: ``DQN``, ``DQNResult`` and ``fit_batch``
+(batched.py: many seeds at once, on vector.py's envs) load on first use, here and
+nowhere else.
 """
 
 from __future__ import annotations

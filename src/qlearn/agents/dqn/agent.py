@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -14,10 +15,18 @@ from numpy.typing import NDArray
 
 from qlearn.agents.config import make_config
 from qlearn.agents.dqn.batched import evaluate_batch, fit_batch, seed_list
+from qlearn.agents.dqn.checkpoint import save_checkpoint
 from qlearn.agents.dqn.config import DQNConfig
 from qlearn.agents.dqn.export import greedy_onnx
 from qlearn.agents.dqn.network import QNetwork, dueling_q
-from qlearn.agents.dqn.training import DQNResult, Training
+from qlearn.agents.dqn.training import (
+    DQNResult,
+    OneEnv,
+    Training,
+    progress_of,
+    run_log,
+)
+from qlearn.agents.dqn.vector import copies_of
 from qlearn.envs.registry import make, resolve
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.errors import action_mask as action_mask_of
@@ -159,7 +168,7 @@ class DQN:
 
     def adopt(
         self,
-        network: QNetwork,
+        network: QNetwork | None,
         spec: dict[str, Any],
         *,
         seed: int | None = None,
@@ -172,7 +181,8 @@ class DQN:
 
         Parameters
         ----------
-        network : QNetwork
+        network : QNetwork or None
+            One network (N = 1).
         spec : dict
             ``training.network_spec`` of the env it was trained on.
         seed : int, optional
@@ -186,7 +196,7 @@ class DQN:
         >>> import gymnasium as gym
         >>> agent = DQN(hidden=(8,))
         >>> spec = network_spec(gym.make("CartPole-v1"))
-        >>> agent.adopt(agent.build_network(spec, None), spec, seed=3)
+        >>> agent.adopt(agent.build_network(spec, [None]), spec, seed=3)
         >>> agent.seed, agent.q_values([0.0, 0.0, 0.0, 0.0]).shape
         (3, (2,))
         """
@@ -220,17 +230,17 @@ class DQN:
             self.mask_table[int(obs)] = mask
 
     # ------------------------------------------------------------- networks
-    def build_network(self, spec: dict[str, Any], generator: torch.Generator | None) -> QNetwork:
-        """A Q-network of this config's layers for ``spec`` (``training.network_spec``),
-        its first weights drawn from ``generator`` (torch's default one where None, as
-        for the target network, which copies the online one).
+    def build_network(self, spec: dict[str, Any], generators: Any) -> QNetwork:
+        """Q-networks of this config's layers for ``spec`` (``training.network_spec``),
+        one a generator, each one's first weights drawn from its own (``None``: from a
+        fresh one, as for a target network, which copies the online one).
 
         Parameters
         ----------
         spec : dict
             ``training.network_spec`` of an env.
-        generator : torch.Generator or None
-            Where the first weights come from.
+        generators : sequence of torch.Generator or None
+            Where each network's first weights come from.
 
         Returns
         -------
@@ -245,23 +255,17 @@ class DQN:
         --------
         >>> from qlearn.agents.dqn.training import network_spec
         >>> import gymnasium as gym
-        >>> net = DQN(hidden=(8,)).build_network(network_spec(gym.make("CartPole-v1")), None)
-        >>> [m.out_features for m in net.linears]
-        [8, 2]
+        >>> net = DQN(hidden=(8,)).build_network(network_spec(gym.make("CartPole-v1")), [None])
+        >>> [tuple(w.shape) for w in net.weights], net.seeds
+        ([(1, 4, 8), (1, 8, 2)], 1)
         """
         dueling = self.config.dueling
         sizes = (int(spec["n_inputs"]), *self.config.hidden, int(spec["n_actions"]) + dueling)
         params = sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
         # weights, gradients, Adam's two moments, and the target network: 5 copies
-        affordable(5 * 4 * params, f"a Q-network of layers {sizes}")
-        net = QNetwork(
-            spec["n_inputs"],
-            spec["n_actions"],
-            self.config.hidden,
-            one_hot=spec["one_hot"],
-            generator=generator,
-            dueling=dueling,
-        )
+        affordable(5 * 4 * params * len(generators), f"Q-networks of layers {sizes}")
+        net = QNetwork(spec["n_inputs"], spec["n_actions"], self.config.hidden,
+                       one_hot=spec["one_hot"], dueling=dueling, generators=generators)  # fmt: skip
         return net.to(self.device)
 
     @property
@@ -306,7 +310,7 @@ class DQN:
         x = torch.as_tensor(np.asarray(obs, dtype=self.spec["dtype"]), device=self.device)
         single = x.dim() == len(self.spec["shape"])
         with torch.inference_mode():
-            q = net(x.unsqueeze(0) if single else x)
+            q = net((x.unsqueeze(0) if single else x)[None])[0]
         out = q.cpu().numpy()
         return out[0] if single else out
 
@@ -316,15 +320,16 @@ class DQN:
         net = self._net()
         if self.device.type != "cpu":
             return None
-        layers = [(m.weight.detach().numpy(), m.bias.detach().numpy()) for m in net.linears]
+        # network 0's layers: weights (in, out), biases (out,)
+        layers = [(w[0], b[0, 0]) for w, b in net.numpy_layers()]
         one_hot, dueling = self.spec["one_hot"], net.dueling
 
         def q(obs: Any) -> NDArray[np.float32]:
             for i, (w, b) in enumerate(layers):
-                if i == 0 and one_hot:  # a one-hot input picks one column
-                    x = w[:, int(obs)] + b
+                if i == 0 and one_hot:  # a one-hot input picks one row
+                    x = w[int(obs)] + b
                 else:
-                    x = w @ (x if i else np.asarray(obs, dtype=np.float32).reshape(-1)) + b
+                    x = (x if i else np.asarray(obs, dtype=np.float32).reshape(-1)) @ w + b
                 if i < len(layers) - 1:
                     np.maximum(x, 0.0, out=x)
             return dueling_q(x) if dueling else x
@@ -497,36 +502,41 @@ class DQN:
         if resume and checkpoint is None:
             raise UserError("resume needs a checkpoint path")
         env, made = self._env_of(env)
-        run = Training(
-            self,
-            env,
-            steps=steps,
-            seed=seed,
-            progress=progress,
-            metrics=metrics,
-            tensorboard=tensorboard,
-            resume_from=checkpoint if resume else None,
-        )
+        spec = getattr(env, "spec", None)
+        threshold = spec.reward_threshold if spec and self.config.stop_at_threshold else None
+        log = run_log(progress_of(progress, steps, 1), csv_path=metrics, tensorboard=tensorboard)
+        resume_from = checkpoint if resume and Path(str(checkpoint)).is_file() else None
         threads = torch.get_num_threads()
         torch.set_num_threads(self.config.threads)  # put back when the run ends
+        run = None
         try:
-            while run.step < steps and not run.solved:
-                run.collect()
-                run.train()
-                run.select()
-                if run.solved:  # as good as the env asks: more training can only lose it
-                    break
-                if run.step % 1000 == 0:
-                    run.log.tick(run.step)
-                if run.episode_over:
-                    run.end_episode(checkpoint, checkpoint_every, callback)
-            run.finish(checkpoint)
+            run = Training(
+                [self], OneEnv(env), (seed,), steps=steps, threshold=threshold, log=log,
+                eval_env=None if spec is None else lambda k: copies_of(spec, k),
+                resume_from=resume_from,
+            )  # fmt: skip
+            last = run.step
+
+            def end_of_episode() -> None:  # a checkpoint where one is due, the callback
+                nonlocal last
+                assert run is not None
+                if checkpoint is not None and run.step - last >= checkpoint_every:
+                    run.log.flush()
+                    save_checkpoint(checkpoint, run)
+                    last = run.step
+                if callback is not None:
+                    callback(run.step, run.result(0))
+
+            result = run.run(end_of_episode)[0]
+            if checkpoint is not None:
+                save_checkpoint(checkpoint, run)
         finally:
-            run.close()
+            if run is not None:
+                run.close()
             torch.set_num_threads(threads)
             if made:
                 env.close()
-        return run.result()
+        return result
 
     def fit_many(
         self,
@@ -542,10 +552,12 @@ class DQN:
         this agent is the template and stays as it is.
 
         Each seed's first weights, draws, buffer, clipping, evaluations, early stop
-        and kept weights are its own, so a seed of a batch is the same learner as
-        the seed trained alone by ``fit`` (tested to be so in distribution; not bit
-        for bit: a batched product sums in another order, and the vector env draws
-        its start states otherwise). The same seeds give the same agents bit for bit.
+        and kept weights are its own, and ``fit`` is the same training loop with one
+        seed, so a seed of a batch is the same learner as the seed trained alone
+        (tested to be so in distribution; not bit for bit: the vector env draws its
+        start states otherwise and restarts an ended episode on the step after, where
+        ``fit``'s env restarts within the step). The same seeds give the same agents
+        bit for bit.
 
         Parameters
         ----------
@@ -658,7 +670,7 @@ class DQN:
         'CartPole-v1'
         """
         net = self._net()
-        arrays = {f"online.{k}": v.detach().cpu().numpy() for k, v in net.state_dict().items()}
+        arrays = {f"online.{k}": v.cpu().numpy() for k, v in net.state_of(0).items()}
         if self.mask_table is not None:
             arrays["mask_table"] = self.mask_table.astype(np.uint8)
         save_safetensors(path, arrays, self.metadata())
@@ -728,16 +740,17 @@ class DQN:
             agent = cls(replace(DQNConfig.from_json(meta["config"]), device=device))
             spec = dict(meta["spec"])
             spec["shape"] = tuple(spec["shape"])
-            net = agent.build_network(spec, None)
             state = {
                 k[len("online.") :]: torch.from_numpy(np.array(v))
                 for k, v in arrays.items()
                 if k.startswith("online.")
             }
-            net.load_state_dict(weights_like(net.state_dict(), state))
+            like = agent.build_network(spec, [None]).state_of(0)
+            net = QNetwork.from_states([weights_like(like, state)], one_hot=spec["one_hot"],
+                                       dueling=agent.config.dueling).to(agent.device)  # fmt: skip
         except (KeyError, TypeError, ValueError, RuntimeError) as e:
             raise ModelFileError(f"{path}: corrupt qlearn DQN file ({e})") from None
-        if not all(bool(torch.isfinite(v).all()) for v in net.state_dict().values()):
+        if not all(bool(torch.isfinite(v).all()) for v in state.values()):
             raise ModelFileError(f"{path}: corrupt qlearn DQN file (weights hold NaN or inf)")
         masks = arrays["mask_table"].astype(bool) if "mask_table" in arrays else None
         env = (meta.get("env_id"), dict(meta.get("env_kwargs") or {}))

@@ -6,10 +6,10 @@
 
 R is the n-step return and d its discount on s' (gamma^n, 0 at termination), as
 the replay buffer stores them. Actions that s' does not allow are masked out of
-both the argmax and the max. One ``Learner`` trains one network or N stacked ones
-(``StackedQNetwork``, one per seed): then each seed's loss is the mean over its own
-minibatch, its gradient is clipped by its own norm, and the N losses are summed, so no
-seed's gradient depends on another's.
+both the argmax and the max. One ``Learner`` trains N >= 1 stacked networks
+(``QNetwork``, one per seed): each seed's loss is the mean over its own minibatch,
+its gradient is clipped by its own norm, and the N losses are summed, so no seed's
+gradient depends on another's.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from qlearn.agents.dqn.network import QNetwork, StackedQNetwork
+from qlearn.agents.dqn.network import QNetwork
 
 
 def td_target(
@@ -99,8 +99,8 @@ class Learner:
 
     def __init__(
         self,
-        online: QNetwork | StackedQNetwork,
-        target: QNetwork | StackedQNetwork,
+        online: QNetwork,
+        target: QNetwork,
         *,
         lr: float,
         double_dqn: bool,
@@ -119,7 +119,6 @@ class Learner:
         self.double_dqn, self.max_grad_norm = double_dqn, max_grad_norm
         self.tau, self.target_update_interval = tau, target_update_interval
         self.device = device
-        self.stacked = isinstance(online, StackedQNetwork)
         self.gradient_steps = 0
         self._lr = lr
         self.td_error: np.ndarray | None = None  # the last weighted step's Q(s, a) - y
@@ -127,47 +126,38 @@ class Learner:
     def step(
         self, batch: tuple[torch.Tensor, ...], lr: float, weights: torch.Tensor | None = None
     ) -> torch.Tensor:
-        """One gradient step on a minibatch (``ReplayBuffer.batch``'s tensors, or
-        ``StackedReplay.batch``'s with a first axis of seeds); returns the loss (one
-        per seed where stacked), detached. With prioritized replay's importance
-        ``weights`` (the minibatch's shape), each transition's loss is weighted by
-        its own; ``td_error`` keeps the minibatch's TD errors, Q(s, a) - y, for its
-        new priorities."""
+        """One gradient step on a minibatch (``ReplayBuffer.batch``'s tensors, with a
+        first axis of seeds); returns the loss of each seed, detached. With prioritized
+        replay's importance ``weights`` (the minibatch's shape), each transition's loss
+        is weighted by its own; ``td_error`` keeps the minibatch's TD errors, Q(s, a) -
+        y, for its new priorities."""
         s, a, R, s_next, discount, mask_next = batch
         q_sa = self.online(s).gather(-1, a.unsqueeze(-1)).squeeze(-1)
         with torch.no_grad():
             q_next_online = self.online(s_next) if self.double_dqn else None
             y = td_target(R, discount, self.target(s_next), q_next_online, mask_next)
+        each = nn.functional.smooth_l1_loss(q_sa, y, reduction="none")
         if weights is not None:  # prioritized: each transition's loss by its weight
             self.td_error = (q_sa.detach() - y).cpu().numpy()
-            each = nn.functional.smooth_l1_loss(q_sa, y, reduction="none")
-            loss = (weights * each).mean(dim=-1)
-        elif self.stacked:  # each seed's mean over its own minibatch
-            loss = nn.functional.smooth_l1_loss(q_sa, y, reduction="none").mean(dim=-1)
-        else:
-            loss = nn.functional.smooth_l1_loss(q_sa, y)
+            each = weights * each
+        loss = each.mean(dim=-1)  # each seed's mean over its own minibatch
         if lr != self._lr:
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
             self._lr = lr
         self.optimizer.zero_grad(set_to_none=True)
-        (loss.sum() if self.stacked else loss).backward()
-        if self.stacked:
-            clip_per_network(
-                [p.grad for p in self.params if p.grad is not None], self.max_grad_norm
-            )
-        else:
-            nn.utils.clip_grad_norm_(self.params, self.max_grad_norm, foreach=True)
+        loss.sum().backward()
+        # each seed's own norm, computed alike for every N: a seed's numbers do not
+        # depend on its batch
+        clip_per_network([p.grad for p in self.params if p.grad is not None], self.max_grad_norm)
         self.optimizer.step()
         self.gradient_steps += 1
         self._update_target()
         return loss.detach()
 
     def keep(self, rows: torch.Tensor) -> None:
-        """Stacked networks: keep only the seeds at ``rows``, their Adam moments with
-        them (the seeds that stopped cost nothing from here on)."""
-        assert isinstance(self.online, StackedQNetwork)
-        assert isinstance(self.target, StackedQNetwork)
+        """Keep only the seeds at ``rows``, their Adam moments with them (the seeds that
+        stopped cost nothing from here on)."""
         self.online.keep(rows)
         self.target.keep(rows)
         for p in self.params:

@@ -49,70 +49,29 @@ def folded_dueling(weight: np.ndarray, bias: np.ndarray) -> tuple[np.ndarray, np
     )
 
 
-class QNetwork(nn.Module):
-    """MLP with ReLU hidden layers; Discrete observations are one-hot encoded. With
-    ``dueling``, the last layer has one output more, V(s), beside the advantages,
-    and the network gives ``dueling_q`` of them.
-
-    Parameters are initialised as PyTorch's ``nn.Linear`` does, but from an explicit
-    generator, so no global random state is touched.
+def initial_layers(
+    sizes: tuple[int, ...], generator: torch.Generator | None
+) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """One network's first (weights (out, in), biases) for layers of ``sizes``, drawn as
+    PyTorch's ``nn.Linear`` draws them (Kaiming-uniform weights, uniform biases) but
+    from an explicit generator (None: a fresh one of torch's default seed, where the
+    weights are overwritten anyway, as a target network's), so no global random state
+    is touched.
 
     Examples
     --------
-    >>> net = QNetwork(4, 2, (64, 64), generator=torch.Generator().manual_seed(0))
-    >>> net(torch.zeros(3, 4)).shape
-    torch.Size([3, 2])
+    >>> [tuple(w.shape) for w, _ in initial_layers((4, 8, 2), torch.Generator().manual_seed(0))]
+    [(8, 4), (2, 8)]
     """
-
-    def __init__(
-        self,
-        n_inputs: int,
-        n_actions: int,
-        hidden: tuple[int, ...],
-        *,
-        one_hot: bool = False,
-        generator: torch.Generator | None = None,
-        dueling: bool = False,
-    ) -> None:
-        super().__init__()
-        self.n_inputs, self.one_hot, self.dueling = n_inputs, one_hot, dueling
-        sizes = (n_inputs, *hidden, n_actions + int(dueling))
-        layers: list[nn.Module] = []
-        for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
-            linear = nn.Linear(a, b)
-            nn.init.kaiming_uniform_(linear.weight, a=math.sqrt(5), generator=generator)
-            bound = 1.0 / math.sqrt(a)
-            nn.init.uniform_(linear.bias, -bound, bound, generator=generator)
-            layers.append(linear)
-            if i < len(sizes) - 2:
-                layers.append(nn.ReLU())
-        self.body = nn.Sequential(*layers)
-
-        self.linears = [m for m in self.body if isinstance(m, nn.Linear)]
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Q-values of a batch; layers called directly (nn.Module's call costs more
-        than these small matrix products)."""
-        if self.one_hot:
-            x = nn.functional.one_hot(x.long().reshape(-1), self.n_inputs).float()
-        elif x.dim() > 2:
-            x = x.reshape(x.shape[0], -1)
-        last = len(self.linears) - 1
-        for i, layer in enumerate(self.linears):
-            x = nn.functional.linear(x, layer.weight, layer.bias)
-            if i < last:
-                x = torch.relu(x)
-        return dueling_q(x) if self.dueling else x
-
-    def plain_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Each layer's (weights (out, in), biases) as NumPy copies on the CPU, a
-        dueling head folded into a plain last layer (``folded_dueling``): the layers
-        of an MLP that computes the same Q, for export."""
-        layers = [(m.weight.detach().cpu().numpy(), m.bias.detach().cpu().numpy())
-                  for m in self.linears]  # fmt: skip
-        if self.dueling:
-            layers[-1] = folded_dueling(*layers[-1])
-        return layers
+    generator = generator if generator is not None else torch.Generator()
+    out = []
+    for a, b in zip(sizes[:-1], sizes[1:], strict=True):
+        weight, bias = torch.empty(b, a), torch.empty(b)
+        nn.init.kaiming_uniform_(weight, a=math.sqrt(5), generator=generator)
+        bound = 1.0 / math.sqrt(a)
+        nn.init.uniform_(bias, -bound, bound, generator=generator)
+        out.append((weight, bias))
+    return out
 
 
 def observation_shape(space: Any) -> tuple[tuple[int, ...], Any, int, bool]:
@@ -124,41 +83,101 @@ def observation_shape(space: Any) -> tuple[tuple[int, ...], Any, int, bool]:
     raise UserError(f"DQN takes Box or Discrete observations, got {type(space).__name__}")
 
 
-class StackedQNetwork(nn.Module):
-    """N Q-networks of one shape as one module: each layer's weights stacked over a
-    first axis of seeds, so one batched matrix product runs that layer for all N.
+class QNetwork(nn.Module):
+    """N >= 1 Q-networks of one shape as one module (one per seed of a batch; a trained
+    agent holds N = 1): MLPs with ReLU hidden layers, Discrete observations one-hot
+    encoded. Each layer's weights are stacked over a first axis of seeds, so one
+    batched matrix product runs that layer for all N. With ``dueling``, the last
+    layer has one output more, V(s), beside the advantages, and the network gives
+    ``dueling_q`` of them.
 
     A layer's weights are kept as (N, inputs, outputs), the transpose of
-    ``nn.Linear``'s, so ``x @ W`` needs no transposed copy; its biases as (N, 1, outputs).
-    Seed ``i``'s slice computes what ``nets[i]`` computes (up to the order of the
-    floating-point sums inside a batched product).
+    ``nn.Linear``'s, so ``x @ W`` needs no transposed copy; its biases as (N, 1,
+    outputs). Network ``i`` computes what an MLP of the layers ``state_of(i)`` computes
+    (up to the order of the floating-point sums inside a batched product).
+
+    Parameters
+    ----------
+    n_inputs, n_actions : int
+    hidden : tuple of int
+        The hidden layers' widths.
+    one_hot : bool, default False
+        Discrete observations: the input is a state index.
+    dueling : bool, default False
+    generators : sequence of torch.Generator or None, default (None,)
+        One a network: where its first weights are drawn from (``initial_layers``).
 
     Examples
     --------
     >>> g = torch.Generator().manual_seed(0)
-    >>> nets = [QNetwork(4, 2, (8,), generator=g) for _ in range(3)]
-    >>> stacked = StackedQNetwork(nets)
-    >>> x = torch.randn(3, 5, 4, generator=g)
-    >>> bool(torch.allclose(stacked(x)[1], nets[1](x[1]), atol=1e-6))
-    True
+    >>> net = QNetwork(4, 2, (8,), generators=[g, g, g])
+    >>> net(torch.zeros(3, 5, 4)).shape, net.seeds
+    (torch.Size([3, 5, 2]), 3)
     """
 
-    def __init__(self, nets: list[QNetwork]) -> None:
+    def __init__(
+        self,
+        n_inputs: int,
+        n_actions: int,
+        hidden: tuple[int, ...],
+        *,
+        one_hot: bool = False,
+        dueling: bool = False,
+        generators: Any = (None,),
+    ) -> None:
         super().__init__()
-        first = nets[0]
-        self.n_inputs, self.one_hot, self.dueling = first.n_inputs, first.one_hot, first.dueling
-        self.hidden = tuple(m.out_features for m in first.linears[:-1])
-        self.n_actions = first.linears[-1].out_features - int(first.dueling)
+        self.n_inputs, self.one_hot, self.dueling = n_inputs, one_hot, dueling
+        self.hidden, self.n_actions = tuple(hidden), n_actions
+        sizes = (n_inputs, *hidden, n_actions + int(dueling))
+        nets = [initial_layers(sizes, g) for g in generators]
         self.weights = nn.ParameterList(
-            nn.Parameter(torch.stack([n.linears[k].weight.detach().T for n in nets]).contiguous())
-            for k in range(len(first.linears))
+            nn.Parameter(torch.stack([n[k][0].T for n in nets]).contiguous())
+            for k in range(len(sizes) - 1)
         )
         self.biases = nn.ParameterList(
-            nn.Parameter(torch.stack([n.linears[k].bias.detach()[None] for n in nets]))
-            for k in range(len(first.linears))
+            nn.Parameter(torch.stack([n[k][1][None] for n in nets])) for k in range(len(sizes) - 1)
         )
         self._layers: list[tuple[torch.Tensor, torch.Tensor]] | None = None
         self._numpy: list[tuple[np.ndarray, np.ndarray]] | None = None
+
+    @classmethod
+    def from_states(
+        cls, states: list[dict[str, torch.Tensor]], *, one_hot: bool, dueling: bool
+    ) -> QNetwork:
+        """The networks whose layers are ``states`` (each as ``state_of`` gives it),
+        stacked in that order.
+
+        Parameters
+        ----------
+        states : list of dict
+            ``body.{2k}.weight`` (out, in) and ``body.{2k}.bias`` (out,) per layer k.
+        one_hot, dueling : bool
+
+        Returns
+        -------
+        QNetwork
+
+        Examples
+        --------
+        >>> net = QNetwork(3, 2, (4,), generators=[torch.Generator().manual_seed(0)] * 2)
+        >>> back = QNetwork.from_states([net.state_of(1)], one_hot=False, dueling=False)
+        >>> bool(torch.equal(back.weights[0][0], net.weights[0][1])), back.seeds
+        (True, 1)
+        """
+        first = states[0]
+        k = len(first) // 2
+        shapes = [tuple(first[f"body.{2 * j}.weight"].shape) for j in range(k)]
+        n_inputs, n_out = shapes[0][1], shapes[-1][0]
+        net = cls(n_inputs, n_out - int(dueling), tuple(s[0] for s in shapes[:-1]),
+                  one_hot=one_hot, dueling=dueling, generators=[None])  # fmt: skip
+        with torch.no_grad():
+            for j in range(k):
+                w = torch.stack([st[f"body.{2 * j}.weight"].T for st in states]).contiguous()
+                b = torch.stack([st[f"body.{2 * j}.bias"][None] for st in states])
+                net.weights[j] = nn.Parameter(w.to(torch.float32))
+                net.biases[j] = nn.Parameter(b.to(torch.float32))
+        net._layers = net._numpy = None
+        return net
 
     @property
     def seeds(self) -> int:
@@ -176,7 +195,7 @@ class StackedQNetwork(nn.Module):
         for k, (w, b) in enumerate(layers):
             x = torch.baddbmm(b, x, w)
             if k < last:
-                x = torch.relu_(x)  # in place: baddbmm's backward needs not its output
+                x = torch.relu_(x)  # in place: the product's backward needs not its output
         return dueling_q(x) if self.dueling else x
 
     @property
@@ -201,7 +220,7 @@ class StackedQNetwork(nn.Module):
         Examples
         --------
         >>> g = torch.Generator().manual_seed(0)
-        >>> net = StackedQNetwork([QNetwork(3, 2, (4,), one_hot=True, generator=g)] * 2)
+        >>> net = QNetwork(3, 2, (4,), one_hot=True, generators=[g, g])
         >>> x = np.array([[0, 2], [1, 1]])
         >>> bool(np.allclose(net.q_numpy(x), net(torch.as_tensor(x)).detach().numpy()))
         True
@@ -231,9 +250,28 @@ class StackedQNetwork(nn.Module):
         self._numpy = None  # views of the old tensors
 
     def state_of(self, row: int) -> dict[str, torch.Tensor]:
-        """Network ``row`` as the ``state_dict`` of a ``QNetwork`` of the same layers."""
+        """Network ``row``'s layers as the ``state_dict`` of an ``nn.Sequential`` MLP
+        (``body.{2k}.weight`` (out, in), ``body.{2k}.bias``): what a saved model holds.
+
+        Examples
+        --------
+        >>> net = QNetwork(3, 2, (4,))
+        >>> {k: tuple(v.shape) for k, v in net.state_of(0).items()}
+        {'body.0.weight': (4, 3), 'body.0.bias': (4,), 'body.2.weight': (2, 4), 'body.2.bias': (2,)}
+        """
         out: dict[str, torch.Tensor] = {}
         for k, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             out[f"body.{2 * k}.weight"] = w.detach()[row].T.clone()
             out[f"body.{2 * k}.bias"] = b.detach()[row, 0].clone()
         return out
+
+    def plain_layers(self, row: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Network ``row``'s layers as (weights (out, in), biases) NumPy copies on the
+        CPU, a dueling head folded into a plain last layer (``folded_dueling``): the
+        layers of an MLP that computes the same Q, for export."""
+        state = self.state_of(row)
+        names = [(f"body.{2 * k}.weight", f"body.{2 * k}.bias") for k in range(len(self.weights))]
+        layers = [(state[w].cpu().numpy(), state[b].cpu().numpy()) for w, b in names]
+        if self.dueling:
+            layers[-1] = folded_dueling(*layers[-1])
+        return layers

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections import deque
 from typing import Any
 
 import numpy as np
@@ -10,161 +9,17 @@ import torch
 from numpy.typing import NDArray
 
 
-class Transitions:
-    """The arrays of stored transitions (s, a, R, s', d, mask') both buffers keep."""
+class ReplayBuffer:
+    """N >= 1 replay buffers, one per seed, in one set of preallocated arrays with a
+    first axis of seeds: each a ring of transitions (s, a, R, s', discount, mask').
 
-    obs: NDArray[Any]
-    next_obs: NDArray[Any]
-    action: NDArray[np.int64]
-    reward: NDArray[np.float32]
-    discount: NDArray[np.float32]
-    next_mask: NDArray[np.bool_]
-
-    def allocate(
-        self, lead: tuple[int, ...], obs_shape: tuple[int, ...], obs_dtype: Any, n_actions: int
-    ) -> None:
-        """The arrays, each with the leading axes ``lead``: (capacity,) for one buffer,
-        (seeds, capacity) for stacked ones."""
-        self.obs = np.zeros((*lead, *obs_shape), obs_dtype)
-        self.next_obs = np.zeros((*lead, *obs_shape), obs_dtype)
-        self.action = np.zeros(lead, np.int64)
-        self.reward = np.zeros(lead, np.float32)
-        self.discount = np.zeros(lead, np.float32)
-        self.next_mask = np.ones((*lead, n_actions), bool)
-
-
-class ReplayBuffer(Transitions):
-    """A ring of transitions (s, a, R, s', discount, mask'), all preallocated.
-
-    ``R`` is the n-step return r_0 + gamma r_1 + ... and ``discount`` the factor
-    on the bootstrap value of s' (gamma^k, or 0 when the episode terminated), so
-    the learner's target is simply R + discount * V(s').
+    ``R`` is the n-step return r_0 + gamma r_1 + ... and ``discount`` the factor on the
+    bootstrap value of s' (gamma^k, or 0 when the episode terminated), so the learner's
+    target is simply R + discount * V(s'). Each buffer folds its own n-step window in.
 
     Examples
     --------
-    >>> buf = ReplayBuffer(100, (4,), np.float32, 2, gamma=0.9, n_step=2)
-    >>> s = np.zeros(4, np.float32)
-    >>> buf.push(s, 0, 1.0, s, None, terminated=False, truncated=False)
-    >>> buf.push(s, 1, 1.0, s, None, terminated=True, truncated=False)
-    >>> buf.size, round(float(buf.reward[0]), 6), float(buf.discount[0]), float(buf.discount[1])
-    (2, 1.9, 0.0, 0.0)
-    """
-
-    def __init__(
-        self,
-        capacity: int,
-        obs_shape: tuple[int, ...],
-        obs_dtype: Any,
-        n_actions: int,
-        *,
-        gamma: float,
-        n_step: int = 1,
-        prioritized: bool = False,
-    ) -> None:
-        self.capacity, self.gamma, self.n_step = capacity, gamma, n_step
-        self.allocate((capacity,), obs_shape, obs_dtype, n_actions)
-        self.pos = 0
-        self.size = 0
-        self._pending: deque[tuple[Any, int, float]] = deque()
-        self.priorities = Priorities(1, capacity) if prioritized else None
-
-    def _store(self, obs: Any, a: int, R: float, next_obs: Any, discount: float, mask: Any) -> None:
-        i = self.pos
-        self.obs[i], self.action[i], self.reward[i] = obs, a, R
-        self.next_obs[i], self.discount[i] = next_obs, discount
-        self.next_mask[i] = True if mask is None else mask
-        if self.priorities is not None:
-            self.priorities.added_one(0, i)
-        self.pos = (i + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
-
-    def push(
-        self,
-        obs: Any,
-        a: int,
-        r: float,
-        next_obs: Any,
-        next_mask: NDArray[np.bool_] | None,
-        *,
-        terminated: bool,
-        truncated: bool,
-    ) -> None:
-        """Add one step; an n-step transition is stored once n steps (or the episode) are in."""
-        self._pending.append((obs, a, r))
-        if len(self._pending) == self.n_step and not (terminated or truncated):
-            self._emit(next_obs, next_mask, terminated=False)
-        if terminated or truncated:
-            while self._pending:
-                self._emit(next_obs, next_mask, terminated=terminated)
-
-    def _emit(self, next_obs: Any, next_mask: Any, *, terminated: bool) -> None:
-        R, g = 0.0, 1.0
-        for _, _, r in self._pending:
-            R += g * r
-            g *= self.gamma
-        obs, a, _ = self._pending.popleft()
-        self._store(obs, a, R, next_obs, 0.0 if terminated else g, next_mask)
-
-    def sample(self, rng: np.random.Generator, batch: int) -> NDArray[np.int64]:
-        """Indices of a uniform minibatch."""
-        return rng.integers(0, self.size, batch)
-
-    def sample_prioritized(
-        self, rng: np.random.Generator, batch: int, beta: float
-    ) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
-        """A prioritized minibatch's indices and importance weights (``Priorities``)."""
-        assert self.priorities is not None
-        idx, w = self.priorities.sample(rng.random((1, batch)), np.array([self.size]), beta=beta)
-        return idx[0], w[0]
-
-    def update_priorities(self, idx: NDArray[np.int64], td_error: NDArray[Any]) -> None:
-        """The drawn transitions' TD errors, their new priorities."""
-        assert self.priorities is not None
-        self.priorities.update(idx[None], np.asarray(td_error)[None])
-
-    def batch(self, idx: NDArray[np.int64], device: torch.device) -> tuple[torch.Tensor, ...]:
-        """The minibatch ``idx`` as tensors on ``device``: (s, a, R, s', d, mask')."""
-        return tuple(
-            torch.from_numpy(a[idx]).to(device)
-            for a in (self.obs, self.action, self.reward, self.next_obs, self.discount,
-                      self.next_mask)
-        )  # fmt: skip
-
-    def arrays(self) -> dict[str, NDArray[Any]]:
-        """The stored part, for a checkpoint (nothing is pending at an episode's end)."""
-        n = self.size
-        out = {
-            "obs": self.obs[:n],
-            "next_obs": self.next_obs[:n],
-            "action": self.action[:n],
-            "reward": self.reward[:n],
-            "discount": self.discount[:n],
-            "next_mask": self.next_mask[:n],
-        }
-        if self.priorities is not None:
-            out.update(self.priorities.arrays(np.array([n])))
-        return out
-
-    def restore(self, arrays: dict[str, NDArray[Any]], pos: int) -> None:
-        n = len(arrays["action"])
-        if (self.priorities is not None) != ("priority" in arrays):
-            raise ValueError("the checkpoint's replay is not of this run's kind (prioritized)")
-        for name, a in arrays.items():
-            if not name.startswith("priority"):
-                getattr(self, name)[:n] = a
-        if self.priorities is not None:
-            self.priorities.restore(arrays)
-        self.size, self.pos = n, pos
-        self._pending.clear()
-
-
-class StackedReplay(Transitions):
-    """N replay buffers, one per seed, in one set of arrays with a first axis of seeds;
-    each folds its own n-step window in as ``ReplayBuffer`` does.
-
-    Examples
-    --------
-    >>> buf = StackedReplay(2, 10, (1,), np.float32, 2, gamma=0.5, n_step=2)
+    >>> buf = ReplayBuffer(2, 10, (1,), np.float32, 2, gamma=0.5, n_step=2)
     >>> s = np.zeros((2, 1), np.float32)
     >>> both, no = np.ones(2, bool), np.zeros(2, bool)
     >>> buf.push(both, s, np.array([0, 1]), np.array([1.0, 2.0]), s, None, no, no)
@@ -172,6 +27,9 @@ class StackedReplay(Transitions):
     >>> buf.size.tolist(), buf.reward[:, 0].tolist(), buf.discount[:, 0].tolist()
     ([1, 1], [3.0, 4.0], [0.25, 0.25])
     """
+
+    FIELDS = ("obs", "action", "reward", "next_obs", "discount", "next_mask")
+    WINDOW = ("window_obs", "window_action", "window_reward", "window_len")
 
     def __init__(
         self,
@@ -186,7 +44,13 @@ class StackedReplay(Transitions):
         prioritized: bool = False,
     ) -> None:
         self.capacity, self.gamma, self.n_step = capacity, gamma, n_step
-        self.allocate((seeds, capacity), obs_shape, obs_dtype, n_actions)
+        lead = (seeds, capacity)
+        self.obs = np.zeros((*lead, *obs_shape), obs_dtype)
+        self.next_obs = np.zeros((*lead, *obs_shape), obs_dtype)
+        self.action = np.zeros(lead, np.int64)
+        self.reward = np.zeros(lead, np.float32)
+        self.discount = np.zeros(lead, np.float32)
+        self.next_mask = np.ones((*lead, n_actions), bool)
         self.priorities = Priorities(seeds, capacity) if prioritized else None
         self.pos = np.zeros(seeds, np.int64)
         self.size = np.zeros(seeds, np.int64)
@@ -196,6 +60,20 @@ class StackedReplay(Transitions):
         self.window_reward = np.zeros((seeds, n_step), np.float64)
         self.window_len = np.zeros(seeds, np.int64)
         self.powers = gamma ** np.arange(n_step + 1, dtype=np.float64)
+
+    def _store_one(
+        self, row: int, obs: Any, a: Any, R: Any, next_obs: Any, d: Any, mask: Any
+    ) -> None:
+        """``_store`` of one buffer's one transition: plain indexing, a fifth of fancy
+        indexing's cost."""
+        i = int(self.pos[row])
+        self.obs[row, i], self.action[row, i], self.reward[row, i] = obs, a, R
+        self.next_obs[row, i], self.discount[row, i] = next_obs, d
+        self.next_mask[row, i] = True if mask is None else mask
+        if self.priorities is not None:
+            self.priorities.added_one(row, i)
+        self.pos[row] = (i + 1) % self.capacity
+        self.size[row] = min(int(self.size[row]) + 1, self.capacity)
 
     def _store(self, rows: Any, obs: Any, a: Any, R: Any, next_obs: Any, d: Any, mask: Any) -> None:
         i = self.pos[rows]
@@ -241,9 +119,37 @@ class StackedReplay(Transitions):
             for w in (self.window_obs, self.window_action, self.window_reward):
                 w[full, :-1] = w[full, 1:]
             self.window_len[full] -= 1
-        for i in np.flatnonzero(live & ended):  # rare: the whole window, as ReplayBuffer
+        for i in np.flatnonzero(live & ended):  # rare: the whole window
             self._flush(int(i), next_obs[i], None if next_mask is None else next_mask[i],
                         bool(terminated[i]))  # fmt: skip
+
+    def push_one(
+        self,
+        obs: Any,
+        a: int,
+        r: float,
+        next_obs: Any,
+        next_mask: NDArray[np.bool_] | None,
+        terminated: bool,
+        truncated: bool,
+    ) -> None:
+        """``push`` for one buffer (N = 1) and one step, in scalars: the same windows
+        and the same stores."""
+        k = int(self.window_len[0])
+        self.window_obs[0, k], self.window_action[0, k], self.window_reward[0, k] = obs, a, r
+        k += 1
+        self.window_len[0] = k
+        if terminated or truncated:
+            self._flush(0, next_obs, next_mask, terminated)
+            return
+        if k == self.n_step:
+            R = self.window_reward[0] @ self.powers[:k]
+            self._store_one(0, self.window_obs[0, 0], self.window_action[0, 0], R, next_obs,
+                            self.powers[k], next_mask)  # fmt: skip
+            if k > 1:
+                for w in (self.window_obs, self.window_action, self.window_reward):
+                    w[0, :-1] = w[0, 1:]
+            self.window_len[0] = k - 1
 
     def _push_steady(
         self, obs: Any, a: Any, r: Any, next_obs: Any, next_mask: NDArray[np.bool_] | None
@@ -266,8 +172,8 @@ class StackedReplay(Transitions):
         for j in range(n):
             R = self.window_reward[i, j:n] @ self.powers[: n - j]
             d = 0.0 if terminated else self.powers[n - j]
-            self._store(i, self.window_obs[i, j], self.window_action[i, j], R, next_obs, d,
-                        next_mask)  # fmt: skip
+            self._store_one(i, self.window_obs[i, j], self.window_action[i, j], R, next_obs, d,
+                            next_mask)  # fmt: skip
         self.window_len[i] = 0
 
     def sample(self, u: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -289,6 +195,8 @@ class StackedReplay(Transitions):
 
     def batch(self, idx: NDArray[np.int64], device: torch.device) -> tuple[torch.Tensor, ...]:
         """The minibatches ``idx`` (N, B) as tensors on ``device``, each (N, B, ...)."""
+        if len(idx) == 1:  # one buffer: NumPy's take of each field's rows
+            return tuple(torch.from_numpy(a[0][idx[0]])[None].to(device) for a in self.fields())
         flat = torch.from_numpy((idx + self.capacity * np.arange(len(idx))[:, None]).ravel())
         out = []
         for a in self.fields():  # torch's gather over a flat view: one pass, threaded
@@ -299,25 +207,35 @@ class StackedReplay(Transitions):
 
     def fields(self) -> tuple[NDArray[Any], ...]:
         """(s, a, R, s', d, mask'), each with a first axis of seeds."""
-        return (self.obs, self.action, self.reward, self.next_obs, self.discount, self.next_mask)
+        return tuple(getattr(self, name) for name in self.FIELDS)
+
+    def arrays(self) -> dict[str, NDArray[Any]]:
+        """Everything the buffers hold, for a checkpoint: each one's stored part (the
+        first ``size`` slots, as many in each where N > 1 only once all are full), its
+        n-step window, its place in the ring, and its priorities."""
+        n = int(self.size.max(initial=0))
+        out = {name: getattr(self, name)[:, :n] for name in self.FIELDS}
+        out |= {name: getattr(self, name) for name in (*self.WINDOW, "pos", "size")}
+        if self.priorities is not None:
+            out.update(self.priorities.arrays(self.size))
+        return out
+
+    def restore(self, arrays: dict[str, NDArray[Any]]) -> None:
+        """What ``arrays`` wrote, back (a ValueError where it is of another kind)."""
+        if (self.priorities is not None) != ("priority" in arrays):
+            raise ValueError("the checkpoint's replay is not of this run's kind (prioritized)")
+        for name in (*self.WINDOW, "pos", "size"):
+            getattr(self, name)[...] = arrays[name]
+        for name in self.FIELDS:
+            n = arrays[name].shape[1]
+            getattr(self, name)[:, :n] = arrays[name]
+        if self.priorities is not None:
+            self.priorities.restore(arrays)
 
     def keep(self, rows: NDArray[np.int64]) -> None:
         """Keep only the buffers at ``rows`` (the seeds still training)."""
-        for name in (
-            "obs",
-            "next_obs",
-            "action",
-            "reward",
-            "discount",
-            "next_mask",
-            "pos",
-            "size",
-            "window_obs",
-            "window_action",
-            "window_reward",
-            "window_len",
-        ):
-            setattr(self, name, np.ascontiguousarray(getattr(self, name)[rows]))  # fmt: skip
+        for name in (*self.FIELDS, *self.WINDOW, "pos", "size"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name)[rows]))
         if self.priorities is not None:
             self.priorities.keep(rows)
 

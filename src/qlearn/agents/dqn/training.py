@@ -1,33 +1,48 @@
-"""One DQN fit, in the steps of Stable-Baselines3's ``learn``: setup (the networks, the
-replay buffer, the selection env, a checkpoint resumed), collect (one environment
-step, epsilon-greedy), train (gradient steps on minibatches of the buffer), select
-(the greedy policy evaluated on its own env, the best weights kept) and the end of
-an episode (its curves, the log, a checkpoint, the callback). ``DQN.fit`` runs them.
+"""One DQN training run of N >= 1 seeds, in the steps of Stable-Baselines3's ``learn``:
+setup (the stacked networks, the buffers, the selection envs, a checkpoint resumed),
+collect (one environment step of every seed, epsilon-greedy), train (gradient steps
+on each seed's minibatch), select (each seed's greedy policy on its own episodes, its
+best weights kept, its early stop) and the end of an episode (its curves, the log, a
+checkpoint, the callback). ``DQN.fit`` is this run with N = 1 on the env it is given;
+``DQN.fit_many`` (``batched.fit_batch``) with N seeds on one vector env.
+
+A small network's step costs the framework's dispatch more than its arithmetic, so
+one step of N seeds costs little more than one seed's (PureJaxRL's idea, on a CPU).
+The seeds move in lockstep: every seed still training is at the same step, with the
+same schedules. What is a seed's own: its first weights, its streams of exploration
+and minibatch draws, its buffer, its gradient clipping, its evaluations, its best
+weights, its curves and its early stop; a seed that stops is dropped from the stacks
+and costs nothing more. One seed takes fast paths (plain products and indexing,
+torch's own clipping, its env stepped directly) that give its numbers at the speed
+of a loop written for one network.
 """
 
 from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch
 from numpy.typing import NDArray
 
 from qlearn.agents.config import RunResult
-from qlearn.agents.dqn.checkpoint import RunParts, load_checkpoint, save_checkpoint
+from qlearn.agents.dqn.checkpoint import load_checkpoint
 from qlearn.agents.dqn.learner import Learner
 from qlearn.agents.dqn.logger import RunLog
-from qlearn.agents.dqn.network import observation_shape
+from qlearn.agents.dqn.network import QNetwork, observation_shape
 from qlearn.agents.dqn.replay import ReplayBuffer
-from qlearn.agents.dqn.selection import BestWeights, selection_seed
+from qlearn.agents.dqn.selection import Selection
+from qlearn.agents.dqn.vector import action_mask, random_actions, reset_vector
 from qlearn.errors import affordable
 from qlearn.seeding import streams, uniform_pick
+
+DRAW_BLOCK = 1024  # steps of exploration draws (two a step) each seed draws at once
+SAMPLE_BLOCK = 64  # minibatches of uniforms each seed draws at once
+PER_SEED_BYTES = 64 * 1024  # a seed's env copy, streams and logs (about 49 KB on CartPole)
 
 
 @dataclass(frozen=True)
@@ -46,7 +61,14 @@ class DQNResult(RunResult):
 
 
 def network_spec(env: Any) -> dict[str, Any]:
-    """What the Q-network's shape depends on: the observations and the actions."""
+    """What the Q-network's shape depends on: the observations and the actions.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> network_spec(gym.make("CartPole-v1"))["n_inputs"]
+    4
+    """
     shape, dtype, n_inputs, one_hot = observation_shape(env.observation_space)
     return {
         "shape": shape,
@@ -57,216 +79,437 @@ def network_spec(env: Any) -> dict[str, Any]:
     }
 
 
+class OneEnv:
+    """One env as a vector env of one copy that restarts an ended episode within the
+    step that ends it (``info["final_obs"]`` and ``info["final_info"]`` hold the end),
+    so a run of one seed spends every step on a transition, as a loop written for one
+    env does. ``pre_reset`` is the env's stream as it was before that restart (a
+    checkpoint taken at the episode's end restarts from it).
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> one = OneEnv(gym.make("CartPole-v1"))
+    >>> obs, _ = one.reset(seed=[0])
+    >>> obs.shape, one.step(np.array([0]))[1].tolist()
+    ((1, 4), [1.0])
+    """
+
+    def __init__(self, env: Any) -> None:
+        self.env, self.num_envs = env, 1
+        self.single_observation_space = env.observation_space
+        self.single_action_space = env.action_space
+        self.pre_reset: dict[str, Any] | None = None
+
+    def reset(self, seed: Sequence[int] | None = None) -> tuple[NDArray[Any], dict[str, Any]]:
+        """Reset the env (from ``seed[0]``, or its stream as it goes on)."""
+        obs, info = self.env.reset(seed=None if seed is None else int(seed[0]))
+        return np.asarray(obs)[None], info
+
+    def step(self, actions: NDArray[np.int64]) -> tuple[Any, ...]:
+        """Step the env with ``actions[0]``; an ended episode restarts at once."""
+        obs, r, terminated, truncated, info = self.env.step(int(actions[0]))
+        out = (np.array([float(r)]), np.array([bool(terminated)]), np.array([bool(truncated)]))
+        if terminated or truncated:
+            rng = getattr(self.env.unwrapped, "np_random", None)
+            self.pre_reset = None if rng is None else rng.bit_generator.state
+            final, final_info = np.asarray(obs)[None], info
+            new, info = self.reset()
+            return (new, *out, {**info, "final_obs": final, "final_info": final_info})
+        return (np.asarray(obs)[None], *out, info)
+
+
 class Training:
-    """The state one fit's steps share: the agent, its env and streams, the learner
-    (networks and Adam), the buffer, the selection, the log, and where the run is."""
+    """The state the seeds of one run share and hold apart (see the module's doc).
+
+    Arrays of per-seed state have a first axis of all N seeds (in ``seeds``' order);
+    the stacks (networks, Adam, buffers) hold only the seeds still training, in the
+    order ``rows`` lists them.
+    """
 
     def __init__(
         self,
-        agent: Any,
+        agents: Sequence[Any],
         env: Any,
+        seeds: tuple[int | None, ...],
         *,
         steps: int,
-        seed: int | None,
-        progress: bool | None = None,
-        metrics: str | os.PathLike[str] | None = None,
-        tensorboard: str | os.PathLike[str] | None = None,
+        eval_env: Callable[[int], Any] | None,
+        threshold: float | None,
+        log: dict[str, Any],
         resume_from: str | os.PathLike[str] | None = None,
     ) -> None:
-        """Setup: the networks from the agent's stream, the buffer, the selection env
-        made from the training env's spec, and, with ``resume_from``, the checkpoint's
-        state (the same numbers as a run never stopped). ``progress``, ``metrics`` and
-        ``tensorboard`` are the log's (``DQN.fit``'s)."""
-        c, self.agent, self.env, self.steps = agent.config, agent, env, steps
-        spec = network_spec(env)
-        self.rs = streams(seed)
-        self.rng = self.rs.agent_rng
-        gen = torch.Generator().manual_seed(int(self.rng.integers(2**63)))
-        masks = np.ones((spec["n_inputs"], spec["n_actions"]), bool) if spec["one_hot"] else None
-        agent.adopt(agent.build_network(spec, gen), spec, seed=self.rs.seed, mask_table=masks)
-        assert agent.online is not None
+        """Setup. ``seeds``: one a seed (None: a fresh one, as ``streams`` draws it).
+        ``env`` is a vector env of N copies (``vector.vector_env``) or, for
+        one seed, a ``OneEnv``; ``eval_env(k)`` makes the k copies the seeds'
+        evaluations play on (None: no selection, the last weights are kept), and a
+        seed stops where every episode of an evaluation reaches ``threshold``; ``log``
+        is ``RunLog``'s keywords but the steps; ``resume_from`` a checkpoint of one
+        seed's run (``checkpoint.load_checkpoint``: the same numbers as a run never
+        stopped)."""
+        c = self.config = agents[0].config
+        self.agents, self.seeds, self.steps, self.n = list(agents), seeds, steps, len(seeds)
+        self.env, self.same_step = env, isinstance(env, OneEnv)
+        self.spec = spec = network_spec(_Spaces(env))  # the spaces of one copy
+        self._check_memory(spec)
+        self.rs = [streams(s) for s in seeds]
+        self.device = agents[0].device
+        gens = [torch.Generator().manual_seed(int(r.agent_rng.integers(2**63))) for r in self.rs]
+        online = agents[0].build_network(spec, gens)
+        target = agents[0].build_network(spec, [None] * self.n)
         self.learner = Learner(
-            agent.online,
-            agent.build_network(spec, None),
-            lr=c.lr,
-            double_dqn=c.double_dqn,
-            max_grad_norm=c.max_grad_norm,
-            tau=c.tau,
-            target_update_interval=c.target_update_interval,
-            device=agent.device,
-        )
-        self.buffer = self._buffer(spec)
-        self.curves: dict[str, list[float]] = {k: [] for k in ("returns", "lengths")}
-        self.curves.update(end_steps=[], losses=[])
-        self.best = self._selection()
-        self.parts = RunParts(agent, self.learner, self.buffer, self.rng, env, self.best)
-        self.step, elapsed = 0, 0.0
-        self.obs, self.info = env.reset(seed=self.rs.env_seed)
-        if resume_from is not None and Path(resume_from).is_file():
-            self.step, elapsed, self.curves = load_checkpoint(resume_from, self.parts)
-            self.obs, self.info = env.reset()
-        show = progress if progress is not None else (steps - self.step) > 2_000
-        self.log = RunLog(
-            total_steps=steps,
-            start_step=self.step,
-            csv_path=metrics,
-            tensorboard=tensorboard,
-            progress=show,
-        )
-        self.t0 = time.perf_counter() - elapsed
-        self.G, self.length = 0.0, 0  # the episode so far, and its losses
-        self.losses: list[float] = []
-        self.epsilon, self.episode_over = 1.0, False
-        self.last_checkpoint = self.step
-
-    def _buffer(self, spec: dict[str, Any]) -> ReplayBuffer:
-        c = self.agent.config
-        shape, dtype, A = spec["shape"], np.dtype(spec["dtype"]), spec["n_actions"]
-        per_step = 2 * int(np.prod(shape, dtype=np.int64)) * dtype.itemsize + 16 + A
-        per_step += 32 * c.prioritized_replay  # its sum tree: two float64 nodes a leaf, x2
-        affordable(c.buffer_size * per_step, f"a replay buffer of {c.buffer_size:,} transitions")
-        return ReplayBuffer(
-            c.buffer_size, shape, dtype, A, gamma=c.gamma, n_step=c.n_step,
-            prioritized=c.prioritized_replay,
+            online, target, lr=c.lr, double_dqn=c.double_dqn, max_grad_norm=c.max_grad_norm,
+            tau=c.tau, target_update_interval=c.target_update_interval, device=self.device,
         )  # fmt: skip
+        self.replay_rngs = [np.random.default_rng(r.agent_rng.integers(2**63)) for r in self.rs]
+        self.buffer = ReplayBuffer(
+            self.n, c.buffer_size, spec["shape"], np.dtype(spec["dtype"]), spec["n_actions"],
+            gamma=c.gamma, n_step=c.n_step, prioritized=c.prioritized_replay,
+        )  # fmt: skip
+        self.rows = np.arange(self.n)  # the seeds still training, in the stacks' order
+        self.step = 0
+        env_seeds = [r.env_seed for r in self.rs]  # one env alone starts as it would alone
+        self.obs: NDArray[Any]
+        self.obs, info = env.reset(env_seeds) if self.same_step else reset_vector(env, env_seeds)
+        self.mask = self.allowed_in(info)  # the actions each copy allows now (None: all)
+        self._setup_per_seed()
+        self.selection = None
+        if eval_env is not None and c.select_every:
+            self.selection = Selection(eval_env, [r.seed for r in self.rs], c.select_episodes,
+                                       threshold)  # fmt: skip
+        if self.n == 1:  # the agent acts with the training network while it trains
+            masks = None if self.mask_table is None else self.mask_table[0]
+            self.agents[0].adopt(online, dict(spec), seed=self.rs[0].seed, mask_table=masks)
+        elapsed = 0.0
+        if resume_from is not None:
+            elapsed = load_checkpoint(resume_from, self)
+        self.log = RunLog(total_steps=steps, start_step=self.step, **log)
+        self.t0 = time.perf_counter() - elapsed
+        self.ended: list[int] = []  # the seeds whose episode ended this step
 
-    def _selection(self) -> BestWeights | None:
-        """Selection plays on a second env made from the first one's spec (an env
-        without a spec has no recipe for one: its run keeps the last weights)."""
-        c, env_spec = self.agent.config, getattr(self.env, "spec", None)
-        if not c.select_every or env_spec is None:
-            return None
-        return BestWeights(
-            gym.make(env_spec),
-            episodes=c.select_episodes,
-            seed=selection_seed(self.rs.seed),
-            threshold=env_spec.reward_threshold if c.stop_at_threshold else None,
+    def _check_memory(self, spec: dict[str, Any]) -> None:
+        """Every seed's buffer and networks, checked before anything is allocated."""
+        c, A = self.config, spec["n_actions"]
+        obs_bytes = int(np.prod(spec["shape"], dtype=np.int64)) * np.dtype(spec["dtype"]).itemsize
+        per_transition = 2 * obs_bytes + 16 + A + 32 * c.prioritized_replay  # + its tree's
+        sizes = (int(spec["n_inputs"]), *c.hidden, int(A) + c.dueling)
+        params = sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
+        # window and buffer per seed; weights, gradients, Adam's two moments, the target;
+        # and what each seed costs besides (its env copy, streams, logs: 49 KB measured)
+        total = self.n * (c.buffer_size * per_transition + 5 * 4 * params + PER_SEED_BYTES)
+        what = (f"{self.n:,} seeds of {c.buffer_size:,}-transition buffers" if self.n > 1
+                else f"a replay buffer of {c.buffer_size:,} transitions")  # fmt: skip
+        affordable(total, f"{what} and layers {sizes}")
+
+    def _setup_per_seed(self) -> None:
+        c, n, spec = self.config, self.n, self.spec
+        self.stop_step = np.zeros(n, np.int64)
+        self.stop_seconds = np.zeros(n)
+        self.restarting = np.zeros(n, bool)  # the env restarts this step (no transition)
+        self.G, self.length = np.zeros(n), np.zeros(n, np.int64)
+        self.loss_sum, self.loss_count = np.zeros(n), np.zeros(n, np.int64)
+        self.curves: list[dict[str, list[float]]] = [
+            {k: [] for k in ("returns", "lengths", "end_steps", "losses")} for _ in range(n)
+        ]
+        self.draws = np.zeros((n, DRAW_BLOCK, 2))
+        self.uniforms = np.zeros((n, SAMPLE_BLOCK, c.batch_size, c.gradient_steps))
+        self.samples = 0  # minibatches drawn so far
+        self.mask_table = (
+            np.ones((n, spec["n_inputs"], spec["n_actions"]), bool) if spec["one_hot"] else None
         )
+        self.final: list[dict[str, torch.Tensor] | None] = [None] * n
 
     @property
-    def solved(self) -> bool:
-        """Whether an evaluation reached the env's reward threshold (training stops)."""
-        return self.best is not None and self.best.reached
+    def online(self) -> QNetwork:
+        """The stacked online networks of the seeds still training."""
+        return self.learner.online
+
+    # ---------------------------------------------------------------- acting
+    def greedy(self, x: NDArray[Any], mask: NDArray[np.bool_] | None) -> NDArray[np.int64]:
+        """The greedy actions of the training seeds for (len(rows), B, ...) observations."""
+        if not self.config.use_action_mask:
+            mask = None
+        return stacked_greedy(self.online, x, mask, self.device)
+
+    def _explore_draws(self) -> NDArray[np.float64]:
+        """This step's two uniforms of each seed, from its own stream."""
+        k = self.step % DRAW_BLOCK
+        if k == 0:
+            for i in self.rows:
+                self.draws[i] = self.rs[i].agent_rng.random((DRAW_BLOCK, 2))
+        return self.draws[:, k]
 
     def collect(self) -> None:
-        """One environment step: epsilon-greedy (random before learning starts), the
-        transition into the buffer."""
-        c, agent = self.agent.config, self.agent
-        self.epsilon = c.epsilon_at(self.step, self.steps)
-        mask = self.info.get("action_mask") if c.use_action_mask else None
-        mask = None if mask is None else np.asarray(mask, bool)
-        if mask is not None:
-            agent.note_mask(self.obs, mask)
-        u, v = self.rng.random(), self.rng.random()  # two draws every step, used or not
-        if self.step < c.learning_starts or u < self.epsilon:
-            allowed = (
-                np.flatnonzero(mask) if mask is not None else np.arange(agent.spec["n_actions"])
-            )
+        """One step of every env: epsilon-greedy actions of the training seeds (random
+        before learning starts), their transitions into their buffers."""
+        if self.same_step:
+            self._collect_one()
+            return
+        c, rows, n_actions = self.config, self.rows, self.spec["n_actions"]
+        epsilon = c.epsilon_at(self.step, self.steps)
+        mask = self.mask
+        if self.mask_table is not None and mask is not None:
+            self.mask_table[rows, self.obs[rows]] = mask[rows]
+        uv = self._explore_draws()
+        actions = random_actions(uv[:, 1], mask, n_actions)
+        if self.step >= c.learning_starts:
+            exploit = uv[rows, 0] >= epsilon
+            if exploit.any():  # the stacks run every training seed at once
+                m = None if mask is None else mask[rows][:, None]
+                chosen = self.greedy(self.obs[rows][:, None], m)[:, 0]
+                actions[rows[exploit]] = chosen[exploit]
+        next_obs, r, terminated, truncated, info = self.env.step(actions)
+        self.step += 1
+        ended = terminated | truncated
+        next_mask = self.allowed_in(info)
+        stored, stored_mask = next_obs, next_mask
+        if self.same_step and ended[0]:  # the end, before the restart within the step
+            stored, stored_mask = info["final_obs"], self.allowed_in(info["final_info"])
+        live = ~self.restarting[rows]
+        self.buffer.push(
+            live, self.obs[rows], actions[rows], r[rows], stored[rows],
+            None if stored_mask is None else stored_mask[rows], terminated[rows],
+            truncated[rows],
+        )  # fmt: skip
+        moved = rows[live]
+        self.G[moved] += r[moved]
+        self.length[moved] += 1
+        self.ended = [int(i) for i in moved[ended[moved]]]
+        for i in self.ended:
+            self._end_episode(i, epsilon)
+        if not self.same_step:
+            self.restarting = ended
+        self.obs, self.mask = next_obs, next_mask
+
+    def _collect_one(self) -> None:
+        """``collect`` for one seed on its own env: the same choice from the same draws
+        (``random_actions``' pick, the network's argmax), in scalars, and the env
+        stepped directly (a third of the batch's bookkeeping)."""
+        c, agent = self.config, self.agents[0]
+        epsilon = c.epsilon_at(self.step, self.steps)
+        obs = self.obs[0]
+        mask = None if self.mask is None else self.mask[0]
+        if self.mask_table is not None and mask is not None:
+            self.mask_table[0, int(obs)] = mask
+        k = self.step % DRAW_BLOCK
+        if k == 0:
+            self.draws[0] = self.rs[0].agent_rng.random((DRAW_BLOCK, 2))
+        u, v = self.draws[0, k]
+        if self.step < c.learning_starts or u < epsilon:
+            allowed = np.flatnonzero(mask) if mask is not None else range(self.spec["n_actions"])
             a = uniform_pick(allowed, v)
         else:
-            a = agent.act(self.obs, mask)
-        next_obs, r, terminated, truncated, self.info = self.env.step(a)
+            a = agent.act(obs, mask)
+        env = self.env.env
+        next_obs, r, terminated, truncated, info = env.step(a)
         self.step += 1
-        self.G, self.length = self.G + float(r), self.length + 1
-        next_mask = self.info.get("action_mask") if c.use_action_mask else None
-        self.buffer.push(
-            self.obs, a, float(r), next_obs, next_mask,
-            terminated=bool(terminated), truncated=bool(truncated),
-        )  # fmt: skip
-        self.obs = next_obs
-        self.episode_over = bool(terminated or truncated)
+        next_mask = info.get("action_mask") if c.use_action_mask else None
+        next_mask = None if next_mask is None else np.asarray(next_mask, bool)
+        self.buffer.push_one(obs, a, float(r), next_obs, next_mask, bool(terminated),
+                             bool(truncated))  # fmt: skip
+        self.G[0] += float(r)
+        self.length[0] += 1
+        self.ended = []
+        if terminated or truncated:
+            self.ended = [0]
+            self._end_episode(0, epsilon)
+            rng = getattr(env.unwrapped, "np_random", None)
+            self.env.pre_reset = None if rng is None else rng.bit_generator.state
+            next_obs, info = env.reset()
+            next_mask = info.get("action_mask") if c.use_action_mask else None
+            next_mask = None if next_mask is None else np.asarray(next_mask, bool)
+        self.obs[0] = next_obs
+        self.mask = None if next_mask is None else next_mask[None]
 
+    def allowed_in(self, info: dict[str, Any]) -> NDArray[np.bool_] | None:
+        """The (N, A) actions a vector env's ``info`` allows, where masks are used."""
+        if not self.config.use_action_mask:
+            return None
+        return action_mask(info, self.n, self.spec["n_actions"])
+
+    def _end_episode(self, i: int, epsilon: float) -> None:
+        n_loss = self.loss_count[i]
+        loss = float(self.loss_sum[i] / n_loss) if n_loss else float("nan")
+        curves = self.curves[i]
+        curves["returns"].append(float(self.G[i]))
+        curves["lengths"].append(int(self.length[i]))
+        curves["end_steps"].append(self.step)
+        curves["losses"].append(loss)
+        lr = self.config.lr_at(self.step, self.steps)
+        self.log.episode(self.step, len(curves["returns"]), self.G[i], self.length[i], epsilon,
+                         lr, loss)  # fmt: skip
+        self.G[i], self.length[i], self.loss_sum[i], self.loss_count[i] = 0.0, 0, 0.0, 0
+
+    # ---------------------------------------------------------------- training
     def train(self) -> None:
-        """Every train_freq steps once learning has started: gradient_steps steps."""
-        c = self.agent.config
-        if self.step > c.learning_starts and self.step % c.train_freq == 0:
-            lr = c.lr_at(self.step, self.steps)
-            for _ in range(c.gradient_steps):
-                if c.prioritized_replay:
-                    self._prioritized_step(lr)
-                    continue
-                idx = self.buffer.sample(self.rng, c.batch_size)
-                batch = self.buffer.batch(idx, self.learner.device)
-                self.losses.append(float(self.learner.step(batch, lr)))
-
-    def _prioritized_step(self, lr: float) -> None:
-        """A gradient step on a prioritized minibatch, weighted by its importance
-        weights; the drawn transitions' new priorities from their TD errors."""
-        c, device = self.agent.config, self.learner.device
+        """Every train_freq steps once learning has started: gradient_steps steps of
+        every training seed, each on a minibatch of its own buffer."""
+        c = self.config
+        if not (self.step > c.learning_starts and self.step % c.train_freq == 0):
+            return
+        if self.buffer.size.min() == 0:  # nothing stored yet (a long n-step window)
+            return
+        lr = c.lr_at(self.step, self.steps)
+        k = self.samples % SAMPLE_BLOCK
+        if k == 0:
+            for i in self.rows:
+                self.uniforms[i] = self.replay_rngs[i].random(self.uniforms.shape[1:])
+        self.samples += 1
         beta = c.beta_at(self.step, self.steps)
-        idx, w = self.buffer.sample_prioritized(self.rng, c.batch_size, beta)
-        batch = self.buffer.batch(idx, device)
-        loss = self.learner.step(batch, lr, torch.from_numpy(w).to(device))
-        assert self.learner.td_error is not None
-        self.buffer.update_priorities(idx, self.learner.td_error)
-        self.losses.append(float(loss))
+        for g in range(c.gradient_steps):
+            u = self.uniforms[self.rows, k, :, g]
+            if c.prioritized_replay:  # the same uniforms, stratified over the priorities
+                idx, w = self.buffer.sample_prioritized(u, beta)
+                weights = torch.from_numpy(w).to(self.device)
+                loss = self.learner.step(self.buffer.batch(idx, self.device), lr, weights)
+                assert self.learner.td_error is not None
+                self.buffer.update_priorities(idx, self.learner.td_error)
+            else:
+                idx = self.buffer.sample(u)
+                loss = self.learner.step(self.buffer.batch(idx, self.device), lr)
+            if self.n == 1:  # (scalars: fancy indexing costs more than the sums)
+                self.loss_sum[0] += float(loss[0])
+                self.loss_count[0] += 1
+            else:
+                self.loss_sum[self.rows] += loss.cpu().numpy()
+                self.loss_count[self.rows] += 1
 
     def select(self) -> None:
-        """Every select_every steps and at the last: the greedy policy's evaluation."""
-        c = self.agent.config
-        if self.best is not None and (self.step % c.select_every == 0 or self.step == self.steps):
-            self.best.evaluate(self.agent, self.step)
+        """Every select_every steps and at the last: each training seed's greedy
+        episodes, its best weights kept; seeds at the reward threshold stop."""
+        c, sel = self.config, self.selection
+        if sel is None or not (self.step % c.select_every == 0 or self.step == self.steps):
+            return
+        stopping = sel.evaluate(self.rows, self.step, self.greedy, self.online)
+        self.stop(np.array(stopping, np.int64))
 
-    def end_episode(
+    def stop(self, positions: NDArray[np.int64]) -> None:
+        """Seeds at ``positions`` of the stacks are done: their last weights kept,
+        dropped from the stacks (and so from every later step's cost)."""
+        if positions.size == 0:
+            return
+        for j in positions:
+            i = self.rows[j]
+            self.final[i] = self.online.state_of(int(j))
+            self.stop_step[i] = self.step
+            self.stop_seconds[i] = time.perf_counter() - self.t0
+        keep = np.setdiff1d(np.arange(len(self.rows)), positions)
+        self.rows = self.rows[keep]
+        if self.rows.size:
+            self.learner.keep(torch.as_tensor(keep, device=self.device))
+            self.buffer.keep(keep)
+
+    # ---------------------------------------------------------------- the loop
+    def run(
         self,
-        checkpoint: str | os.PathLike[str] | None,
-        checkpoint_every: int,
-        callback: Callable[[int, DQNResult], None] | None,
-    ) -> None:
-        """The episode's curves and log line, a checkpoint when one is due, the
-        callback, and the next episode's reset."""
-        loss = float(np.mean(self.losses)) if self.losses else float("nan")
-        for k, x in (("returns", self.G), ("lengths", self.length)):
-            self.curves[k].append(x)
-        self.curves["end_steps"].append(self.step)
-        self.curves["losses"].append(loss)
-        lr = self.agent.config.lr_at(self.step, self.steps)
-        episodes = len(self.curves["returns"])
-        self.log.episode(self.step, episodes, self.G, self.length, self.epsilon, lr, loss)
-        self.G, self.length, self.losses = 0.0, 0, []
-        if checkpoint is not None and self.step - self.last_checkpoint >= checkpoint_every:
-            self.log.flush()
-            self.save(checkpoint)
-            self.last_checkpoint = self.step
-        if callback is not None:
-            callback(self.step, self.result())
-        self.obs, self.info = self.env.reset()
-        self.episode_over = False
-
-    def save(self, checkpoint: str | os.PathLike[str]) -> None:
-        """The whole state of the run, atomically (``checkpoint.save_checkpoint``)."""
-        elapsed = time.perf_counter() - self.t0
-        save_checkpoint(checkpoint, self.parts, self.step, elapsed, self.curves)
-
-    def finish(self, checkpoint: str | os.PathLike[str] | None) -> None:
-        """The last checkpoint, and the best evaluation's weights put back."""
-        if checkpoint is not None:
-            self.save(checkpoint)
-        if self.best is not None:
-            self.best.restore(self.agent)
+        end_of_episode: Callable[[], None] | None = None,
+    ) -> list[DQNResult]:
+        """Collect, train and select until every seed has stopped (at the threshold,
+        or at the step budget), ``end_of_episode()`` after a step that ended one (a
+        checkpoint, a callback); each agent given its kept weights."""
+        while self.rows.size and self.step < self.steps:
+            self.collect()
+            self.train()
+            self.select()
+            if self.step % 1000 == 0:
+                self.log.tick(self.step)
+            if self.ended and self.rows.size and end_of_episode is not None:
+                end_of_episode()
+        self.stop(np.arange(len(self.rows)))
+        return self.finish()
 
     def close(self) -> None:
-        """The log closed and the selection env with it."""
+        """The log and the selection's envs closed (the training env is the caller's)."""
         self.log.close()
-        if self.best is not None:
-            self.best.env.close()
+        if self.selection is not None:
+            self.selection.close()
 
-    def result(self) -> DQNResult:
-        """What the run has done so far."""
-        best, curves = self.best, self.curves
+    def finish(self) -> list[DQNResult]:
+        """Each seed's agent given its kept weights (its best evaluation's, else its
+        last), and each seed's result."""
+        results = []
+        for i, agent in enumerate(self.agents):
+            best = None if self.selection is None else self.selection.best[i]
+            state = best if best is not None else self.final[i]
+            assert state is not None
+            net = QNetwork.from_states([state], one_hot=self.spec["one_hot"],
+                                       dueling=self.config.dueling).to(self.device)  # fmt: skip
+            masks = None if self.mask_table is None else self.mask_table[i].copy()
+            agent.adopt(net, dict(self.spec), seed=self.rs[i].seed, mask_table=masks)
+            results.append(self.result(i))
+        return results
+
+    def result(self, i: int) -> DQNResult:
+        """What seed ``i`` has done: its own curves, evaluations and stop (where it is
+        still training, up to now)."""
+        curves, sel = self.curves[i], self.selection
+        stopped = self.stop_step[i] > 0
         return DQNResult(
-            steps=self.step,
+            steps=int(self.stop_step[i]) if stopped else self.step,
             episodes=len(curves["returns"]),
-            seconds=time.perf_counter() - self.t0,
-            seed=self.rs.seed,
+            seconds=float(self.stop_seconds[i]) if stopped else time.perf_counter() - self.t0,
+            seed=self.rs[i].seed,
             returns=np.array(curves["returns"], np.float64),
             lengths=np.array(curves["lengths"], np.int64),
             end_steps=np.array(curves["end_steps"], np.int64),
             losses=np.array(curves["losses"], np.float64),
-            eval_steps=np.array(best.steps if best else [], np.int64),
-            eval_returns=np.array(best.returns if best else [], np.float64),
-            eval_episodes=best.episodes_played if best else 0,
-            eval_env_steps=best.env_steps if best else 0,
-            best_step=best.best_step if best and best.best_state is not None else None,
-            reached_threshold=bool(best and best.reached),
+            eval_steps=np.array(sel.steps[i] if sel else [], np.int64),
+            eval_returns=np.array(sel.returns[i] if sel else [], np.float64),
+            eval_episodes=int(sel.episodes[i]) if sel else 0,
+            eval_env_steps=int(sel.env_steps[i]) if sel else 0,
+            best_step=int(sel.best_step[i]) if sel and sel.best[i] is not None else None,
+            reached_threshold=bool(sel and sel.reached[i]),
         )
+
+
+class _Spaces:
+    """A vector env's spaces of one copy, as ``network_spec`` reads an env's."""
+
+    def __init__(self, venv: Any) -> None:
+        self.observation_space = venv.single_observation_space
+        self.action_space = venv.single_action_space
+
+
+def stacked_greedy(
+    net: QNetwork, x: NDArray[Any], mask: NDArray[np.bool_] | None, device: torch.device
+) -> NDArray[np.int64]:
+    """Each stacked network's greedy actions for (N, B, ...) observations (among
+    ``mask``'s, if given), in NumPy on the CPU (a tenth of torch's dispatch), shape (N, B).
+
+    Examples
+    --------
+    >>> g = torch.Generator().manual_seed(0)
+    >>> net = QNetwork(2, 3, (4,), generators=[g, g])
+    >>> x = np.zeros((2, 1, 2), np.float32)
+    >>> only_1 = np.array([[[False, True, False]]] * 2)
+    >>> stacked_greedy(net, x, only_1, torch.device("cpu")).tolist()
+    [[1], [1]]
+    """
+    if device.type == "cpu":
+        q_np = net.q_numpy(x)
+        if mask is not None:
+            q_np = np.where(mask, q_np, -np.inf)
+        return q_np.argmax(axis=-1)
+    with torch.inference_mode():
+        q = net(torch.as_tensor(x, device=device))
+        if mask is not None:
+            q = q.masked_fill(~torch.as_tensor(mask, device=device), -torch.inf)
+        return q.argmax(dim=-1).cpu().numpy()
+
+
+def progress_of(progress: bool | None, steps: int, n: int) -> bool:
+    """The bar's default: on past 2,000 steps of one seed or 20,000 seed-steps of a batch.
+
+    Examples
+    --------
+    >>> progress_of(None, 5_000, 1), progress_of(None, 5_000, 2), progress_of(False, 10**6, 1)
+    (True, False, False)
+    """
+    if progress is not None:
+        return progress
+    return steps > 2_000 if n == 1 else steps * n > 20_000
+
+
+def run_log(progress: bool, **paths: str | os.PathLike[str] | None) -> dict[str, Any]:
+    """``Training``'s ``log`` keywords: the bar and, for one seed, the CSV and events."""
+    return {"progress": progress, **{k: v for k, v in paths.items() if v is not None}}

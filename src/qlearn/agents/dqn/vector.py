@@ -78,6 +78,30 @@ def vector_env(env_id: str, env_kwargs: dict[str, Any], n: int, mode: str | None
     return venv
 
 
+def copies_of(spec: Any, n: int) -> Any:
+    """``n`` separate copies of the env a Gymnasium ``spec`` makes (its wrappers with
+    it) as one synchronous vector env: where one env trains alone, its evaluations
+    play on these.
+
+    Parameters
+    ----------
+    spec : gymnasium.envs.registration.EnvSpec
+        An env's ``spec``.
+    n : int
+        How many copies.
+
+    Returns
+    -------
+    gymnasium.vector.SyncVectorEnv
+
+    Examples
+    --------
+    >>> copies_of(gym.spec("CartPole-v1"), 3).num_envs
+    3
+    """
+    return gym.vector.SyncVectorEnv([lambda: gym.make(spec) for _ in range(n)])
+
+
 def reset_vector(venv: Any, seeds: Sequence[int]) -> tuple[NDArray[Any], dict[str, Any]]:
     """Reset every copy: a vector of separate envs gives copy ``i`` seed ``seeds[i]``
     (its own stream, as the env alone would have); a NumPy vector env, which draws
