@@ -188,6 +188,30 @@ class ReplayBuffer:
         assert self.priorities is not None
         return self.priorities.sample(u, self.size, beta=beta)
 
+    def draw(
+        self, u: NDArray[np.float64], beta: float, device: torch.device
+    ) -> tuple[tuple[torch.Tensor, ...], torch.Tensor | None, NDArray[np.int64]]:
+        """Each seed's minibatch from uniforms ``u`` (N, B): its tensors on ``device``
+        (``batch``), its importance weights at ``beta`` (None where the replay is
+        uniform) and its ids (for ``update_priorities``). The one call a training step
+        makes of the replay, uniform or prioritized.
+
+        Examples
+        --------
+        >>> buf = ReplayBuffer(1, 4, (), np.int64, 2, gamma=0.9, prioritized=True)
+        >>> for t in range(4):
+        ...     buf.push_one(t, 0, 1.0, t + 1, None, False, False)
+        >>> batch, w, ids = buf.draw(np.array([[0.1, 0.9]]), 0.4, torch.device("cpu"))
+        >>> batch[0].tolist(), w.tolist(), ids.tolist()   # one draw in each half of the total
+        ([[0, 3]], [[1.0, 1.0]], [[0, 3]])
+        """
+        if self.priorities is None:
+            ids, weights = self.sample(u), None
+        else:  # the same uniforms, stratified over the priorities
+            ids, w = self.sample_prioritized(u, beta)
+            weights = torch.from_numpy(w).to(device)
+        return self.batch(ids, device), weights, ids
+
     def update_priorities(self, idx: NDArray[np.int64], td_error: NDArray[Any]) -> None:
         """Each seed's drawn transitions' TD errors (N, B), their new priorities."""
         assert self.priorities is not None

@@ -358,15 +358,11 @@ class Training:
         beta = c.beta_at(self.step, self.steps)
         for g in range(c.gradient_steps):
             u = self.uniforms[self.rows, k, :, g]
-            if c.prioritized_replay:  # the same uniforms, stratified over the priorities
-                idx, w = self.buffer.sample_prioritized(u, beta)
-                weights = torch.from_numpy(w).to(self.device)
-                loss = self.learner.step(self.buffer.batch(idx, self.device), lr, weights)
+            batch, weights, ids = self.buffer.draw(u, beta, self.device)
+            loss = self.learner.step(batch, lr, weights)
+            if weights is not None:  # prioritized: the drawn ones' new priorities
                 assert self.learner.td_error is not None
-                self.buffer.update_priorities(idx, self.learner.td_error)
-            else:
-                idx = self.buffer.sample(u)
-                loss = self.learner.step(self.buffer.batch(idx, self.device), lr)
+                self.buffer.update_priorities(ids, self.learner.td_error)
             if self.n == 1:  # (scalars: fancy indexing costs more than the sums)
                 self.loss_sum[0] += float(loss[0])
                 self.loss_count[0] += 1
