@@ -131,9 +131,9 @@ def test_seeds_stop_on_their_own_and_cost_nothing_after(monkeypatch):
     sizes = []
     step = Learner.step
 
-    def counting(self, batch, lr):
+    def counting(self, batch, lr, weights=None):
         sizes.append(int(batch[0].shape[0]))
-        return step(self, batch, lr)
+        return step(self, batch, lr, weights)
 
     monkeypatch.setattr(Learner, "step", counting)
     agents, results = DQN(**SHORT).fit_many(SHORT_POLE, seeds=range(8), steps=1500)

@@ -12,9 +12,11 @@ The seeds move in lockstep: every seed still training is at the same step, with 
 same schedules. What is a seed's own: its first weights, its streams of exploration
 and minibatch draws, its buffer, its gradient clipping, its evaluations, its best
 weights, its curves and its early stop; a seed that stops is dropped from the stacks
-and costs nothing more. One seed takes fast paths (plain products and indexing,
-torch's own clipping, its env stepped directly) that give its numbers at the speed
-of a loop written for one network.
+and costs nothing more. One seed takes fast paths (its step's bookkeeping in
+scalars, plain indexing into its buffer, its env stepped directly) that run it at
+the speed of a loop written for one network; its products, loss and clipping are the
+batch's, so on separate env copies (``vectorization="sync"``) a seed's numbers do not
+depend on how many train beside it.
 """
 
 from __future__ import annotations
