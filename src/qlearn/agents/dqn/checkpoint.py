@@ -10,7 +10,6 @@ as one never stopped.
 from __future__ import annotations
 
 import os
-import time
 from typing import Any
 
 import numpy as np
@@ -19,53 +18,22 @@ from qlearn.agents.dqn.config import DQNConfig
 from qlearn.errors import ModelFileError, UserError
 from qlearn.io import load_safetensors, save_safetensors
 
-CURVES = ("returns", "lengths", "end_steps", "losses")
-
 
 def save_checkpoint(path: str | os.PathLike[str], run: Any) -> None:
-    """Write the whole state of a run of one seed (``training.Training``), atomically.
-
-    Taken after a step that ended an episode, where the env has just restarted: the
-    env's stream is kept as it was before that restart (``OneEnv.pre_reset``), so a
-    resume restarts the same episode.
-    """
-    learner, buffer, sel = run.learner, run.buffer, run.selection
-    arrays = dict(learner.state_arrays())
-    if sel is not None:
-        arrays.update(sel.arrays())
-    arrays.update({f"buffer.{k}": v for k, v in buffer.arrays().items()})
-    arrays.update({f"curve.{k}": np.asarray(run.curves[0][k], np.float64) for k in CURVES})
-    arrays.update(draws=run.draws, uniforms=run.uniforms)
-    if run.mask_table is not None:
-        arrays["mask_table"] = run.mask_table[0].astype(np.uint8)
-    env_rng = getattr(run.env.env.unwrapped, "np_random", None)
-    env_state = run.env.pre_reset if run.ended else None
-    if env_state is None and env_rng is not None:
-        env_state = env_rng.bit_generator.state
+    """Write the whole state of a run of one seed (``training.Training.state``) with
+    what the file says of itself, atomically."""
+    arrays, state = run.state()
     agent = run.agents[0]
-    meta = {
-        "kind": "dqn-checkpoint",
-        "config": agent.config.to_json(),
-        "env_id": agent.env_id,
-        "step": run.step,
-        "elapsed": time.perf_counter() - run.t0,
-        "gradient_steps": learner.gradient_steps,
-        "samples": run.samples,
-        # the next episode's losses so far: the step that ended one trained after it
-        "loss_sum": float(run.loss_sum[0]),
-        "loss_count": int(run.loss_count[0]),
-        "agent_rng": run.rs[0].agent_rng.bit_generator.state,
-        "replay_rng": run.replay_rngs[0].bit_generator.state,
-        "env_rng": env_state,
-        "selection": sel.meta() if sel is not None else None,
-    }
+    meta = {"kind": "dqn-checkpoint", "config": agent.config.to_json(),
+            "env_id": agent.env_id, **state}  # fmt: skip
     save_safetensors(path, arrays, meta)
 
 
 def load_checkpoint(path: str | os.PathLike[str], run: Any) -> float:
-    """Restore a run of one seed in place, its env restarted as it was at the save;
-    returns the seconds it had run."""
-    agent, learner, buffer, sel = run.agents[0], run.learner, run.buffer, run.selection
+    """Restore a run of one seed in place from ``path`` (``training.Training.restore``),
+    after checking that it is a checkpoint of this run's hyperparameters, env and
+    tensors; returns the seconds the run had taken."""
+    agent = run.agents[0]
     arrays, meta = load_safetensors(path, kind="dqn-checkpoint")
     if _config_of(path, meta) != agent.config.to_json():
         raise ModelFileError(f"{path}: the checkpoint was written with other hyperparameters")
@@ -73,32 +41,11 @@ def load_checkpoint(path: str | os.PathLike[str], run: Any) -> float:
         raise ModelFileError(
             f"{path}: the checkpoint is of {meta.get('env_id')}, not {agent.env_id}"
         )
-    _check_tensors(path, arrays, learner)
+    _check_tensors(path, arrays, run.learner)
     try:
-        learner.load_state_arrays(arrays, gradient_steps=int(meta["gradient_steps"]))
-        prefix = "buffer."
-        buffer.restore({k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)})
-        buffer.window_len[:] = 0  # a window of an unfinished episode is not carried on
-        run.draws[...] = arrays["draws"]
-        run.uniforms[...] = arrays["uniforms"]
-        run.samples = int(meta["samples"])
-        run.loss_sum[0], run.loss_count[0] = float(meta["loss_sum"]), int(meta["loss_count"])
-        run.rs[0].agent_rng.bit_generator.state = meta["agent_rng"]
-        run.replay_rngs[0].bit_generator.state = meta["replay_rng"]
-        if meta.get("env_rng") is not None:
-            run.env.env.unwrapped.np_random.bit_generator.state = meta["env_rng"]
-        if "mask_table" in arrays and run.mask_table is not None:
-            run.mask_table[0] = arrays["mask_table"].astype(bool)
-        if sel is not None and meta.get("selection") is not None:
-            sel.restore_state(arrays, meta["selection"])
-        run.curves[0] = {k: arrays[f"curve.{k}"].tolist() for k in CURVES}
-        run.step = int(meta["step"])
-        elapsed = float(meta["elapsed"])
+        return float(run.restore(arrays, meta))
     except (KeyError, TypeError, ValueError, RuntimeError) as e:
         raise ModelFileError(f"{path}: corrupt qlearn checkpoint ({e})") from None
-    run.obs, info = run.env.reset()
-    run.mask = run.allowed_in(info)
-    return elapsed
 
 
 def _check_tensors(path: str | os.PathLike[str], arrays: dict[str, Any], learner: Any) -> None:

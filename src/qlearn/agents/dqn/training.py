@@ -113,12 +113,31 @@ class OneEnv:
         obs, r, terminated, truncated, info = self.env.step(int(actions[0]))
         out = (np.array([float(r)]), np.array([bool(terminated)]), np.array([bool(truncated)]))
         if terminated or truncated:
-            rng = getattr(self.env.unwrapped, "np_random", None)
-            self.pre_reset = None if rng is None else rng.bit_generator.state
             final, final_info = np.asarray(obs)[None], info
-            new, info = self.reset()
+            new, info = self.restart()
             return (new, *out, {**info, "final_obs": final, "final_info": final_info})
         return (np.asarray(obs)[None], *out, info)
+
+    def restart(self) -> tuple[Any, dict[str, Any]]:
+        """A new episode from the env's stream as it goes on (``pre_reset`` keeps the
+        stream as it was before); returns the env's own (obs, info)."""
+        rng = getattr(self.env.unwrapped, "np_random", None)
+        self.pre_reset = None if rng is None else rng.bit_generator.state
+        return self.env.reset()
+
+    def stream(self, *, restarted: bool) -> dict[str, Any] | None:
+        """The env's stream for a checkpoint: as it was before the restart that the
+        last step made (``restarted``), else as it is (None: the env has none)."""
+        if restarted and self.pre_reset is not None:
+            return self.pre_reset
+        rng = getattr(self.env.unwrapped, "np_random", None)
+        return None if rng is None else rng.bit_generator.state
+
+    def restart_from(self, state: dict[str, Any] | None) -> tuple[NDArray[Any], dict[str, Any]]:
+        """A new episode from the stream ``stream`` gave (None: as the stream goes on)."""
+        if state is not None:
+            self.env.unwrapped.np_random.bit_generator.state = state
+        return self.reset()
 
 
 class Training:
@@ -315,9 +334,7 @@ class Training:
         if terminated or truncated:
             self.ended = [0]
             self._end_episode(0, epsilon)
-            rng = getattr(env.unwrapped, "np_random", None)
-            self.env.pre_reset = None if rng is None else rng.bit_generator.state
-            next_obs, info = env.reset()
+            next_obs, info = self.env.restart()
             next_mask = info.get("action_mask") if c.use_action_mask else None
             next_mask = None if next_mask is None else np.asarray(next_mask, bool)
         self.obs[0] = next_obs
@@ -458,6 +475,61 @@ class Training:
             best_step=int(sel.best_step[i]) if sel and sel.best[i] is not None else None,
             reached_threshold=bool(sel and sel.reached[i]),
         )
+
+    # ------------------------------------------------------------ checkpoint
+    def state(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Everything a run of one seed holds, as (arrays, JSON) for a checkpoint: the
+        learner, the buffer, the curves and evaluations, the unused blocks of draws,
+        the streams and where the run is. Taken after a step that ended an episode,
+        the env's stream is the one before its restart, so a resume restarts the same
+        episode."""
+        arrays = dict(self.learner.state_arrays())
+        if self.selection is not None:
+            arrays.update(self.selection.arrays())
+        arrays.update({f"buffer.{k}": v for k, v in self.buffer.arrays().items()})
+        arrays.update({f"curve.{k}": np.asarray(v, np.float64) for k, v in self.curves[0].items()})
+        arrays.update(draws=self.draws, uniforms=self.uniforms)
+        if self.mask_table is not None:
+            arrays["mask_table"] = self.mask_table[0].astype(np.uint8)
+        meta = {
+            "step": self.step,
+            "elapsed": time.perf_counter() - self.t0,
+            "gradient_steps": self.learner.gradient_steps,
+            "samples": self.samples,
+            # the next episode's losses so far: the step that ended one trained after it
+            "loss_sum": float(self.loss_sum[0]),
+            "loss_count": int(self.loss_count[0]),
+            "agent_rng": self.rs[0].agent_rng.bit_generator.state,
+            "replay_rng": self.replay_rngs[0].bit_generator.state,
+            "env_rng": self.env.stream(restarted=bool(self.ended)),
+            "selection": self.selection.meta() if self.selection is not None else None,
+        }
+        return arrays, meta
+
+    def restore(self, arrays: dict[str, Any], meta: dict[str, Any]) -> float:
+        """What ``state`` gave, back (a window of an unfinished episode is not carried
+        on); the env restarted from its stream. Returns the seconds the run had run."""
+        self.learner.load_state_arrays(arrays, gradient_steps=int(meta["gradient_steps"]))
+        prefix = "buffer."
+        self.buffer.restore(
+            {k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)}
+        )
+        self.buffer.window_len[:] = 0
+        self.draws[...] = arrays["draws"]
+        self.uniforms[...] = arrays["uniforms"]
+        self.samples = int(meta["samples"])
+        self.loss_sum[0], self.loss_count[0] = float(meta["loss_sum"]), int(meta["loss_count"])
+        self.rs[0].agent_rng.bit_generator.state = meta["agent_rng"]
+        self.replay_rngs[0].bit_generator.state = meta["replay_rng"]
+        if "mask_table" in arrays and self.mask_table is not None:
+            self.mask_table[0] = arrays["mask_table"].astype(bool)
+        if self.selection is not None and meta.get("selection") is not None:
+            self.selection.restore_state(arrays, meta["selection"])
+        self.curves[0] = {k: arrays[f"curve.{k}"].tolist() for k in self.curves[0]}
+        self.step = int(meta["step"])
+        self.obs, info = self.env.restart_from(meta.get("env_rng"))
+        self.mask = self.allowed_in(info)
+        return float(meta["elapsed"])
 
 
 class _Spaces:
