@@ -183,6 +183,24 @@ def test_a_checkpoint_tensor_of_another_dtype_or_shape_is_refused(tmp_path, key,
     assert ck.read_bytes() == before
 
 
+def test_a_checkpoint_of_the_single_seed_loop_is_refused_by_name(tmp_path):
+    """Before fit was the one training loop with one seed, a checkpoint held a plain
+    network's tensors (online.body.0.weight, ...): such a file cannot resume, and
+    says so in one line, left as it was."""
+    ck = tmp_path / "ck.safetensors"
+    cfg = dict(hidden=(8,), learning_starts=50, select_every=0)
+    DQN(**cfg).fit("CartPole-v1", steps=300, seed=0, progress=False, checkpoint=ck)
+    arrays, meta = load_safetensors(ck, kind="dqn-checkpoint")
+    old = {k.replace("weights.0", "body.0.weight"): v for k, v in arrays.items()}
+    del old["draws"]
+    save_safetensors(ck, old, meta)
+    before = ck.read_bytes()
+    with pytest.raises(ModelFileError, match=r"another layout \(online.weights.0 missing\)") as e:
+        DQN(**cfg).fit("CartPole-v1", steps=600, seed=0, progress=False, checkpoint=ck,
+                       resume=True)  # fmt: skip
+    assert "\n" not in str(e.value) and ck.read_bytes() == before
+
+
 def test_save_load_round_trip_and_refusals(tmp_path):
     agent = DQN(learning_starts=100)
     agent.fit("CartPole-v1", steps=800, seed=0, progress=False)

@@ -41,6 +41,13 @@ def load_checkpoint(path: str | os.PathLike[str], run: Any) -> float:
         raise ModelFileError(
             f"{path}: the checkpoint is of {meta.get('env_id')}, not {agent.env_id}"
         )
+    missing = [k for k in (*run.learner.state_arrays(), "draws") if k not in arrays]
+    if missing:  # the single-seed loop's checkpoints, before the one loop, held others
+        raise ModelFileError(
+            f"{path}: a checkpoint of another layout ({missing[0]} missing): written by "
+            "an older qlearn or another kind of run, it cannot resume this one; start "
+            "the run again without resume"
+        )
     _check_tensors(path, arrays, run.learner)
     try:
         return float(run.restore(arrays, meta))
