@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import replace
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
@@ -15,18 +14,10 @@ from numpy.typing import NDArray
 
 from qlearn.agents.config import make_config
 from qlearn.agents.dqn.batched import evaluate_batch, fit_batch, seed_list
-from qlearn.agents.dqn.checkpoint import save_checkpoint
 from qlearn.agents.dqn.config import DQNConfig
 from qlearn.agents.dqn.export import greedy_onnx
 from qlearn.agents.dqn.network import QNetwork, dueling_q
-from qlearn.agents.dqn.training import (
-    DQNResult,
-    OneEnv,
-    Training,
-    progress_of,
-    run_log,
-)
-from qlearn.agents.dqn.vector import copies_of
+from qlearn.agents.dqn.training import DQNResult, fit_alone, progress_of, run_log
 from qlearn.envs.registry import make, resolve
 from qlearn.errors import ModelFileError, UserError, affordable, positive_int
 from qlearn.errors import action_mask as action_mask_of
@@ -502,41 +493,18 @@ class DQN:
         if resume and checkpoint is None:
             raise UserError("resume needs a checkpoint path")
         env, made = self._env_of(env)
-        spec = getattr(env, "spec", None)
-        threshold = spec.reward_threshold if spec and self.config.stop_at_threshold else None
         log = run_log(progress_of(progress, steps, 1), csv_path=metrics, tensorboard=tensorboard)
-        resume_from = checkpoint if resume and Path(str(checkpoint)).is_file() else None
         threads = torch.get_num_threads()
         torch.set_num_threads(self.config.threads)  # put back when the run ends
-        run = None
         try:
-            run = Training(
-                [self], OneEnv(env), (seed,), steps=steps, threshold=threshold, log=log,
-                eval_env=None if spec is None else lambda k: copies_of(spec, k),
-                resume_from=resume_from,
+            return fit_alone(
+                self, env, seed, steps=steps, log=log, checkpoint=checkpoint,
+                checkpoint_every=checkpoint_every, resume=resume, callback=callback,
             )  # fmt: skip
-            last = run.step
-
-            def end_of_episode() -> None:  # a checkpoint where one is due, the callback
-                nonlocal last
-                assert run is not None
-                if checkpoint is not None and run.step - last >= checkpoint_every:
-                    run.log.flush()
-                    save_checkpoint(checkpoint, run)
-                    last = run.step
-                if callback is not None:
-                    callback(run.step, run.result(0))
-
-            result = run.run(end_of_episode)[0]
-            if checkpoint is not None:
-                save_checkpoint(checkpoint, run)
         finally:
-            if run is not None:
-                run.close()
             torch.set_num_threads(threads)
             if made:
                 env.close()
-        return result
 
     def fit_many(
         self,

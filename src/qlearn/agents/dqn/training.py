@@ -25,6 +25,7 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,13 +33,13 @@ import torch
 from numpy.typing import NDArray
 
 from qlearn.agents.config import RunResult
-from qlearn.agents.dqn.checkpoint import load_checkpoint
+from qlearn.agents.dqn.checkpoint import load_checkpoint, save_checkpoint
 from qlearn.agents.dqn.learner import Learner
 from qlearn.agents.dqn.logger import RunLog
 from qlearn.agents.dqn.network import QNetwork, observation_shape
 from qlearn.agents.dqn.replay import ReplayBuffer
 from qlearn.agents.dqn.selection import Selection
-from qlearn.agents.dqn.vector import action_mask, random_actions, reset_vector
+from qlearn.agents.dqn.vector import action_mask, copies_of, random_actions, reset_vector
 from qlearn.errors import affordable
 from qlearn.seeding import streams, uniform_pick
 
@@ -82,10 +83,10 @@ def network_spec(env: Any) -> dict[str, Any]:
 
 
 class OneEnv:
-    """One env as a vector env of one copy that restarts an ended episode within the
-    step that ends it (``info["final_obs"]`` and ``info["final_info"]`` hold the end),
-    so a run of one seed spends every step on a transition, as a loop written for one
-    env does. ``pre_reset`` is the env's stream as it was before that restart (a
+    """The env a run of one seed steps directly (``Training._collect_one``), with a
+    vector env's spaces and reset: an ended episode restarts within the step that
+    ends it (``restart``), so every step is a transition, as in a loop written for one
+    env. ``pre_reset`` is the env's stream as it was before that restart (a
     checkpoint taken at the episode's end restarts from it).
 
     Examples
@@ -93,8 +94,9 @@ class OneEnv:
     >>> import gymnasium as gym
     >>> one = OneEnv(gym.make("CartPole-v1"))
     >>> obs, _ = one.reset(seed=[0])
-    >>> obs.shape, one.step(np.array([0]))[1].tolist()
-    ((1, 4), [1.0])
+    >>> again, _ = one.restart_from(None)
+    >>> obs.shape, int(one.single_action_space.n)
+    ((1, 4), 2)
     """
 
     def __init__(self, env: Any) -> None:
@@ -107,16 +109,6 @@ class OneEnv:
         """Reset the env (from ``seed[0]``, or its stream as it goes on)."""
         obs, info = self.env.reset(seed=None if seed is None else int(seed[0]))
         return np.asarray(obs)[None], info
-
-    def step(self, actions: NDArray[np.int64]) -> tuple[Any, ...]:
-        """Step the env with ``actions[0]``; an ended episode restarts at once."""
-        obs, r, terminated, truncated, info = self.env.step(int(actions[0]))
-        out = (np.array([float(r)]), np.array([bool(terminated)]), np.array([bool(truncated)]))
-        if terminated or truncated:
-            final, final_info = np.asarray(obs)[None], info
-            new, info = self.restart()
-            return (new, *out, {**info, "final_obs": final, "final_info": final_info})
-        return (np.asarray(obs)[None], *out, info)
 
     def restart(self) -> tuple[Any, dict[str, Any]]:
         """A new episode from the env's stream as it goes on (``pre_reset`` keeps the
@@ -169,8 +161,8 @@ class Training:
         seed's run (``checkpoint.load_checkpoint``: the same numbers as a run never
         stopped)."""
         c = self.config = agents[0].config
-        self.agents, self.seeds, self.steps, self.n = list(agents), seeds, steps, len(seeds)
-        self.env, self.same_step = env, isinstance(env, OneEnv)
+        self.agents, self.steps, self.n = list(agents), steps, len(seeds)
+        self.env, self.alone = env, isinstance(env, OneEnv)
         self.spec = spec = network_spec(_Spaces(env))  # the spaces of one copy
         self._check_memory(spec)
         self.rs = [streams(s) for s in seeds]
@@ -191,7 +183,7 @@ class Training:
         self.step = 0
         env_seeds = [r.env_seed for r in self.rs]  # one env alone starts as it would alone
         self.obs: NDArray[Any]
-        self.obs, info = env.reset(env_seeds) if self.same_step else reset_vector(env, env_seeds)
+        self.obs, info = env.reset(env_seeds) if self.alone else reset_vector(env, env_seeds)
         self.mask = self.allowed_in(info)  # the actions each copy allows now (None: all)
         self._setup_per_seed()
         self.selection = None
@@ -263,7 +255,7 @@ class Training:
     def collect(self) -> None:
         """One step of every env: epsilon-greedy actions of the training seeds (random
         before learning starts), their transitions into their buffers."""
-        if self.same_step:
+        if self.alone:
             self._collect_one()
             return
         c, rows, n_actions = self.config, self.rows, self.spec["n_actions"]
@@ -283,14 +275,10 @@ class Training:
         self.step += 1
         ended = terminated | truncated
         next_mask = self.allowed_in(info)
-        stored, stored_mask = next_obs, next_mask
-        if self.same_step and ended[0]:  # the end, before the restart within the step
-            stored, stored_mask = info["final_obs"], self.allowed_in(info["final_info"])
         live = ~self.restarting[rows]
         self.buffer.push(
-            live, self.obs[rows], actions[rows], r[rows], stored[rows],
-            None if stored_mask is None else stored_mask[rows], terminated[rows],
-            truncated[rows],
+            live, self.obs[rows], actions[rows], r[rows], next_obs[rows],
+            None if next_mask is None else next_mask[rows], terminated[rows], truncated[rows],
         )  # fmt: skip
         moved = rows[live]
         self.G[moved] += r[moved]
@@ -298,8 +286,7 @@ class Training:
         self.ended = [int(i) for i in moved[ended[moved]]]
         for i in self.ended:
             self._end_episode(i, epsilon)
-        if not self.same_step:
-            self.restarting = ended
+        self.restarting = ended
         self.obs, self.mask = next_obs, next_mask
 
     def _collect_one(self) -> None:
@@ -312,10 +299,7 @@ class Training:
         mask = None if self.mask is None else self.mask[0]
         if self.mask_table is not None and mask is not None:
             self.mask_table[0, int(obs)] = mask
-        k = self.step % DRAW_BLOCK
-        if k == 0:
-            self.draws[0] = self.rs[0].agent_rng.random((DRAW_BLOCK, 2))
-        u, v = self.draws[0, k]
+        u, v = self._explore_draws()[0]
         if self.step < c.learning_starts or u < epsilon:
             allowed = np.flatnonzero(mask) if mask is not None else range(self.spec["n_actions"])
             a = uniform_pick(allowed, v)
@@ -324,9 +308,9 @@ class Training:
         env = self.env.env
         next_obs, r, terminated, truncated, info = env.step(a)
         self.step += 1
-        next_mask = info.get("action_mask") if c.use_action_mask else None
-        next_mask = None if next_mask is None else np.asarray(next_mask, bool)
-        self.buffer.push_one(obs, a, float(r), next_obs, next_mask, bool(terminated),
+        next_mask = self.allowed_in(info)  # (1, A), or None
+        row_mask = None if next_mask is None else next_mask[0]
+        self.buffer.push_one(obs, a, float(r), next_obs, row_mask, bool(terminated),
                              bool(truncated))  # fmt: skip
         self.G[0] += float(r)
         self.length[0] += 1
@@ -335,10 +319,9 @@ class Training:
             self.ended = [0]
             self._end_episode(0, epsilon)
             next_obs, info = self.env.restart()
-            next_mask = info.get("action_mask") if c.use_action_mask else None
-            next_mask = None if next_mask is None else np.asarray(next_mask, bool)
+            next_mask = self.allowed_in(info)
         self.obs[0] = next_obs
-        self.mask = None if next_mask is None else next_mask[None]
+        self.mask = next_mask
 
     def allowed_in(self, info: dict[str, Any]) -> NDArray[np.bool_] | None:
         """The (N, A) actions a vector env's ``info`` allows, where masks are used."""
@@ -530,6 +513,62 @@ class Training:
         self.obs, info = self.env.restart_from(meta.get("env_rng"))
         self.mask = self.allowed_in(info)
         return float(meta["elapsed"])
+
+
+def fit_alone(
+    agent: Any,
+    env: Any,
+    seed: int | None,
+    *,
+    steps: int,
+    log: dict[str, Any],
+    checkpoint: str | os.PathLike[str] | None,
+    checkpoint_every: int,
+    resume: bool,
+    callback: Callable[[int, DQNResult], None] | None,
+) -> DQNResult:
+    """``DQN.fit``'s run: one seed on ``env`` itself (``OneEnv``), its evaluations on
+    copies made from the env's spec (none without one), a checkpoint at the first
+    episode's end past every ``checkpoint_every`` steps and at the end, resumed from
+    where ``resume`` asks and the file is there, ``callback(step, result)`` after each
+    episode; the agent left with its kept weights.
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> from qlearn.agents.dqn import DQN
+    >>> r = fit_alone(DQN(hidden=(8,), learning_starts=50), gym.make("CartPole-v1"), 0,
+    ...               steps=200, log={"progress": False}, checkpoint=None,
+    ...               checkpoint_every=1, resume=False, callback=None)
+    >>> r.steps
+    200
+    """
+    spec = getattr(env, "spec", None)
+    threshold = spec.reward_threshold if spec and agent.config.stop_at_threshold else None
+    resume_from = checkpoint if resume and Path(str(checkpoint)).is_file() else None
+    run = Training(
+        [agent], OneEnv(env), (seed,), steps=steps, threshold=threshold, log=log,
+        eval_env=None if spec is None else lambda k: copies_of(spec, k),
+        resume_from=resume_from,
+    )  # fmt: skip
+    last = run.step
+
+    def end_of_episode() -> None:  # a checkpoint where one is due, then the callback
+        nonlocal last
+        if checkpoint is not None and run.step - last >= checkpoint_every:
+            run.log.flush()
+            save_checkpoint(checkpoint, run)
+            last = run.step
+        if callback is not None:
+            callback(run.step, run.result(0))
+
+    try:
+        result = run.run(end_of_episode)[0]
+        if checkpoint is not None:
+            save_checkpoint(checkpoint, run)
+    finally:
+        run.close()
+    return result
 
 
 class _Spaces:
